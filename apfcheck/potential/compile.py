@@ -1,0 +1,279 @@
+"""Compilation of the SymPy potentials to vectorised numpy and to CasADi.
+
+Both back ends are generated from the very expressions of :mod:`apfcheck.potential.symbolic`
+(value, gradient and Hessian); nothing here restates a formula. The numpy functions broadcast
+over leading axes; the CasADi functions take column vectors and are what IPOPT and automatic
+differentiation use.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+
+import casadi as ca
+import numpy as np
+import sympy as sp
+
+from apfcheck.errors import InvalidArgument
+
+__all__ = ["CasadiPotential", "NumpyPotential", "sympy_to_casadi"]
+
+
+def _lambdify_components(args: Sequence[sp.Symbol], exprs: Sequence[sp.Expr]) -> Callable:
+    # One lambdified function returning a tuple; constant components come back as scalars,
+    # so the caller broadcasts them against the inputs.
+    return sp.lambdify(list(args), list(exprs), modules="numpy", cse=True)
+
+
+def _broadcast_stack(parts: Sequence, shape: tuple[int, ...]) -> np.ndarray:
+    return np.stack([np.broadcast_to(np.asarray(p, dtype=float), shape) for p in parts], axis=-1)
+
+
+@dataclass(frozen=True, eq=False)
+class NumpyPotential:
+    """Vectorised value, gradient and Hessian of a potential.
+
+    For a single-robot model, ``q`` and ``goal`` have shape ``(..., 2)`` (broadcast together).
+    For a joint model they have shape ``(..., n_robots, 2)``. Outputs: value ``(...)``,
+    gradient like ``q``, Hessian ``(..., d, d)`` with ``d = 2`` or ``2 * n_robots``.
+
+    Examples
+    --------
+    >>> from apfcheck.scenario import load_scenario
+    >>> from apfcheck.potential import PotentialModel
+    >>> f = PotentialModel.from_scenario(load_scenario("paper")).numpy
+    >>> f.gradient(np.array([[0.5, 0.5]]), np.array([0.0, 0.0])).round(6).tolist()
+    [[0.5, 0.5]]
+    """
+
+    n_robots: int
+    _value: Callable
+    _gradient: Callable
+    _hessian: Callable
+
+    @classmethod
+    def from_model(cls, model) -> NumpyPotential:
+        """Compile a :class:`~apfcheck.potential.PotentialModel`."""
+        args = model.symbols
+        return cls(1, sp.lambdify(list(args), model.expr, modules="numpy", cse=True),
+                   _lambdify_components(args, list(model.gradient)),
+                   _lambdify_components(args, list(model.hessian)))
+
+    @classmethod
+    def from_joint(cls, joint) -> NumpyPotential:
+        """Compile a :class:`~apfcheck.potential.JointPotentialModel`."""
+        args = (*joint.positions, *joint.goals)
+        return cls(joint.n_robots, sp.lambdify(list(args), joint.expr, modules="numpy", cse=True),
+                   _lambdify_components(args, list(joint.gradient)),
+                   _lambdify_components(args, list(joint.hessian)))
+
+    def _args(self, q, goal) -> tuple[list[np.ndarray], tuple[int, ...]]:
+        q = np.asarray(q, dtype=float)
+        goal = np.asarray(goal, dtype=float)
+        tail = (2,) if self.n_robots == 1 else (self.n_robots, 2)
+        for name, arr in (("q", q), ("goal", goal)):
+            if arr.shape[arr.ndim - len(tail):] != tail:
+                raise InvalidArgument(f"{name} must have trailing shape {tail}, "
+                                      f"got {name}.shape={arr.shape}")
+        q, goal = np.broadcast_arrays(q, goal)
+        lead = q.shape[: q.ndim - len(tail)]
+        flat_q = q.reshape((*lead, -1))
+        flat_g = goal.reshape((*lead, -1))
+        cols = [flat_q[..., k] for k in range(flat_q.shape[-1])]
+        cols += [flat_g[..., k] for k in range(flat_g.shape[-1])]
+        return cols, lead
+
+    def value(self, q, goal) -> np.ndarray:
+        """Potential at ``q`` for ``goal``; ``inf`` or ``nan`` at a pole."""
+        cols, lead = self._args(q, goal)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            return np.broadcast_to(np.asarray(self._value(*cols), dtype=float), lead).copy()
+
+    def gradient(self, q, goal) -> np.ndarray:
+        """``grad U`` at ``q``, same shape as ``q``."""
+        cols, lead = self._args(q, goal)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            g = _broadcast_stack(self._gradient(*cols), lead)
+        return g if self.n_robots == 1 else g.reshape((*lead, self.n_robots, 2))
+
+    def hessian(self, q, goal) -> np.ndarray:
+        """Hessian at ``q``, shape ``(..., d, d)``."""
+        cols, lead = self._args(q, goal)
+        d = 2 * self.n_robots
+        with np.errstate(divide="ignore", invalid="ignore"):
+            h = _broadcast_stack(self._hessian(*cols), lead)
+        return h.reshape((*lead, d, d))
+
+
+_RELATIONS = {
+    sp.LessThan: lambda a, b: a <= b,
+    sp.StrictLessThan: lambda a, b: a < b,
+    sp.GreaterThan: lambda a, b: a >= b,
+    sp.StrictGreaterThan: lambda a, b: a > b,
+}
+
+_FUNCTIONS = {
+    sp.sin: ca.sin, sp.cos: ca.cos, sp.tan: ca.tan, sp.exp: ca.exp, sp.log: ca.log,
+    sp.Abs: ca.fabs, sp.atan: ca.atan, sp.tanh: ca.tanh,
+}
+
+
+def sympy_to_casadi(expr: sp.Basic, mapping: dict[sp.Symbol, ca.SX],
+                    _cache: dict | None = None) -> ca.SX:
+    """Translate a SymPy expression tree node by node into CasADi SX.
+
+    Supports the operations the APF models use: sums, products, powers, square roots,
+    ``Piecewise`` (as nested ``if_else``), comparisons, ``And``/``Or`` and elementary functions.
+
+    Examples
+    --------
+    >>> x = sp.Symbol("x")
+    >>> X = ca.SX.sym("x")
+    >>> f = ca.Function("f", [X], [sympy_to_casadi(sp.Piecewise((1/x, x <= 2), (0, True)),
+    ...                                            {x: X})])
+    >>> float(f(1.0)), float(f(4.0))
+    (1.0, 0.0)
+    """
+    cache = {} if _cache is None else _cache
+    if expr in cache:
+        return cache[expr]
+
+    def rec(e: sp.Basic) -> ca.SX:
+        return sympy_to_casadi(e, mapping, cache)
+
+    if isinstance(expr, sp.Symbol):
+        if expr not in mapping:
+            raise InvalidArgument(f"no CasADi variable for symbol {expr}")
+        out = mapping[expr]
+    elif expr.is_Number or expr in (sp.pi, sp.E):
+        out = ca.SX(float(expr))
+    elif expr is sp.true or expr is sp.false:
+        out = ca.SX(1.0 if expr is sp.true else 0.0)
+    elif isinstance(expr, sp.Add):
+        out = rec(expr.args[0])
+        for a in expr.args[1:]:
+            out = out + rec(a)
+    elif isinstance(expr, sp.Mul):
+        out = rec(expr.args[0])
+        for a in expr.args[1:]:
+            out = out * rec(a)
+    elif isinstance(expr, sp.Pow):
+        base, e = expr.args
+        if e == sp.Rational(1, 2):
+            out = ca.sqrt(rec(base))
+        elif e == -1:
+            out = 1 / rec(base)
+        elif e.is_Integer:
+            out = ca.power(rec(base), int(e))
+        else:
+            out = ca.power(rec(base), rec(e))
+    elif isinstance(expr, sp.Piecewise):
+        out = None
+        for value, cond in reversed(expr.args):
+            branch = rec(value)
+            out = branch if (cond is sp.true and out is None) else ca.if_else(
+                rec(cond), branch, out if out is not None else ca.SX(float("nan")))
+    elif type(expr) in _RELATIONS:
+        out = _RELATIONS[type(expr)](rec(expr.lhs), rec(expr.rhs))
+    elif isinstance(expr, sp.And):
+        out = rec(expr.args[0])
+        for a in expr.args[1:]:
+            out = ca.logic_and(out, rec(a))
+    elif isinstance(expr, sp.Or):
+        out = rec(expr.args[0])
+        for a in expr.args[1:]:
+            out = ca.logic_or(out, rec(a))
+    elif isinstance(expr, sp.Not):
+        out = ca.logic_not(rec(expr.args[0]))
+    elif type(expr) in _FUNCTIONS:
+        out = _FUNCTIONS[type(expr)](rec(expr.args[0]))
+    elif isinstance(expr, sp.atan2):
+        out = ca.atan2(rec(expr.args[0]), rec(expr.args[1]))
+    else:
+        raise InvalidArgument(f"cannot translate {type(expr).__name__} to CasADi: {expr}")
+    cache[expr] = out
+    return out
+
+
+@dataclass(frozen=True, eq=False)
+class CasadiPotential:
+    """CasADi functions ``U(q, g)``, ``grad(q, g)`` and ``hess(q, g)`` of one potential.
+
+    ``q`` and ``g`` are column vectors of length ``d = 2 * n_robots`` (robot-major:
+    ``x0, y0, x1, y1, ...``). :meth:`value`, :meth:`gradient` and :meth:`hessian` evaluate many
+    points at once with ``Function.map``.
+
+    Examples
+    --------
+    >>> from apfcheck.scenario import load_scenario
+    >>> from apfcheck.potential import PotentialModel
+    >>> c = PotentialModel.from_scenario(load_scenario("paper")).casadi
+    >>> float(c.value_fn([0.5, 0.5], [0.0, 0.0]))
+    0.25
+    """
+
+    n_robots: int
+    value_fn: ca.Function
+    gradient_fn: ca.Function
+    hessian_fn: ca.Function
+
+    @classmethod
+    def _build(cls, n_robots: int, qsyms, gsyms, expr, gradient, hessian) -> CasadiPotential:
+        d = 2 * n_robots
+        q = ca.SX.sym("q", d)
+        g = ca.SX.sym("g", d)
+        mapping = {s: q[k] for k, s in enumerate(qsyms)}
+        mapping.update({s: g[k] for k, s in enumerate(gsyms)})
+        cache: dict = {}
+        value = sympy_to_casadi(expr, mapping, cache)
+        grad = ca.vertcat(*[sympy_to_casadi(e, mapping, cache) for e in gradient])
+        hess = ca.reshape(ca.vertcat(*[sympy_to_casadi(e, mapping, cache) for e in hessian]),
+                          d, d).T
+        return cls(n_robots, ca.Function("U", [q, g], [value], ["q", "g"], ["U"]),
+                   ca.Function("gradU", [q, g], [grad], ["q", "g"], ["gradU"]),
+                   ca.Function("hessU", [q, g], [hess], ["q", "g"], ["hessU"]))
+
+    @classmethod
+    def from_model(cls, model) -> CasadiPotential:
+        """Compile a :class:`~apfcheck.potential.PotentialModel`."""
+        x, y, gx, gy = model.symbols
+        return cls._build(1, (x, y), (gx, gy), model.expr, list(model.gradient),
+                          list(model.hessian))
+
+    @classmethod
+    def from_joint(cls, joint) -> CasadiPotential:
+        """Compile a :class:`~apfcheck.potential.JointPotentialModel`."""
+        return cls._build(joint.n_robots, joint.positions, joint.goals, joint.expr,
+                          list(joint.gradient), list(joint.hessian))
+
+    def _columns(self, q, goal) -> tuple[np.ndarray, np.ndarray, tuple[int, ...]]:
+        d = 2 * self.n_robots
+        q = np.asarray(q, dtype=float)
+        goal = np.asarray(goal, dtype=float)
+        q, goal = np.broadcast_arrays(q.reshape((*q.shape[: q.ndim - (1 if self.n_robots == 1
+                                                                       else 2)], d)),
+                                      goal.reshape((*goal.shape[: goal.ndim - (
+                                          1 if self.n_robots == 1 else 2)], d)))
+        lead = q.shape[:-1]
+        return q.reshape(-1, d).T, goal.reshape(-1, d).T, lead
+
+    def value(self, q, goal) -> np.ndarray:
+        """Batched value, same conventions as :meth:`NumpyPotential.value`."""
+        Q, G, lead = self._columns(q, goal)
+        out = np.asarray(self.value_fn.map(Q.shape[1])(Q, G)).reshape(-1)
+        return out.reshape(lead)
+
+    def gradient(self, q, goal) -> np.ndarray:
+        """Batched gradient, same shape as ``q``."""
+        Q, G, lead = self._columns(q, goal)
+        out = np.asarray(self.gradient_fn.map(Q.shape[1])(Q, G)).T
+        shape = (*lead, 2) if self.n_robots == 1 else (*lead, self.n_robots, 2)
+        return out.reshape(shape)
+
+    def hessian(self, q, goal) -> np.ndarray:
+        """Batched Hessian, shape ``(..., d, d)``."""
+        Q, G, lead = self._columns(q, goal)
+        d = 2 * self.n_robots
+        out = np.asarray(self.hessian_fn.map(Q.shape[1])(Q, G))  # (d, d * n)
+        return out.reshape(d, -1, d).transpose(1, 0, 2).reshape((*lead, d, d))

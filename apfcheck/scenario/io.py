@@ -1,0 +1,543 @@
+"""Scenario TOML: parsing with full validation, dumping, presets, and sampled starts.
+
+Every error is an :class:`~apfcheck.errors.InvalidScenario` whose one-line message names the
+dotted TOML key and the value it got. Nothing else may escape :func:`parse` or
+:func:`loads_scenario`, whatever the input (a Hypothesis fuzz test holds us to that).
+"""
+
+from __future__ import annotations
+
+import math
+import tomllib
+from collections.abc import Callable, Mapping
+from dataclasses import fields
+from importlib import resources
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import tomli_w
+
+from apfcheck.errors import InvalidScenario
+from apfcheck.scenario.model import (
+    ALLOCATIONS,
+    DISTANCE_MODES,
+    DYNAMICS,
+    FILTERS,
+    Arena,
+    Checks,
+    Dock,
+    Energy,
+    Fire,
+    FireRules,
+    Potential,
+    Robots,
+    Scenario,
+    Sim,
+    Tree,
+)
+
+__all__ = [
+    "PRESETS",
+    "dumps_scenario",
+    "initial_positions",
+    "load_scenario",
+    "loads_scenario",
+    "parse",
+]
+
+PRESETS = ("paper", "paper-code")
+_MAX_ROBOTS = 10_000
+_MAX_STEPS = 10_000_000
+
+
+def _show(value: Any) -> str:
+    """Render a received value for an error message, on one line and bounded in length."""
+    text = repr(value).replace("\n", " ")
+    return text if len(text) <= 80 else text[:77] + "..."
+
+
+class _Table:
+    """A TOML table being read: tracks its dotted path and rejects unknown keys."""
+
+    def __init__(self, raw: Any, path: str, allowed: tuple[str, ...]) -> None:
+        if not isinstance(raw, Mapping):
+            raise InvalidScenario(path, f"expected a table, got {_show(raw)}")
+        unknown = [k for k in raw if k not in allowed]
+        if unknown:
+            key = f"{path}.{unknown[0]}" if path else str(unknown[0])
+            raise InvalidScenario(
+                key, f"unknown key (allowed here: {', '.join(allowed)})"
+            )
+        self.raw = raw
+        self.path = path
+
+    def key(self, name: str) -> str:
+        return f"{self.path}.{name}" if self.path else name
+
+    def has(self, name: str) -> bool:
+        return name in self.raw
+
+    def get(self, name: str, default: Any, convert: Callable[[Any, str], Any]) -> Any:
+        if name not in self.raw:
+            return default
+        return convert(self.raw[name], self.key(name))
+
+
+def _real(value: Any, key: str) -> float:
+    # bool is an int subclass in Python; a TOML `true` is never a number here.
+    if isinstance(value, bool) or not isinstance(value, int | float):
+        raise InvalidScenario(key, f"expected a number, got {_show(value)}")
+    try:
+        out = float(value)
+    except OverflowError:
+        raise InvalidScenario(key, f"number out of range, got {_show(value)}") from None
+    if not math.isfinite(out):
+        raise InvalidScenario(key, f"expected a finite number, got {_show(value)}")
+    return out
+
+
+def _number(*, lo: float | None = None, hi: float | None = None, lo_open: bool = False,
+            hi_open: bool = False) -> Callable[[Any, str], float]:
+    def convert(value: Any, key: str) -> float:
+        out = _real(value, key)
+        if lo is not None and (out < lo or (lo_open and out == lo)):
+            bound = f"> {lo}" if lo_open else f">= {lo}"
+            raise InvalidScenario(key, f"expected a number {bound}, got {_show(value)}")
+        if hi is not None and (out > hi or (hi_open and out == hi)):
+            bound = f"< {hi}" if hi_open else f"<= {hi}"
+            raise InvalidScenario(key, f"expected a number {bound}, got {_show(value)}")
+        return out
+
+    return convert
+
+
+_positive = _number(lo=0.0, lo_open=True)
+_nonnegative = _number(lo=0.0)
+
+
+def _integer(*, lo: int, hi: int) -> Callable[[Any, str], int]:
+    def convert(value: Any, key: str) -> int:
+        if isinstance(value, bool) or not isinstance(value, int):
+            raise InvalidScenario(key, f"expected an integer, got {_show(value)}")
+        if not lo <= value <= hi:
+            raise InvalidScenario(key, f"expected an integer in [{lo}, {hi}], got {_show(value)}")
+        return value
+
+    return convert
+
+
+def _boolean(value: Any, key: str) -> bool:
+    if not isinstance(value, bool):
+        raise InvalidScenario(key, f"expected true or false, got {_show(value)}")
+    return value
+
+
+def _text(value: Any, key: str) -> str:
+    if not isinstance(value, str):
+        raise InvalidScenario(key, f"expected a string, got {_show(value)}")
+    return value
+
+
+def _choice(options: tuple[str, ...]) -> Callable[[Any, str], str]:
+    def convert(value: Any, key: str) -> str:
+        if value not in options or not isinstance(value, str):
+            raise InvalidScenario(
+                key, f"expected one of {', '.join(repr(o) for o in options)}, got {_show(value)}"
+            )
+        return value
+
+    return convert
+
+
+def _array(item: Callable[[Any, str], Any], *, length: int | None = None,
+           min_length: int = 0) -> Callable[[Any, str], tuple]:
+    def convert(value: Any, key: str) -> tuple:
+        if not isinstance(value, list):
+            raise InvalidScenario(key, f"expected an array, got {_show(value)}")
+        if length is not None and len(value) != length:
+            raise InvalidScenario(key, f"expected {length} entries, got {_show(value)}")
+        if len(value) < min_length:
+            raise InvalidScenario(
+                key, f"expected at least {min_length} entries, got {_show(value)}")
+        return tuple(item(v, f"{key}[{i}]") for i, v in enumerate(value))
+
+    return convert
+
+
+_point = _array(_real, length=2)
+
+
+def _bounds(value: Any, key: str) -> tuple[float, float, float, float]:
+    xmin, xmax, ymin, ymax = _array(_real, length=4)(value, key)
+    if not (xmin < xmax and ymin < ymax):
+        raise InvalidScenario(key, f"expected xmin < xmax and ymin < ymax, got {_show(value)}")
+    return (xmin, xmax, ymin, ymax)
+
+
+def _strings(value: Any, key: str) -> tuple[str, ...]:
+    return _array(_text)(value, key)
+
+
+
+def _parse_arena(raw: Any) -> Arena:
+    t = _Table(raw, "arena", ("bounds",))
+    return Arena(bounds=t.get("bounds", Arena().bounds, _bounds))
+
+
+def _parse_potential(raw: Any) -> Potential:
+    t = _Table(raw, "potential", tuple(f.name for f in fields(Potential)))
+    d = Potential()
+    return Potential(
+        k_att=t.get("k_att", d.k_att, _positive),
+        k_rep=t.get("k_rep", d.k_rep, _nonnegative),
+        rho0=t.get("rho0", d.rho0, _positive),
+        distance=t.get("distance", d.distance, _choice(DISTANCE_MODES)),
+        robots_repel=t.get("robots_repel", d.robots_repel, _boolean),
+        fires_repel=t.get("fires_repel", d.fires_repel, _boolean),
+        fire_rho0=t.get("fire_rho0", d.fire_rho0, _array(_positive, min_length=1)),
+    )
+
+
+def _parse_bodies(raw: Any, path: str, build: Callable[[_Table], Any],
+                  allowed: tuple[str, ...]) -> tuple:
+    if not isinstance(raw, list):
+        raise InvalidScenario(path, f"expected an array of tables ([[{path}]]), got {_show(raw)}")
+    return tuple(build(_Table(item, f"{path}[{i}]", allowed)) for i, item in enumerate(raw))
+
+
+def _require(t: _Table, name: str, convert: Callable[[Any, str], Any]) -> Any:
+    if not t.has(name):
+        raise InvalidScenario(t.key(name), "missing required key")
+    return convert(t.raw[name], t.key(name))
+
+
+def _tree(t: _Table) -> Tree:
+    return Tree(center=_require(t, "center", _point), radius=t.get("radius", 0.05, _positive))
+
+
+def _fire(t: _Table) -> Fire:
+    return Fire(
+        center=_require(t, "center", _point),
+        radius=t.get("radius", 0.21, _positive),
+        intensity=t.get("intensity", 1.0, _positive),
+    )
+
+
+def _parse_dock(raw: Any) -> Dock:
+    t = _Table(raw, "dock", ("center", "radius"))
+    d = Dock()
+    return Dock(center=t.get("center", d.center, _point),
+                radius=t.get("radius", d.radius, _positive))
+
+
+def _parse_robots(raw: Any) -> Robots:
+    t = _Table(raw, "robots", tuple(f.name for f in fields(Robots)))
+    d = Robots()
+    count = t.get("count", d.count, _integer(lo=1, hi=_MAX_ROBOTS))
+    if not t.has("battery") and count != d.count:
+        raise InvalidScenario("robots.battery", f"required when robots.count={count} "
+                              f"differs from the default {d.count}")
+    battery = t.get("battery", d.battery, _array(_positive))
+    if len(battery) != count:
+        raise InvalidScenario(
+            "robots.battery", f"expected {count} entries (robots.count), got {len(battery)}"
+        )
+    positions = t.get("positions", None, _array(_point))
+    if positions is not None and len(positions) != count:
+        raise InvalidScenario(
+            "robots.positions", f"expected {count} entries (robots.count), got {len(positions)}"
+        )
+    return Robots(
+        count=count,
+        battery=battery,
+        positions=positions,
+        radius=t.get("radius", d.radius, _positive),
+        max_speed=t.get("max_speed", d.max_speed, _positive),
+        dynamics=t.get("dynamics", d.dynamics, _choice(DYNAMICS)),
+        projection_distance=t.get("projection_distance", d.projection_distance, _positive),
+        max_angular_speed=t.get("max_angular_speed", d.max_angular_speed, _positive),
+        max_wheel_speed=t.get("max_wheel_speed", d.max_wheel_speed, _positive),
+        wheel_radius=t.get("wheel_radius", d.wheel_radius, _positive),
+        base_length=t.get("base_length", d.base_length, _positive),
+    )
+
+
+def _parse_energy(raw: Any) -> Energy:
+    t = _Table(raw, "energy", tuple(f.name for f in fields(Energy)))
+    d = Energy()
+    return Energy(
+        decay_per_step=t.get("decay_per_step", d.decay_per_step, _nonnegative),
+        low_threshold=t.get("low_threshold", d.low_threshold, _nonnegative),
+        recharge_to=t.get("recharge_to", d.recharge_to, _positive),
+        distance_cost=t.get("distance_cost", d.distance_cost, _nonnegative),
+        obstacle_cost=t.get("obstacle_cost", d.obstacle_cost, _nonnegative),
+        extinguish_cost=t.get("extinguish_cost", d.extinguish_cost, _nonnegative),
+    )
+
+
+def _parse_fire_rules(raw: Any) -> FireRules:
+    t = _Table(raw, "fire", tuple(f.name for f in fields(FireRules)))
+    d = FireRules()
+    return FireRules(
+        reduction_rate=t.get("reduction_rate", d.reduction_rate, _positive),
+        threshold=t.get("threshold", d.threshold, _nonnegative),
+        pause_when_any_low=t.get("pause_when_any_low", d.pause_when_any_low, _boolean),
+    )
+
+
+def _parse_sim(raw: Any) -> Sim:
+    t = _Table(raw, "sim", tuple(f.name for f in fields(Sim)))
+    d = Sim()
+    return Sim(
+        steps=t.get("steps", d.steps, _integer(lo=1, hi=_MAX_STEPS)),
+        dt=t.get("dt", d.dt, _positive),
+        seed=t.get("seed", d.seed, _integer(lo=0, hi=2**32 - 1)),
+        allocation=t.get("allocation", d.allocation, _choice(ALLOCATIONS)),
+        filter=t.get("filter", d.filter, _choice(FILTERS)),
+        startup_steps=t.get("startup_steps", d.startup_steps, _integer(lo=0, hi=_MAX_STEPS)),
+        stop_when_fires_out=t.get("stop_when_fires_out", d.stop_when_fires_out, _boolean),
+    )
+
+
+def _parse_checks(raw: Any) -> Checks:
+    t = _Table(raw, "checks", tuple(f.name for f in fields(Checks)))
+    d = Checks()
+    return Checks(
+        collision_distance=t.get("collision_distance", d.collision_distance, _nonnegative),
+        collision_point_offset=t.get("collision_point_offset", d.collision_point_offset,
+                                     _nonnegative),
+        bounds=t.get("bounds", d.bounds, _bounds),
+    )
+
+
+_TOP_KEYS = ("name", "description", "assumptions", "arena", "potential", "trees", "fires",
+             "dock", "robots", "energy", "fire", "sim", "checks")
+
+
+def parse(doc: Mapping[str, Any]) -> Scenario:
+    """Validate a decoded TOML document and build the :class:`Scenario`.
+
+    Parameters
+    ----------
+    doc
+        The mapping ``tomllib.loads`` returns.
+
+    Raises
+    ------
+    InvalidScenario
+        On the first problem found, naming its key and value.
+
+    Examples
+    --------
+    >>> s = parse({"name": "tiny", "robots": {"count": 1, "battery": [80]}})
+    >>> s.robots.count
+    1
+    >>> parse({"name": "x", "potential": {"k_rep": -1}})
+    Traceback (most recent call last):
+    ...
+    apfcheck.errors.InvalidScenario: potential.k_rep: expected a number >= 0.0, got -1
+    """
+    top = _Table(doc, "", _TOP_KEYS)
+    name = _require(top, "name", _text)
+    if not name.strip():
+        raise InvalidScenario("name", f"expected a non-empty string, got {_show(name)}")
+    sections: dict[str, Callable[[Any], Any]] = {
+        "arena": _parse_arena, "potential": _parse_potential, "dock": _parse_dock,
+        "robots": _parse_robots, "energy": _parse_energy, "fire": _parse_fire_rules,
+        "sim": _parse_sim, "checks": _parse_checks,
+    }
+    parts = {key: build(doc.get(key, {})) for key, build in sections.items()}
+    scenario = Scenario(
+        name=name,
+        description=top.get("description", "", _text),
+        assumptions=top.get("assumptions", (), _strings),
+        trees=_parse_bodies(doc.get("trees", []), "trees", _tree, ("center", "radius")),
+        fires=_parse_bodies(doc.get("fires", []), "fires", _fire,
+                            ("center", "radius", "intensity")),
+        **parts,
+    )
+    _check_geometry(scenario)
+    return scenario
+
+
+def _check_geometry(s: Scenario) -> None:
+    """Cross-field checks: bodies inside the arena, starts free and disjoint, sane thresholds."""
+    arena = s.arena
+    for i, tree in enumerate(s.trees):
+        if not arena.contains(tree.center):
+            raise InvalidScenario(f"trees[{i}].center",
+                                  f"lies outside arena.bounds {list(arena.bounds)}, "
+                                  f"got {list(tree.center)}")
+    for i, fire in enumerate(s.fires):
+        if not arena.contains(fire.center):
+            raise InvalidScenario(f"fires[{i}].center",
+                                  f"lies outside arena.bounds {list(arena.bounds)}, "
+                                  f"got {list(fire.center)}")
+    if not arena.contains(s.dock.center):
+        raise InvalidScenario("dock.center", f"lies outside arena.bounds {list(arena.bounds)}, "
+                              f"got {list(s.dock.center)}")
+    e = s.energy
+    if e.low_threshold >= e.recharge_to:
+        raise InvalidScenario("energy.low_threshold",
+                              f"must be below energy.recharge_to={e.recharge_to}, "
+                              f"got {e.low_threshold}")
+    for i, level in enumerate(s.robots.battery):
+        if level > e.recharge_to:
+            raise InvalidScenario(f"robots.battery[{i}]",
+                                  f"exceeds energy.recharge_to={e.recharge_to}, got {level}")
+    if s.robots.positions is not None:
+        _check_starts(s, np.asarray(s.robots.positions, dtype=float), "robots.positions")
+
+
+def _check_starts(s: Scenario, starts: np.ndarray, key: str) -> None:
+    r = s.robots.radius
+    for i, p in enumerate(starts):
+        if not s.arena.contains((p[0], p[1])):
+            raise InvalidScenario(f"{key}[{i}]", f"lies outside arena.bounds "
+                                  f"{list(s.arena.bounds)}, got {p.tolist()}")
+        for j, tree in enumerate(s.trees):
+            gap = math.dist(p, tree.center) - tree.radius - r
+            if gap < 0:
+                raise InvalidScenario(f"{key}[{i}]",
+                                      f"robot body overlaps trees[{j}] (gap {gap:.4g}), "
+                                      f"got {p.tolist()}")
+        for j in range(i):
+            gap = math.dist(p, starts[j]) - 2 * r
+            if gap < 0:
+                raise InvalidScenario(f"{key}[{i}]",
+                                      f"robot body overlaps robot {j} (gap {gap:.4g}), "
+                                      f"got {p.tolist()}")
+
+
+def initial_positions(scenario: Scenario, *, max_tries: int = 100_000) -> np.ndarray:
+    """Start positions, shape ``(n_robots, 2)``: the listed ones, or a seeded draw.
+
+    The draw is uniform over the arena shrunk by the robot radius, rejecting any start whose
+    body overlaps a tree or an earlier robot, with ``numpy.random.default_rng(sim.seed)``. The
+    same scenario therefore always gives the same starts.
+
+    Examples
+    --------
+    >>> from apfcheck.scenario import load_scenario
+    >>> p = initial_positions(load_scenario("paper"))
+    >>> p.shape
+    (5, 2)
+    >>> bool((initial_positions(load_scenario("paper")) == p).all())
+    True
+    """
+    if scenario.robots.positions is not None:
+        return np.asarray(scenario.robots.positions, dtype=float)
+    rng = np.random.default_rng(scenario.sim.seed)
+    xmin, xmax, ymin, ymax = scenario.arena.bounds
+    r = scenario.robots.radius
+    trees = np.array([t.center for t in scenario.trees], dtype=float).reshape(-1, 2)
+    tree_r = np.array([t.radius for t in scenario.trees], dtype=float)
+    chosen: list[np.ndarray] = []
+    for _ in range(max_tries):
+        if len(chosen) == scenario.robots.count:
+            break
+        p = rng.uniform([xmin + r, ymin + r], [xmax - r, ymax - r])
+        if trees.size and np.any(np.linalg.norm(trees - p, axis=1) < tree_r + r):
+            continue
+        if chosen and np.any(np.linalg.norm(np.array(chosen) - p, axis=1) < 2 * r):
+            continue
+        chosen.append(p)
+    if len(chosen) < scenario.robots.count:
+        raise InvalidScenario("robots.positions",
+                              f"could not sample {scenario.robots.count} free starts "
+                              f"in {max_tries} tries; list them explicitly")
+    return np.array(chosen)
+
+
+def loads_scenario(text: str) -> Scenario:
+    """Parse and validate scenario TOML text.
+
+    Examples
+    --------
+    >>> loads_scenario('name = "a"\\n[sim]\\ndt = nan')
+    Traceback (most recent call last):
+    ...
+    apfcheck.errors.InvalidScenario: sim.dt: expected a finite number, got nan
+    """
+    try:
+        doc = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise InvalidScenario("", f"not valid TOML: {str(exc).splitlines()[0]}") from None
+    except RecursionError:
+        raise InvalidScenario("", "not valid TOML: nested too deeply") from None
+    return parse(doc)
+
+
+def load_scenario(ref: str | Path) -> Scenario:
+    """Load a preset by name (``paper``, ``paper-code``) or a scenario TOML file by path.
+
+    Raises
+    ------
+    InvalidScenario
+        If ``ref`` is neither a preset nor a readable file, or the file is invalid.
+    """
+    if isinstance(ref, str) and ref in PRESETS:
+        text = resources.files("apfcheck.scenario").joinpath(f"presets/{ref}.toml").read_text(
+            encoding="utf-8")
+        return loads_scenario(text)
+    path = Path(ref)
+    try:
+        text = path.read_text(encoding="utf-8")
+    except FileNotFoundError:
+        raise InvalidScenario("scenario", f"no such preset or file: {_show(str(ref))} "
+                              f"(presets: {', '.join(PRESETS)})") from None
+    except UnicodeDecodeError:
+        raise InvalidScenario("scenario", f"file is not UTF-8 text: {_show(str(ref))}") from None
+    except OSError as exc:
+        raise InvalidScenario("scenario", f"cannot read {_show(str(ref))}: "
+                              f"{exc.strerror or exc}") from None
+    return loads_scenario(text)
+
+
+def _to_document(s: Scenario) -> dict[str, Any]:
+    def table(obj: Any, skip_none: bool = True) -> dict[str, Any]:
+        out = {}
+        for f in fields(obj):
+            value = getattr(obj, f.name)
+            if value is None and skip_none:
+                continue
+            out[f.name] = _plain(value)
+        return out
+
+    doc: dict[str, Any] = {"name": s.name, "description": s.description,
+                           "assumptions": list(s.assumptions)}
+    doc["arena"] = table(s.arena)
+    doc["potential"] = table(s.potential)
+    doc["trees"] = [table(t) for t in s.trees]
+    doc["fires"] = [table(f) for f in s.fires]
+    doc["dock"] = table(s.dock)
+    doc["robots"] = table(s.robots)
+    doc["energy"] = table(s.energy)
+    doc["fire"] = table(s.fire)
+    doc["sim"] = table(s.sim)
+    doc["checks"] = table(s.checks)
+    if not doc["trees"]:
+        del doc["trees"]
+    if not doc["fires"]:
+        del doc["fires"]
+    return doc
+
+
+def _plain(value: Any) -> Any:
+    if isinstance(value, tuple | list):
+        return [_plain(v) for v in value]
+    return value
+
+
+def dumps_scenario(scenario: Scenario) -> str:
+    """Serialise a scenario to TOML that :func:`loads_scenario` reads back to an equal one.
+
+    Examples
+    --------
+    >>> from apfcheck.scenario import load_scenario
+    >>> s = load_scenario("paper-code")
+    >>> loads_scenario(dumps_scenario(s)) == s
+    True
+    """
+    return tomli_w.dumps(_to_document(scenario))

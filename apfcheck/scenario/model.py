@@ -1,0 +1,201 @@
+"""Frozen dataclasses describing one scenario: arena, potential, bodies, robots, energy, sim.
+
+This module owns the *shape* of a scenario and nothing else. Parsing and validation live in
+:mod:`apfcheck.scenario.io`; the dataclasses here only hold already-validated values, so every
+other module may trust them.  Field names follow DESIGN.md and are the same everywhere in
+apfcheck (``k_att``, ``k_rep``, ``rho0``, ``max_speed``, ``dt``, ``seed``).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+__all__ = [
+    "ALLOCATIONS",
+    "DISTANCE_MODES",
+    "DYNAMICS",
+    "FILTERS",
+    "Arena",
+    "Checks",
+    "Dock",
+    "Energy",
+    "Fire",
+    "FireRules",
+    "Potential",
+    "Robots",
+    "Scenario",
+    "Sim",
+    "Tree",
+]
+
+DISTANCE_MODES = ("center", "surface")
+DYNAMICS = ("single_integrator", "unicycle")
+ALLOCATIONS = ("nearest-energy", "fixed-order")
+FILTERS = ("none", "robotarium", "cbf")
+
+
+@dataclass(frozen=True)
+class Arena:
+    """Rectangular workspace ``bounds = (xmin, xmax, ymin, ymax)``."""
+
+    bounds: tuple[float, float, float, float] = (-1.0, 1.0, -1.0, 1.0)
+
+    def contains(self, point: tuple[float, float], *, margin: float = 0.0) -> bool:
+        """Whether ``point`` lies in the arena shrunk by ``margin`` on every side."""
+        xmin, xmax, ymin, ymax = self.bounds
+        x, y = point
+        return xmin + margin <= x <= xmax - margin and ymin + margin <= y <= ymax - margin
+
+
+@dataclass(frozen=True)
+class Potential:
+    """Parameters of the artificial potential field (paper §1.6, eq. 1-2).
+
+    ``distance="center"`` takes rho to the centre of a repeller (eq. 2 literally);
+    ``distance="surface"`` takes rho as the gap between the robot's body and the repeller's
+    body (``||q - c|| - r_body - r_robot``), so the pole sits at contact. Fires have no body and
+    always use the centre.
+    """
+
+    k_att: float = 1.0
+    k_rep: float = 0.3
+    rho0: float = 0.2
+    distance: str = "center"
+    robots_repel: bool = True
+    fires_repel: bool = False
+    fire_rho0: tuple[float, ...] = (0.2,)
+
+
+@dataclass(frozen=True)
+class Tree:
+    """An unburnt tree: a static circular obstacle."""
+
+    center: tuple[float, float]
+    radius: float = 0.05
+
+
+@dataclass(frozen=True)
+class Fire:
+    """A burning tree. ``radius`` is the extinguishing range, not a body."""
+
+    center: tuple[float, float]
+    radius: float = 0.21
+    intensity: float = 1.0
+
+
+@dataclass(frozen=True)
+class Dock:
+    """The charging dock; a low robot within ``radius`` of ``center`` recharges."""
+
+    center: tuple[float, float] = (0.9, -0.9)
+    radius: float = 0.1
+
+
+@dataclass(frozen=True)
+class Robots:
+    """The team. ``positions`` is ``None`` when starts are sampled from ``Sim.seed``.
+
+    ``max_speed`` is per unit time, so one step moves at most ``max_speed * dt``.
+    The wheel and angular limits only apply to ``dynamics="unicycle"``.
+    """
+
+    count: int = 5
+    battery: tuple[float, ...] = (95.0, 90.0, 95.0, 55.0, 85.0)
+    positions: tuple[tuple[float, float], ...] | None = None
+    radius: float = 0.055
+    max_speed: float = 0.1
+    dynamics: str = "single_integrator"
+    projection_distance: float = 0.05
+    max_angular_speed: float = float(np.pi)
+    max_wheel_speed: float = 12.5
+    wheel_radius: float = 0.016
+    base_length: float = 0.105
+
+
+@dataclass(frozen=True)
+class Energy:
+    """Battery model: eq. 26's flat decay plus the optional costs of §1.2 (zero by default).
+
+    ``distance_cost`` is charged per unit of distance travelled, ``obstacle_cost`` per step spent
+    within ``Potential.rho0`` of a tree, ``extinguish_cost`` per step spent extinguishing.
+    """
+
+    decay_per_step: float = 0.025
+    low_threshold: float = 25.0
+    recharge_to: float = 100.0
+    distance_cost: float = 0.0
+    obstacle_cost: float = 0.0
+    extinguish_cost: float = 0.0
+
+
+@dataclass(frozen=True)
+class FireRules:
+    """How fires burn down. ``pause_when_any_low`` is the published script's freeze:
+    no fire shrinks while any robot is below the low-battery threshold."""
+
+    reduction_rate: float = 0.001
+    threshold: float = 0.01
+    pause_when_any_low: bool = False
+
+
+@dataclass(frozen=True)
+class Sim:
+    """Run control: horizon, step, seed, allocation rule and safety filter."""
+
+    steps: int = 3000
+    dt: float = 1.0
+    seed: int = 42
+    allocation: str = "nearest-energy"
+    filter: str = "none"
+    startup_steps: int = 0
+    stop_when_fires_out: bool = False
+
+
+@dataclass(frozen=True)
+class Checks:
+    """Robotarium-style validity checks applied to a run.
+
+    Two robots collide when the points ``collision_point_offset`` ahead of them come within
+    ``collision_distance``; a robot centre outside ``bounds`` is a boundary error.
+    """
+
+    collision_distance: float = 0.135
+    collision_point_offset: float = 0.025
+    bounds: tuple[float, float, float, float] = (-1.6, 1.6, -1.0, 1.0)
+
+
+@dataclass(frozen=True)
+class Scenario:
+    """One validated scenario.
+
+    Build it with :func:`apfcheck.scenario.load_scenario` or :func:`apfcheck.scenario.parse`;
+    direct construction skips validation.
+
+    Examples
+    --------
+    >>> from apfcheck.scenario import load_scenario
+    >>> s = load_scenario("paper")
+    >>> s.robots.count, len(s.trees), len(s.fires)
+    (5, 2, 3)
+    """
+
+    name: str
+    description: str = ""
+    assumptions: tuple[str, ...] = ()
+    arena: Arena = field(default_factory=Arena)
+    potential: Potential = field(default_factory=Potential)
+    trees: tuple[Tree, ...] = ()
+    fires: tuple[Fire, ...] = ()
+    dock: Dock = field(default_factory=Dock)
+    robots: Robots = field(default_factory=Robots)
+    energy: Energy = field(default_factory=Energy)
+    fire: FireRules = field(default_factory=FireRules)
+    sim: Sim = field(default_factory=Sim)
+    checks: Checks = field(default_factory=Checks)
+
+    @property
+    def step_length(self) -> float:
+        """Largest distance one robot can move in one step, ``max_speed * dt``."""
+        return self.robots.max_speed * self.sim.dt

@@ -1,0 +1,113 @@
+"""Immutable run settings and the named profiles ``quick``, ``ci`` and ``deep``.
+
+A profile fixes every budget that decides how hard a NOT_REFUTED search looked and how long a
+claim may run, so a verdict can always say what it was computed with.  The same profiles are
+registered with Hypothesis; ``ci`` is derandomised so CI runs are reproducible.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from dataclasses import dataclass
+
+from apfcheck.errors import InvalidArgument
+
+__all__ = ["PROFILES", "Settings", "get_profile", "register_hypothesis_profiles"]
+
+
+@dataclass(frozen=True)
+class Settings:
+    """Budgets for one audit run.
+
+    Parameters
+    ----------
+    profile
+        Name of the profile these settings came from.
+    seed
+        Seed for every random draw a claim makes (sampling, multistarts).
+    claim_timeout_s
+        Wall-clock limit for one claim on one scenario; past it the verdict is INCONCLUSIVE.
+    search_samples
+        Number of random states a sampling search draws before it settles on NOT_REFUTED.
+    hypothesis_max_examples
+        ``max_examples`` of the matching Hypothesis profile.
+    derandomize
+        Whether Hypothesis runs derandomised (always true for ``ci``).
+
+    Examples
+    --------
+    >>> s = get_profile("ci")
+    >>> s.derandomize
+    True
+    >>> s.replace(seed=7).seed
+    7
+    """
+
+    profile: str
+    seed: int = 20240917
+    claim_timeout_s: float = 120.0
+    search_samples: int = 2000
+    hypothesis_max_examples: int = 50
+    derandomize: bool = False
+
+    def __post_init__(self) -> None:
+        if not isinstance(self.seed, int) or self.seed < 0:
+            raise InvalidArgument(f"seed must be a non-negative int, got seed={self.seed!r}")
+        if not self.claim_timeout_s > 0:
+            raise InvalidArgument(
+                f"claim_timeout_s must be positive, got claim_timeout_s={self.claim_timeout_s!r}"
+            )
+        if self.search_samples < 1:
+            raise InvalidArgument(
+                f"search_samples must be >= 1, got search_samples={self.search_samples!r}"
+            )
+
+    def replace(self, **changes: object) -> Settings:
+        """Return a copy with ``changes`` applied (the original is frozen)."""
+        return dataclasses.replace(self, **changes)
+
+
+PROFILES: dict[str, Settings] = {
+    "quick": Settings("quick", claim_timeout_s=60.0, search_samples=2000,
+                      hypothesis_max_examples=30),
+    "ci": Settings("ci", claim_timeout_s=120.0, search_samples=5000,
+                   hypothesis_max_examples=60, derandomize=True),
+    "deep": Settings("deep", claim_timeout_s=1800.0, search_samples=200000,
+                     hypothesis_max_examples=1000),
+}
+
+
+def get_profile(name: str) -> Settings:
+    """Return the named profile.
+
+    Raises
+    ------
+    InvalidArgument
+        If ``name`` is not one of ``quick``, ``ci`` or ``deep``.
+    """
+    try:
+        return PROFILES[name]
+    except KeyError:
+        raise InvalidArgument(
+            f"profile must be one of {', '.join(PROFILES)}, got profile={name!r}"
+        ) from None
+
+
+def register_hypothesis_profiles() -> None:
+    """Register the three profiles with Hypothesis under the same names.
+
+    ``ci`` is derandomised and has no deadline, so CI output is reproducible and independent of
+    machine load.
+    """
+    from hypothesis import HealthCheck
+    from hypothesis import settings as hsettings
+
+    for name, s in PROFILES.items():
+        hsettings.register_profile(
+            name,
+            max_examples=s.hypothesis_max_examples,
+            derandomize=s.derandomize,
+            deadline=None,
+            suppress_health_check=[HealthCheck.too_slow],
+            print_blob=not s.derandomize,
+        )
