@@ -1,0 +1,566 @@
+"""Running collected claims: time limits, error capture, witness re-validation, results.
+
+This module owns the turn from "a claim function" into "a recorded result": a crash becomes
+ERROR (never REFUTED), a timeout or solver failure becomes INCONCLUSIVE, and a REFUTED verdict
+only stands once its witness passed an independent re-check.  It also owns the report.json
+form of a run (:meth:`AuditResult.to_json_dict`) and its exit code.  It must not render
+reports or parse command lines.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import dataclasses
+import datetime as _dt
+import importlib.metadata
+import platform
+import signal
+import threading
+import time
+import traceback
+import types
+from collections.abc import Callable, Iterator, Mapping, Sequence
+from dataclasses import KW_ONLY, dataclass, field
+from pathlib import Path
+from typing import Any, Literal
+
+import apfcheck
+from apfcheck.claims.collect import CollectedClaim
+from apfcheck.claims.spec import ClaimContext, ClaimSpec
+from apfcheck.claims.verdict import Status, Verdict
+from apfcheck.claims.witness import (
+    RecheckResult,
+    Witness,
+    get_rechecker,
+    recheck_witness,
+    to_jsonable,
+)
+from apfcheck.errors import ClaimTimeout, InvalidArgument, SolverFailure
+from apfcheck.settings import Settings
+
+__all__ = [
+    "EXIT_ERROR",
+    "EXIT_INCONCLUSIVE",
+    "EXIT_NO_CLAIMS",
+    "EXIT_OK",
+    "EXIT_REFUTED",
+    "FAIL_ON",
+    "TRACKED_LIBRARIES",
+    "AuditResult",
+    "ClaimOutcome",
+    "ClaimResult",
+    "CorrectedResult",
+    "ProgressCallback",
+    "library_versions",
+    "run_claims",
+]
+
+#: Exit codes of DESIGN.md that depend on the verdicts (2 and 4 belong to the CLI).
+EXIT_OK, EXIT_REFUTED, EXIT_ERROR, EXIT_NO_CLAIMS, EXIT_INCONCLUSIVE = 0, 1, 3, 5, 6
+
+#: Accepted values of ``fail_on``.
+FAIL_ON = ("refuted", "inconclusive", "never")
+
+#: Libraries whose versions every report records, because verdicts depend on them.
+TRACKED_LIBRARIES = (
+    "numpy", "sympy", "scipy", "casadi", "cvxpy", "clarabel", "codac", "hypothesis",
+)
+
+#: Number of innermost traceback frames an ERROR result keeps.
+_TRACEBACK_FRAMES = 6
+
+#: ``progress(done, total, label)``: called before each (claim, scenario) run and once at the
+#: end with ``done == total``.
+ProgressCallback = Callable[[int, int, str], None]
+
+
+@dataclass(frozen=True)
+class CorrectedResult:
+    """The recorded verdict of a corrected statement (see :class:`~apfcheck.claims.Corrected`).
+
+    Parameters
+    ----------
+    statement
+        The corrected statement.
+    status, message, witness, evidence, revalidation
+        As in :class:`ClaimResult`.
+    """
+
+    statement: str
+    status: Status
+    message: str
+    _: KW_ONLY
+    witness: Witness | None = None
+    evidence: Mapping[str, Any] = field(default_factory=dict)
+    revalidation: RecheckResult | None = None
+
+    def to_json_dict(self) -> dict[str, Any]:
+        """Return the report.json form of this corrected statement."""
+        return {
+            "statement": self.statement,
+            "status": self.status.value,
+            "message": self.message,
+            "witness": None if self.witness is None else self.witness.to_json_dict(),
+            "evidence": to_jsonable(self.evidence),
+            "revalidation": _revalidation_json(self.revalidation),
+        }
+
+
+@dataclass(frozen=True)
+class ClaimResult:
+    """The recorded verdict of one claim on one scenario.
+
+    Parameters
+    ----------
+    scenario
+        Name of the scenario.
+    status
+        Final status, after witness re-validation (a REFUTED whose witness fails becomes ERROR).
+    message
+        The claim's message, or the runner's when it overrode the status.
+    witness
+        The witness, kept even when it failed re-validation so the report can show it.
+    evidence
+        The claim's evidence, plus the runner's (``exception``, ``traceback``, ``reason``...).
+    duration_s
+        Wall-clock time of the claim and its re-checks.
+    revalidation
+        The re-check of a REFUTED witness; None when there was nothing to re-check.
+    corrected
+        The corrected statement's result, if the claim gave one.
+    """
+
+    scenario: str
+    status: Status
+    message: str
+    _: KW_ONLY
+    witness: Witness | None = None
+    evidence: Mapping[str, Any] = field(default_factory=dict)
+    duration_s: float = 0.0
+    revalidation: RecheckResult | None = None
+    corrected: CorrectedResult | None = None
+
+    def to_json_dict(self) -> dict[str, Any]:
+        """Return the report.json form of this result."""
+        return {
+            "scenario": self.scenario,
+            "status": self.status.value,
+            "message": self.message,
+            "witness": None if self.witness is None else self.witness.to_json_dict(),
+            "evidence": to_jsonable(self.evidence),
+            "duration_s": round(self.duration_s, 6),
+            "revalidation": _revalidation_json(self.revalidation),
+            "corrected": None if self.corrected is None else self.corrected.to_json_dict(),
+        }
+
+
+@dataclass(frozen=True)
+class ClaimOutcome:
+    """One claim and its results, one per scenario it applies to.
+
+    Parameters
+    ----------
+    spec
+        The claim's metadata.
+    results
+        In the order of the run's scenarios; empty if the claim applies to none of them.
+    claims_path
+        The claim file, when it is not built in (a reproduce command then needs ``--claims``).
+    """
+
+    spec: ClaimSpec
+    results: tuple[ClaimResult, ...]
+    _: KW_ONLY
+    claims_path: str | None = None
+
+    def result_for(self, scenario: str) -> ClaimResult | None:
+        """Return the result on ``scenario``, or None if the claim does not apply to it."""
+        return next((r for r in self.results if r.scenario == scenario), None)
+
+
+@dataclass(frozen=True)
+class AuditResult:
+    """Everything one audit run found; reports are rendered from this alone.
+
+    Parameters
+    ----------
+    apfcheck_version
+        Version of apfcheck that ran.
+    profile, seed
+        The settings profile and seed.
+    scenarios
+        Names of the scenarios, in run order.
+    claims
+        One outcome per collected claim.
+    started_at
+        Start time, ISO 8601 in UTC.
+    versions
+        Versions of the libraries verdicts depend on ("absent" if not installed).
+    scenario_info
+        Per scenario name: ``description``, ``assumptions`` and ``toml`` (the scenario file,
+        so a reader can re-check a witness without apfcheck; None if it could not be dumped).
+
+    Examples
+    --------
+    >>> audit = AuditResult("0.1.0", "quick", 1, ("paper",), (), "2024-01-01T00:00:00+00:00")
+    >>> audit.exit_code("refuted")  # nothing ran
+    5
+    """
+
+    apfcheck_version: str
+    profile: str
+    seed: int
+    scenarios: tuple[str, ...]
+    claims: tuple[ClaimOutcome, ...]
+    started_at: str
+    _: KW_ONLY
+    versions: Mapping[str, str] = field(default_factory=dict)
+    scenario_info: Mapping[str, Mapping[str, Any]] = field(default_factory=dict)
+
+    def results(self) -> Iterator[ClaimResult]:
+        """Yield every result of every claim."""
+        for outcome in self.claims:
+            yield from outcome.results
+
+    def summary(self) -> dict[str, int]:
+        """Return the number of results per status (all five statuses, zeros included).
+
+        Corrected statements are not counted; their statuses are in the results.
+        """
+        counts = {s.value: 0 for s in Status}
+        for r in self.results():
+            counts[r.status.value] += 1
+        return counts
+
+    def exit_code(self, fail_on: Literal["refuted", "inconclusive", "never"]) -> int:
+        """Return the DESIGN.md exit code of this run.
+
+        Precedence: 5 when no claim ran; then 0 under ``never``; otherwise 3 for any ERROR
+        (including a corrected statement's, since an ERROR means the audit itself is broken),
+        1 for any REFUTED, and 6 for any INCONCLUSIVE under ``inconclusive``.
+
+        Parameters
+        ----------
+        fail_on
+            ``"refuted"``, ``"inconclusive"`` (which also fails on REFUTED) or ``"never"``.
+
+        Raises
+        ------
+        InvalidArgument
+            If ``fail_on`` is not one of these.
+        """
+        if fail_on not in FAIL_ON:
+            raise InvalidArgument(
+                f"fail_on must be one of {', '.join(FAIL_ON)}, got fail_on={fail_on!r}"
+            )
+        results = list(self.results())
+        if not results:
+            return EXIT_NO_CLAIMS
+        if fail_on == "never":
+            return EXIT_OK
+        statuses = {r.status for r in results}
+        statuses_with_corrected = statuses | {
+            r.corrected.status for r in results if r.corrected is not None
+        }
+        if Status.ERROR in statuses_with_corrected:
+            return EXIT_ERROR
+        if Status.REFUTED in statuses:
+            return EXIT_REFUTED
+        if fail_on == "inconclusive" and Status.INCONCLUSIVE in statuses:
+            return EXIT_INCONCLUSIVE
+        return EXIT_OK
+
+    def to_json_dict(self) -> dict[str, Any]:
+        """Return the report.json document (DESIGN.md contract plus run metadata).
+
+        Examples
+        --------
+        >>> audit = AuditResult("0.1.0", "quick", 1, ("paper",), (), "2024-01-01T00:00:00+00:00")
+        >>> list(audit.to_json_dict())  # doctest: +NORMALIZE_WHITESPACE
+        ['apfcheck_version', 'profile', 'seed', 'started_at', 'scenarios', 'versions',
+         'summary', 'scenario_info', 'claims']
+        """
+        return {
+            "apfcheck_version": self.apfcheck_version,
+            "profile": self.profile,
+            "seed": self.seed,
+            "started_at": self.started_at,
+            "scenarios": list(self.scenarios),
+            "versions": to_jsonable(self.versions),
+            "summary": self.summary(),
+            "scenario_info": to_jsonable(self.scenario_info),
+            "claims": [
+                {
+                    "id": o.spec.id,
+                    "source": o.spec.source,
+                    "statement": o.spec.statement,
+                    "results": [r.to_json_dict() for r in o.results],
+                }
+                for o in self.claims
+            ],
+        }
+
+
+def library_versions() -> dict[str, str]:
+    """Return the installed versions of :data:`TRACKED_LIBRARIES` and Python.
+
+    Examples
+    --------
+    >>> library_versions()["python"] == platform.python_version()
+    True
+    """
+    versions = {"python": platform.python_version()}
+    for name in TRACKED_LIBRARIES:
+        try:
+            versions[name] = importlib.metadata.version(name)
+        except importlib.metadata.PackageNotFoundError:
+            versions[name] = "absent"
+    return versions
+
+
+def run_claims(
+    claims: Sequence[CollectedClaim],
+    scenarios: Mapping[str, Any],
+    settings: Settings,
+    *,
+    progress: ProgressCallback | None = None,
+) -> AuditResult:
+    """Run every claim on every scenario it applies to.
+
+    Each run has a time limit (the claim's ``timeout_s`` or ``settings.claim_timeout_s``),
+    enforced with ``SIGALRM`` when called from the main thread; elsewhere the claim runs
+    without one and its evidence says so.  The limit interrupts Python code only: a claim
+    inside one long C call (a solver) is stopped when that call returns.
+
+    Parameters
+    ----------
+    claims
+        As returned by :func:`~apfcheck.claims.collect_claims`.
+    scenarios
+        Scenarios by name (each key must equal the scenario's ``name``), in run order.
+    settings
+        Budgets of the run.
+    progress
+        See :data:`ProgressCallback`.
+
+    Returns
+    -------
+    AuditResult
+
+    Raises
+    ------
+    InvalidArgument
+        If an argument has the wrong type or a scenario key differs from its name.
+    """
+    claims = list(claims)
+    seen_ids: set[str] = set()
+    for c in claims:
+        if not isinstance(c, CollectedClaim):
+            raise InvalidArgument(f"claims must hold CollectedClaim, got {c!r}")
+        if c.spec.id in seen_ids:
+            raise InvalidArgument(f"claims: the id {c.spec.id!r} appears twice")
+        seen_ids.add(c.spec.id)
+    if not isinstance(scenarios, Mapping):
+        raise InvalidArgument(f"scenarios must be a mapping, got scenarios={scenarios!r}")
+    for key, scenario in scenarios.items():
+        if getattr(scenario, "name", None) != key:
+            raise InvalidArgument(
+                f"scenarios: key {key!r} differs from the scenario's name "
+                f"{getattr(scenario, 'name', None)!r}"
+            )
+    if not isinstance(settings, Settings):
+        raise InvalidArgument(f"settings must be a Settings, got settings={settings!r}")
+    if progress is not None and not callable(progress):
+        raise InvalidArgument(f"progress must be callable or None, got progress={progress!r}")
+
+    started_at = _dt.datetime.now(_dt.UTC).isoformat(timespec="seconds")
+    frozen_scenarios = types.MappingProxyType(dict(scenarios))
+    plan = [(c, name) for c in claims for name in scenarios if c.spec.applies_to(name)]
+    total = len(plan)
+    results: dict[int, list[ClaimResult]] = {id(c): [] for c in claims}
+    for done, (collected, name) in enumerate(plan):
+        if progress is not None:
+            progress(done, total, f"{collected.spec.id} @ {name}")
+        ctx = ClaimContext(
+            scenario=scenarios[name], settings=settings, scenarios=frozen_scenarios
+        )
+        results[id(collected)].append(_run_one(collected, name, ctx, settings))
+    if progress is not None:
+        progress(total, total, "done")
+
+    return AuditResult(
+        apfcheck_version=apfcheck.__version__,
+        profile=settings.profile,
+        seed=settings.seed,
+        scenarios=tuple(scenarios),
+        claims=tuple(
+            ClaimOutcome(
+                spec=c.spec,
+                results=tuple(results[id(c)]),
+                claims_path=None if c.builtin else str(c.path),
+            )
+            for c in claims
+        ),
+        started_at=started_at,
+        versions=library_versions(),
+        scenario_info={name: _scenario_info(s) for name, s in scenarios.items()},
+    )
+
+
+def _run_one(
+    collected: CollectedClaim, scenario: str, ctx: ClaimContext, settings: Settings
+) -> ClaimResult:
+    limit = collected.spec.timeout_s or settings.claim_timeout_s
+    runner_evidence: dict[str, Any] = {}
+    start = time.perf_counter()
+    try:
+        with _time_limit(limit) as not_enforced:
+            if not_enforced:
+                runner_evidence["time_limit"] = f"{limit:g} s not enforced: {not_enforced}"
+            verdict = collected.func(ctx)
+            if not isinstance(verdict, Verdict):
+                result = _error(
+                    scenario,
+                    f"claim returned {type(verdict).__name__}, expected a Verdict",
+                    runner_evidence,
+                )
+            else:
+                result = _recorded(scenario, verdict, runner_evidence)
+    except ClaimTimeout:
+        reason = f"time limit of {limit:g} s exceeded"
+        result = ClaimResult(
+            scenario, Status.INCONCLUSIVE, reason, evidence={**runner_evidence, "reason": reason}
+        )
+    except SolverFailure as exc:
+        result = ClaimResult(
+            scenario,
+            Status.INCONCLUSIVE,
+            f"solver {exc.solver} failed: {exc.reason}",
+            evidence={**runner_evidence, "reason": exc.reason, "solver": exc.solver},
+        )
+    except Exception as exc:
+        result = _error(
+            scenario,
+            _describe(exc),
+            {**runner_evidence, **_exception_evidence(exc)},
+        )
+    return dataclasses.replace(result, duration_s=time.perf_counter() - start)
+
+
+def _recorded(scenario: str, verdict: Verdict, runner_evidence: dict[str, Any]) -> ClaimResult:
+    """Turn a returned verdict into a result, re-checking REFUTED witnesses (time-limited)."""
+    status, message, revalidation = _revalidated(verdict)
+    corrected = None
+    if verdict.corrected is not None:
+        c_status, c_message, c_revalidation = _revalidated(verdict.corrected.verdict)
+        corrected = CorrectedResult(
+            statement=verdict.corrected.statement,
+            status=c_status,
+            message=c_message,
+            witness=verdict.corrected.verdict.witness,
+            evidence=verdict.corrected.verdict.evidence,
+            revalidation=c_revalidation,
+        )
+    return ClaimResult(
+        scenario=scenario,
+        status=status,
+        message=message,
+        witness=verdict.witness,
+        evidence={**verdict.evidence, **runner_evidence},
+        revalidation=revalidation,
+        corrected=corrected,
+    )
+
+
+def _revalidated(verdict: Verdict) -> tuple[Status, str, RecheckResult | None]:
+    if verdict.status is not Status.REFUTED:
+        return verdict.status, verdict.message, None
+    witness = verdict.witness
+    assert witness is not None  # Verdict guarantees a witness for REFUTED
+    if witness.recheck is None and get_rechecker(witness.kind) is None:
+        message = "REFUTED witness has no independent re-check"
+        return Status.ERROR, message, RecheckResult(False, "none", message)
+    try:
+        check = recheck_witness(witness)
+    except ClaimTimeout:
+        # The re-check shares the claim's time limit; running out is INCONCLUSIVE, not ERROR.
+        raise
+    except Exception as exc:
+        check = RecheckResult(False, "re-check raised", _describe(exc))
+    if check.ok:
+        return Status.REFUTED, verdict.message, check
+    return Status.ERROR, f"witness failed re-validation: {check.detail or check.method}", check
+
+
+def _error(scenario: str, message: str, evidence: Mapping[str, Any]) -> ClaimResult:
+    return ClaimResult(scenario, Status.ERROR, message, evidence=dict(evidence))
+
+
+def _describe(exc: BaseException) -> str:
+    text = str(exc)
+    return f"{type(exc).__name__}: {text}" if text else type(exc).__name__
+
+
+def _exception_evidence(exc: BaseException) -> dict[str, Any]:
+    # The runner's own frames say nothing about the claim; keep the innermost claim frames.
+    frames = [
+        f for f in traceback.extract_tb(exc.__traceback__) if f.filename != __file__
+    ][-_TRACEBACK_FRAMES:]
+    return {
+        "exception": type(exc).__name__,
+        "traceback": [
+            f"{Path(f.filename).name}:{f.lineno} in {f.name}: {(f.line or '').strip()}"
+            for f in frames
+        ],
+    }
+
+
+@contextlib.contextmanager
+def _time_limit(seconds: float) -> Iterator[str | None]:
+    """Raise ClaimTimeout in the block after ``seconds``.
+
+    Yields None, or why the limit cannot be enforced: signal handlers can only be set from the
+    main thread, and some platforms have no ``setitimer``.
+    """
+    if not hasattr(signal, "setitimer"):
+        yield "this platform has no signal.setitimer"
+        return
+    if threading.current_thread() is not threading.main_thread():
+        yield "the claim ran outside the main thread"
+        return
+
+    def on_alarm(signum: int, frame: object) -> None:
+        raise ClaimTimeout(f"time limit of {seconds:g} s exceeded")
+
+    previous = signal.signal(signal.SIGALRM, on_alarm)
+    signal.setitimer(signal.ITIMER_REAL, seconds)
+    try:
+        yield None
+    finally:
+        signal.setitimer(signal.ITIMER_REAL, 0)
+        # None means the old handler was not set from Python; the default is the safe stand-in.
+        signal.signal(signal.SIGALRM, signal.SIG_DFL if previous is None else previous)
+
+
+def _scenario_info(scenario: Any) -> dict[str, Any]:
+    return {
+        "description": getattr(scenario, "description", ""),
+        "assumptions": list(getattr(scenario, "assumptions", ())),
+        "toml": _scenario_toml(scenario),
+    }
+
+
+def _scenario_toml(scenario: Any) -> str | None:
+    try:
+        from apfcheck.scenario import Scenario, dumps_scenario
+    except ImportError:
+        return None
+    if not isinstance(scenario, Scenario):
+        return None
+    return dumps_scenario(scenario)
+
+
+def _revalidation_json(check: RecheckResult | None) -> dict[str, Any] | None:
+    if check is None:
+        return None
+    return {"ok": check.ok, "method": check.method, "detail": check.detail}

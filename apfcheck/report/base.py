@@ -1,0 +1,147 @@
+"""The renderer interface and the registry of report formats.
+
+This module owns how a format name (``md``, ``json``, later ``html``) maps to the object that
+renders it.  Renderers turn an :class:`~apfcheck.claims.AuditResult` into text and nothing
+else: they never run claims and never touch the file system (``write.py`` does).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from typing import TYPE_CHECKING, Protocol, runtime_checkable
+
+from apfcheck.errors import InvalidArgument
+
+if TYPE_CHECKING:
+    from apfcheck.claims import AuditResult
+
+__all__ = [
+    "PLANNED_FORMATS",
+    "RENDERERS",
+    "Renderer",
+    "get_renderer",
+    "parse_formats",
+    "register_renderer",
+]
+
+#: Formats DESIGN.md promises that may not be registered yet.
+PLANNED_FORMATS = ("html",)
+
+
+@runtime_checkable
+class Renderer(Protocol):
+    """Turns an audit into the text of one report file.
+
+    Attributes
+    ----------
+    name
+        Format key used by ``--format``, e.g. ``"md"``.
+    filename
+        File the output is written to inside the report folder, e.g. ``"report.md"``.
+    """
+
+    name: str
+    filename: str
+
+    def render(self, audit: AuditResult, *, figures_dir: str = "figures") -> str:
+        """Return the report text; ``figures_dir`` is where figures are, relative to it."""
+        ...
+
+
+#: Registered renderers by format name, in registration order.
+RENDERERS: dict[str, Renderer] = {}
+
+
+def register_renderer(renderer: Renderer, *, replace: bool = False) -> Renderer:
+    """Register ``renderer`` under ``renderer.name`` and return it.
+
+    Parameters
+    ----------
+    renderer
+        An object with ``name``, ``filename`` and ``render``.
+    replace
+        Allow replacing a renderer already registered under that name.
+
+    Raises
+    ------
+    InvalidArgument
+        If ``renderer`` does not look like a :class:`Renderer`, its name is taken (and
+        ``replace`` is false), or its file name is used by another format.
+    """
+    if not isinstance(renderer, Renderer):
+        raise InvalidArgument(f"renderer needs name, filename and render(), got {renderer!r}")
+    name, filename = renderer.name, renderer.filename
+    if not isinstance(name, str) or not name.isidentifier() or name != name.lower():
+        raise InvalidArgument(f"renderer name must be a lower-case identifier, got {name!r}")
+    if not isinstance(filename, str) or not filename or "/" in filename or "\\" in filename:
+        raise InvalidArgument(f"renderer filename must be a bare file name, got {filename!r}")
+    if name in RENDERERS and not replace:
+        raise InvalidArgument(f"a renderer for format {name!r} is already registered")
+    for other in RENDERERS.values():
+        if other.name != name and other.filename == filename:
+            raise InvalidArgument(
+                f"renderer filename {filename!r} is already used by format {other.name!r}"
+            )
+    RENDERERS[name] = renderer
+    return renderer
+
+
+def get_renderer(name: str) -> Renderer:
+    """Return the renderer registered for format ``name``.
+
+    Raises
+    ------
+    InvalidArgument
+        ``format: 'html' is not available yet`` for a planned format that is not registered,
+        or a message listing the available formats.
+
+    Examples
+    --------
+    >>> import apfcheck.report
+    >>> get_renderer("md").filename
+    'report.md'
+    """
+    try:
+        return RENDERERS[name]
+    except KeyError:
+        pass
+    if name in PLANNED_FORMATS:
+        raise InvalidArgument(f"format: {name!r} is not available yet")
+    raise InvalidArgument(f"format: expected one of {', '.join(RENDERERS)}, got {name!r}")
+
+
+def parse_formats(text: str | Sequence[str]) -> tuple[str, ...]:
+    """Split a ``--format`` value such as ``"md,json"`` and check every name.
+
+    Parameters
+    ----------
+    text
+        Comma-separated names, or a sequence of such strings (repeated options).
+
+    Returns
+    -------
+    tuple of str
+        The names in the order given, without repeats.
+
+    Raises
+    ------
+    InvalidArgument
+        If no format is given or a name is not registered (see :func:`get_renderer`).
+
+    Examples
+    --------
+    >>> import apfcheck.report
+    >>> parse_formats("json, md,json")
+    ('json', 'md')
+    """
+    parts = [text] if isinstance(text, str) else list(text)
+    names: list[str] = []
+    for part in parts:
+        for raw in str(part).split(","):
+            name = raw.strip().lower()
+            if name and name not in names:
+                get_renderer(name)
+                names.append(name)
+    if not names:
+        raise InvalidArgument(f"format: expected at least one format, got {text!r}")
+    return tuple(names)

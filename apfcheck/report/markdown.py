@@ -1,0 +1,370 @@
+"""The Markdown report: summary table, one section per claim, scenario assumptions.
+
+This module turns an :class:`~apfcheck.claims.AuditResult` into GitHub-flavoured Markdown
+text.  It must not compute anything about a claim: everything it shows is in the audit.
+"""
+
+from __future__ import annotations
+
+import html
+import json
+import re
+import shlex
+from collections.abc import Mapping, Sequence
+from typing import TYPE_CHECKING, Any
+
+from apfcheck.claims.witness import to_jsonable
+
+if TYPE_CHECKING:
+    from apfcheck.claims import AuditResult, ClaimOutcome, ClaimResult, Witness
+    from apfcheck.claims.runner import CorrectedResult
+    from apfcheck.claims.witness import RecheckResult
+
+__all__ = ["MarkdownRenderer", "code_span", "escape_cell", "escape_text"]
+
+#: Longest value shown inline; longer ones go into a code block under the table.
+_INLINE_MAX = 80
+_NOT_APPLICABLE = "—"
+
+
+def escape_text(text: str) -> str:
+    """Escape ``text`` for Markdown prose: HTML special characters become entities.
+
+    Examples
+    --------
+    >>> escape_text("U < 0 & <b>")
+    'U &lt; 0 &amp; &lt;b&gt;'
+    """
+    return html.escape(str(text), quote=False)
+
+
+def escape_cell(text: str) -> str:
+    """Escape ``text`` for a Markdown table cell: pipes, newlines and HTML.
+
+    Examples
+    --------
+    >>> escape_cell("a | b\\nc")
+    'a \\\\| b<br>c'
+    """
+    escaped = escape_text(text).replace("\\", "\\\\").replace("|", "\\|")
+    return "<br>".join(escaped.splitlines()) if "\n" in escaped else escaped
+
+
+def code_span(text: str, *, in_table: bool = False) -> str:
+    """Return ``text`` as an inline code span, whatever backticks it holds.
+
+    Parameters
+    ----------
+    text
+        One line of text.
+    in_table
+        Escape pipes, which end a table cell even inside a code span.
+
+    Examples
+    --------
+    >>> code_span("a`b")
+    '``a`b``'
+    """
+    text = " ".join(str(text).splitlines())
+    longest = max((len(m) for m in re.findall(r"`+", text)), default=0)
+    fence = "`" * (longest + 1)
+    pad = " " if text.startswith("`") or text.endswith("`") else ""
+    body = text.replace("|", "\\|") if in_table else text
+    return f"{fence}{pad}{body}{pad}{fence}"
+
+
+def _code_block(text: str, lang: str = "") -> str:
+    longest = max((len(m) for m in re.findall(r"`+", text)), default=0)
+    fence = "`" * max(3, longest + 1)
+    return f"{fence}{lang}\n{text.rstrip()}\n{fence}"
+
+
+def _compact(value: Any) -> str:
+    """One-line text of a JSON-able value: strings as they are, the rest as compact JSON."""
+    value = to_jsonable(value)
+    if isinstance(value, str):
+        return value
+    return json.dumps(value, ensure_ascii=False, separators=(", ", ": "))
+
+
+def _is_long(text: str) -> bool:
+    return len(text) > _INLINE_MAX or "\n" in text
+
+
+def _status(status: Any) -> str:
+    return f"**{getattr(status, 'value', status)}**"
+
+
+class MarkdownRenderer:
+    """Renders the audit as ``report.md``.
+
+    Examples
+    --------
+    >>> from apfcheck.claims import AuditResult
+    >>> audit = AuditResult("0.1.0", "quick", 1, ("paper",), (), "2024-01-01T00:00:00+00:00")
+    >>> MarkdownRenderer().render(audit).splitlines()[0]
+    '# apfcheck audit'
+    """
+
+    name = "md"
+    filename = "report.md"
+
+    def render(self, audit: AuditResult, *, figures_dir: str = "figures") -> str:
+        """Return the Markdown text of ``audit``.
+
+        Parameters
+        ----------
+        audit
+            The run to report.
+        figures_dir
+            Folder of figures relative to the report; an ``evidence["figures"]`` list of file
+            names is shown as images from there.
+        """
+        parts = [
+            "# apfcheck audit",
+            self._run_info(audit),
+            "## Summary",
+            self._summary(audit),
+            "## Claims",
+        ]
+        if not audit.claims:
+            parts.append("No claims were collected.")
+        for outcome in audit.claims:
+            parts.append(self._claim_section(audit, outcome, figures_dir))
+        parts.append("## Scenario assumptions")
+        parts.append(self._assumptions(audit))
+        return "\n\n".join(p for p in parts if p) + "\n"
+
+    # -- run information and summary ------------------------------------------------------
+
+    def _run_info(self, audit: AuditResult) -> str:
+        libraries = ", ".join(f"{k} {v}" for k, v in audit.versions.items())
+        rows = [
+            ("apfcheck", audit.apfcheck_version),
+            ("profile", audit.profile),
+            ("seed", str(audit.seed)),
+            ("started (UTC)", audit.started_at),
+            ("scenarios", ", ".join(audit.scenarios)),
+            ("libraries", libraries or "not recorded"),
+        ]
+        return _table(("run", ""), [(escape_cell(k), escape_cell(v)) for k, v in rows])
+
+    def _summary(self, audit: AuditResult) -> str:
+        counts = ", ".join(f"{n} {status}" for status, n in audit.summary().items() if n)
+        header = ("claim", "source", *audit.scenarios)
+        rows = []
+        for outcome in audit.claims:
+            cells = [
+                f"[{escape_cell(outcome.spec.id)}](#{outcome.spec.id})",
+                escape_cell(outcome.spec.source),
+            ]
+            for name in audit.scenarios:
+                result = outcome.result_for(name)
+                cells.append(_NOT_APPLICABLE if result is None else _status(result.status))
+            rows.append(cells)
+        lines = [f"Results: {counts or 'none'}."]
+        if rows:
+            lines.append(_table(header, rows))
+            lines.append(f"{_NOT_APPLICABLE} the claim does not apply to that scenario.")
+        return "\n\n".join(lines)
+
+    # -- one claim --------------------------------------------------------------------------
+
+    def _claim_section(self, audit: AuditResult, outcome: ClaimOutcome, figures_dir: str) -> str:
+        spec = outcome.spec
+        parts = [
+            f'<a id="{html.escape(spec.id)}"></a>\n\n### {escape_text(spec.id)}',
+            f"- **Source:** {escape_text(spec.source)}\n"
+            f"- **Statement:** {escape_text(spec.statement)}",
+        ]
+        if outcome.claims_path is not None:
+            parts[-1] += f"\n- **Claim file:** {code_span(outcome.claims_path)}"
+        if not outcome.results:
+            parts.append("This claim applies to none of the scenarios of this run.")
+        for result in outcome.results:
+            parts.append(self._result(audit, outcome, result, figures_dir))
+        return "\n\n".join(parts)
+
+    def _result(
+        self, audit: AuditResult, outcome: ClaimOutcome, result: ClaimResult, figures_dir: str
+    ) -> str:
+        parts = [
+            f"#### {escape_text(result.scenario)}: {_status(result.status)}",
+            escape_text(result.message),
+        ]
+        if result.witness is not None:
+            parts.append(_witness(result.witness))
+        if result.revalidation is not None:
+            parts.append(_revalidation(result.revalidation))
+        if result.corrected is not None:
+            parts.append(self._corrected(result.corrected, figures_dir))
+        if result.evidence:
+            parts.append(_evidence(result.evidence, figures_dir))
+        parts.append(f"Duration: {result.duration_s:.2f} s")
+        parts.append("Reproduce:\n\n" + _code_block(_reproduce(audit, outcome, result), "sh"))
+        return "\n\n".join(parts)
+
+    def _corrected(self, corrected: CorrectedResult, figures_dir: str) -> str:
+        parts = [
+            f"**Corrected statement:** {escape_text(corrected.statement)} → "
+            f"{_status(corrected.status)}: {escape_text(corrected.message)}"
+        ]
+        if corrected.witness is not None:
+            parts.append(_witness(corrected.witness))
+        if corrected.revalidation is not None:
+            parts.append(_revalidation(corrected.revalidation))
+        if corrected.evidence:
+            parts.append(_evidence(corrected.evidence, figures_dir))
+        # A block quote, so it reads as one unit that belongs to the result above it.
+        text = "\n\n".join(parts)
+        return "\n".join(f"> {line}" if line else ">" for line in text.splitlines())
+
+    # -- scenarios ----------------------------------------------------------------------------
+
+    def _assumptions(self, audit: AuditResult) -> str:
+        parts = []
+        for name in audit.scenarios:
+            info = audit.scenario_info.get(name, {})
+            section = [f"### {escape_text(name)}"]
+            if info.get("description"):
+                section.append(escape_text(info["description"]))
+            assumptions = info.get("assumptions") or ()
+            if assumptions:
+                section.append("\n".join(f"- {escape_text(a)}" for a in assumptions))
+            else:
+                section.append("No assumptions recorded.")
+            if info.get("toml"):
+                section.append(
+                    "<details><summary>scenario TOML</summary>\n\n"
+                    + _code_block(info["toml"], "toml")
+                    + "\n\n</details>"
+                )
+            parts.append("\n\n".join(section))
+        return "\n\n".join(parts)
+
+
+def _table(header: Sequence[str], rows: Sequence[Sequence[str]]) -> str:
+    lines = [
+        "| " + " | ".join(header) + " |",
+        "|" + "|".join("---" for _ in header) + "|",
+    ]
+    lines.extend("| " + " | ".join(row) + " |" for row in rows)
+    return "\n".join(lines)
+
+
+def _fields_table(fields: Mapping[str, Any]) -> str:
+    """A field/value table; long values go into code blocks below it."""
+    rows = []
+    blocks = []
+    for key, value in _flatten(fields):
+        text = _compact(value)
+        if _is_long(text):
+            rows.append((escape_cell(key), "see below"))
+            pretty = value if isinstance(value, str) else json.dumps(
+                to_jsonable(value), ensure_ascii=False, indent=2
+            )
+            blocks.append(f"{escape_text(key)}:\n\n{_code_block(pretty)}")
+        else:
+            rows.append((escape_cell(key), code_span(text, in_table=True)))
+    return "\n\n".join([_table(("field", "value"), rows), *blocks])
+
+
+def _flatten(fields: Mapping[str, Any], prefix: str = "") -> list[tuple[str, Any]]:
+    """Nested mappings become dotted rows (``variables.rho``), which read better than JSON."""
+    out: list[tuple[str, Any]] = []
+    for key, value in fields.items():
+        name = f"{prefix}{key}"
+        if isinstance(value, Mapping) and value:
+            out.extend(_flatten(value, f"{name}."))
+        else:
+            out.append((name, value))
+    return out
+
+
+def _witness(witness: Witness) -> str:
+    head = f"**Witness** ({code_span(witness.kind)}):"
+    data = dict(witness.data)
+    rows = data.get("rows")
+    if witness.kind == "comparison" and _is_row_list(rows):
+        data.pop("rows")
+        columns = list(dict.fromkeys(k for row in rows for k in row))
+        body = _table(
+            [escape_cell(c) for c in columns],
+            [[escape_cell(_compact(row.get(c, ""))) for c in columns] for row in rows],
+        )
+        return "\n\n".join([head, body] + ([_fields_table(data)] if data else []))
+    return "\n\n".join([head, _fields_table(data)])
+
+
+def _is_row_list(rows: object) -> bool:
+    return isinstance(rows, list | tuple) and bool(rows) and all(
+        isinstance(r, Mapping) for r in rows
+    )
+
+
+def _revalidation(check: RecheckResult) -> str:
+    verdict = "confirmed" if check.ok else "**failed**"
+    line = f"**Re-validation:** {verdict} by {escape_text(check.method)}"
+    return line + (f": {escape_text(check.detail)}" if check.detail else "")
+
+
+def _evidence(evidence: Mapping[str, Any], figures_dir: str) -> str:
+    lines = ["**Evidence:**", ""]
+    extra = []
+    for key, value in evidence.items():
+        if key == "figures" and isinstance(value, list | tuple):
+            extra.extend(
+                f"![{escape_text(name)}]({figures_dir}/{name})" for name in map(str, value)
+            )
+            continue
+        if key == "traceback" and isinstance(value, list | tuple):
+            extra.append(f"{key}:\n\n" + _code_block("\n".join(map(str, value))))
+            continue
+        text = _compact(value)
+        if isinstance(value, str) and "\n" not in value:
+            # Prose (an explanation, a reading of the paper) reads best as text, however long.
+            lines.append(f"- {escape_text(key)}: {escape_text(value)}")
+        elif _is_long(text):
+            pretty = value if isinstance(value, str) else json.dumps(
+                to_jsonable(value), ensure_ascii=False, indent=2
+            )
+            extra.append(
+                f"<details><summary>{escape_text(key)}</summary>\n\n"
+                + _code_block(pretty)
+                + "\n\n</details>"
+            )
+        else:
+            lines.append(f"- {escape_text(key)}: {code_span(text)}")
+    return "\n\n".join(["\n".join(lines).rstrip(), *extra])
+
+
+def _reproduce(audit: AuditResult, outcome: ClaimOutcome, result: ClaimResult) -> str:
+    presets = _presets()
+    scenario = result.scenario if result.scenario in presets else f"{result.scenario}.toml"
+    args = ["apfcheck", "verify", "--scenario", scenario, "--claims-id", outcome.spec.id]
+    if outcome.claims_path is not None:
+        args += ["--claims", outcome.claims_path]
+    args += ["--profile", audit.profile]
+    if audit.seed != _profile_seed(audit.profile):
+        args += ["--seed", str(audit.seed)]
+    command = shlex.join(args)
+    if scenario != result.scenario:
+        command += (
+            f"\n# {scenario}: the scenario TOML under 'Scenario assumptions' below"
+        )
+    return command
+
+
+def _presets() -> tuple[str, ...]:
+    try:
+        from apfcheck.scenario import PRESETS
+    except ImportError:
+        return ("paper", "paper-code")
+    return tuple(PRESETS)
+
+
+def _profile_seed(profile: str) -> int | None:
+    from apfcheck.settings import PROFILES
+
+    settings = PROFILES.get(profile)
+    return None if settings is None else settings.seed

@@ -1,0 +1,266 @@
+"""The runner: crashes are ERROR, timeouts INCONCLUSIVE, REFUTED only with a re-checked witness."""
+
+import threading
+import time
+from pathlib import Path
+
+import pytest
+
+from apfcheck.claims import (
+    ClaimSpec,
+    CollectedClaim,
+    Corrected,
+    RecheckResult,
+    Status,
+    Verdict,
+    Witness,
+    register_rechecker,
+    run_claims,
+)
+from apfcheck.claims import witness as witness_module
+from apfcheck.errors import InvalidArgument, SolverFailure
+from apfcheck.scenario import load_scenario, loads_scenario
+from apfcheck.settings import get_profile
+
+SETTINGS = get_profile("quick")
+
+
+@pytest.fixture(scope="module")
+def scenarios():
+    return {name: load_scenario(name) for name in ("paper", "paper-code")}
+
+
+def collected(func, *, id="t.claim", scenarios="any", timeout_s=None, builtin=True):
+    spec = ClaimSpec(id, "§test", "a statement", scenarios=scenarios, timeout_s=timeout_s)
+    return CollectedClaim(spec=spec, func=func, path=Path("/x/claim_t.py"), builtin=builtin)
+
+
+def run_one(func, scenarios, **kwargs):
+    audit = run_claims([collected(func, **kwargs)], {"paper": scenarios["paper"]}, SETTINGS)
+    (outcome,) = audit.claims
+    (result,) = outcome.results
+    return result
+
+
+def confirmed(w):
+    return RecheckResult(True, "exact rational re-evaluation in SymPy", "difference = 1/3")
+
+
+def rejected(w):
+    return RecheckResult(False, "exact rational re-evaluation in SymPy", "difference = 0")
+
+
+def expression(recheck=None):
+    return Witness("expression", {"lhs": "1/3", "rhs": "0", "difference": "1/3"}, recheck=recheck)
+
+
+def test_claim_that_raises_is_error_not_refuted(scenarios):
+    def crashes(ctx):
+        raise ZeroDivisionError("division by zero in eq. 7")
+
+    result = run_one(crashes, scenarios)
+    assert result.status is Status.ERROR
+    assert result.message == "ZeroDivisionError: division by zero in eq. 7"
+    assert result.evidence["exception"] == "ZeroDivisionError"
+    assert any("crashes" in frame for frame in result.evidence["traceback"])
+
+
+def test_claim_past_its_time_limit_is_inconclusive(scenarios):
+    def sleeps(ctx):
+        time.sleep(5)
+        return Verdict.proved("never reached")
+
+    start = time.perf_counter()
+    result = run_one(sleeps, scenarios, timeout_s=0.2)
+    assert time.perf_counter() - start < 3
+    assert result.status is Status.INCONCLUSIVE
+    assert result.message == "time limit of 0.2 s exceeded"
+    assert result.evidence["reason"] == "time limit of 0.2 s exceeded"
+    assert 0.15 < result.duration_s < 3
+
+
+def test_profile_time_limit_applies_when_claim_has_none(scenarios):
+    def sleeps(ctx):
+        time.sleep(5)
+
+    settings = SETTINGS.replace(claim_timeout_s=0.1)
+    audit = run_claims([collected(sleeps)], {"paper": scenarios["paper"]}, settings)
+    assert audit.claims[0].results[0].message == "time limit of 0.1 s exceeded"
+
+
+def test_timer_is_disarmed_after_each_claim(scenarios):
+    def quick(ctx):
+        return Verdict.proved("fast")
+
+    result = run_one(quick, scenarios, timeout_s=0.05)
+    time.sleep(0.1)  # a timer left armed would raise here, in the test
+    assert result.status is Status.PROVED
+
+
+def test_solver_failure_is_inconclusive_with_its_reason(scenarios):
+    def solver_gives_up(ctx):
+        raise SolverFailure("ipopt", "Maximum_Iterations_Exceeded")
+
+    result = run_one(solver_gives_up, scenarios)
+    assert result.status is Status.INCONCLUSIVE
+    assert result.evidence["reason"] == "Maximum_Iterations_Exceeded"
+    assert "ipopt" in result.message
+
+
+def test_returning_something_else_is_error(scenarios):
+    result = run_one(lambda ctx: True, scenarios)
+    assert result.status is Status.ERROR
+    assert result.message == "claim returned bool, expected a Verdict"
+
+
+def test_refuted_with_confirmed_witness_records_revalidation(scenarios):
+    result = run_one(lambda ctx: Verdict.refuted("eq. 7 is wrong", expression(confirmed)),
+                     scenarios)
+    assert result.status is Status.REFUTED
+    assert result.message == "eq. 7 is wrong"
+    assert result.revalidation == confirmed(None)
+    assert result.to_json_dict()["revalidation"] == {
+        "ok": True,
+        "method": "exact rational re-evaluation in SymPy",
+        "detail": "difference = 1/3",
+    }
+
+
+def test_refuted_whose_recheck_fails_is_error(scenarios):
+    result = run_one(lambda ctx: Verdict.refuted("eq. 7 is wrong", expression(rejected)),
+                     scenarios)
+    assert result.status is Status.ERROR
+    assert result.message == "witness failed re-validation: difference = 0"
+    assert result.revalidation.ok is False
+    assert result.witness is not None  # kept, so the report shows what was rejected
+
+
+def test_refuted_whose_recheck_raises_is_error(scenarios):
+    def explodes(w):
+        raise ValueError("bad enclosure")
+
+    result = run_one(lambda ctx: Verdict.refuted("x", expression(explodes)), scenarios)
+    assert result.status is Status.ERROR
+    assert result.message == "witness failed re-validation: ValueError: bad enclosure"
+    assert result.revalidation.method == "re-check raised"
+
+
+def test_refuted_without_any_recheck_is_error(scenarios):
+    result = run_one(lambda ctx: Verdict.refuted("x", expression()), scenarios)
+    assert result.status is Status.ERROR
+    assert result.message == "REFUTED witness has no independent re-check"
+
+
+def test_registered_rechecker_is_used_when_witness_has_none(scenarios, monkeypatch):
+    monkeypatch.setattr(witness_module, "_RECHECKERS", {})
+    register_rechecker("expression", confirmed)
+    result = run_one(lambda ctx: Verdict.refuted("x", expression()), scenarios)
+    assert result.status is Status.REFUTED
+    assert result.revalidation.ok
+
+
+def test_rechecker_for_unknown_kind_is_refused():
+    with pytest.raises(InvalidArgument, match="kind must be one of"):
+        register_rechecker("hunch", confirmed)
+
+
+def test_corrected_statement_witness_is_rechecked_too(scenarios):
+    def claim_with_correction(ctx):
+        return Verdict.refuted(
+            "converges to the goal is false",
+            expression(confirmed),
+            corrected=Corrected(
+                "converges to the critical set",
+                Verdict.refuted("even that fails", expression(rejected)),
+            ),
+        )
+
+    result = run_one(claim_with_correction, scenarios)
+    assert result.status is Status.REFUTED
+    assert result.corrected.statement == "converges to the critical set"
+    assert result.corrected.status is Status.ERROR
+    assert result.corrected.message.startswith("witness failed re-validation")
+    assert result.corrected.revalidation.ok is False
+
+
+def test_claims_run_only_on_scenarios_they_apply_to(scenarios):
+    seen = []
+
+    def records(ctx):
+        seen.append((ctx.scenario.name, sorted(ctx.scenarios)))
+        return Verdict.proved("ok")
+
+    claims = [
+        collected(records, id="only.code", scenarios=("paper-code",)),
+        collected(records, id="anywhere", scenarios="any"),
+        collected(records, id="elsewhere", scenarios=("other",)),
+    ]
+    audit = run_claims(claims, scenarios, SETTINGS)
+    assert [[r.scenario for r in o.results] for o in audit.claims] == [
+        ["paper-code"], ["paper", "paper-code"], [],
+    ]
+    assert seen[0] == ("paper-code", ["paper", "paper-code"])
+    assert audit.summary()["PROVED"] == 3
+
+
+def test_progress_reports_each_run_and_the_end(scenarios):
+    calls = []
+    run_claims(
+        [collected(lambda ctx: Verdict.proved("ok"))],
+        scenarios,
+        SETTINGS,
+        progress=lambda done, total, label: calls.append((done, total, label)),
+    )
+    assert calls == [(0, 2, "t.claim @ paper"), (1, 2, "t.claim @ paper-code"), (2, 2, "done")]
+
+
+def test_time_limit_not_enforced_outside_main_thread_is_stated(scenarios):
+    results = []
+
+    def target():
+        results.append(run_one(lambda ctx: Verdict.proved("ok"), scenarios, timeout_s=1))
+
+    thread = threading.Thread(target=target)
+    thread.start()
+    thread.join()
+    (result,) = results
+    assert result.status is Status.PROVED
+    assert "not enforced" in result.evidence["time_limit"]
+
+
+def test_audit_records_run_metadata(scenarios):
+    audit = run_claims(
+        [collected(lambda ctx: Verdict.proved("ok"), builtin=False)], scenarios,
+        SETTINGS.replace(seed=5),
+    )
+    assert audit.profile == "quick" and audit.seed == 5
+    assert audit.scenarios == ("paper", "paper-code")
+    assert audit.started_at.endswith("+00:00")
+    assert set(audit.versions) >= {"numpy", "sympy", "scipy", "casadi", "cvxpy", "clarabel",
+                                   "codac", "hypothesis"}
+    assert audit.versions["numpy"] != "absent"
+    info = audit.scenario_info["paper"]
+    assert info["description"] == scenarios["paper"].description
+    assert info["assumptions"] == list(scenarios["paper"].assumptions)
+    assert loads_scenario(info["toml"]) == scenarios["paper"]
+    assert audit.claims[0].claims_path == "/x/claim_t.py"
+
+
+def test_run_claims_validates_its_arguments(scenarios):
+    with pytest.raises(InvalidArgument, match="differs from the scenario's name"):
+        run_claims([], {"other": scenarios["paper"]}, SETTINGS)
+    with pytest.raises(InvalidArgument, match="CollectedClaim"):
+        run_claims([lambda ctx: None], scenarios, SETTINGS)
+    with pytest.raises(InvalidArgument, match="settings"):
+        run_claims([], scenarios, "quick")
+    twice = collected(lambda ctx: Verdict.proved("ok"))
+    with pytest.raises(InvalidArgument, match="appears twice"):
+        run_claims([twice, twice], scenarios, SETTINGS)
+
+
+def test_keyboard_interrupt_is_not_swallowed(scenarios):
+    def interrupted(ctx):
+        raise KeyboardInterrupt
+
+    with pytest.raises(KeyboardInterrupt):
+        run_one(interrupted, scenarios)
