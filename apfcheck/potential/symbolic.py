@@ -53,16 +53,27 @@ def exact(value: float | int | str) -> sp.Rational:
 class Repeller:
     """One repulsive term: a body at ``center`` felt within ``rho0`` of it.
 
-    ``offset`` is subtracted from the centre distance to get rho: zero for ``distance="center"``,
-    the sum of both body radii for ``distance="surface"``.  ``kind`` is ``tree``, ``fire``,
-    ``parked`` (a stationary robot) or ``robot`` (a moving one, joint potential only).
+    ``bodies`` lists the radii whose sum is subtracted from the centre distance to get rho:
+    none for ``distance="center"``, both body radii for ``distance="surface"``. They are kept
+    apart so the exact offset is the sum of the decimals, not of their binary floats.
+    ``kind`` is ``tree``, ``fire`` or ``parked`` (a stationary robot).
     """
 
     kind: str
     index: int
     center: tuple[float, float]
     rho0: float
-    offset: float = 0.0
+    bodies: tuple[float, ...] = ()
+
+    @property
+    def exact_offset(self) -> sp.Rational:
+        """Exact distance offset, the sum of the body radii as decimals."""
+        return sp.Add(*(exact(b) for b in self.bodies)) if self.bodies else sp.Integer(0)
+
+    @property
+    def offset(self) -> float:
+        """The offset as a float (for numerics)."""
+        return float(self.exact_offset)
 
     @property
     def label(self) -> str:
@@ -74,6 +85,19 @@ class Repeller:
     def pole_radius(self) -> float:
         """Centre distance at which rho = 0 and the potential blows up."""
         return self.offset
+
+
+def _exact_input(value) -> sp.Expr:
+    """SymPy numbers pass through unchanged; Fractions and ints stay exact; floats and strings
+    become the decimal they show."""
+    if isinstance(value, sp.Basic):
+        return value
+    if isinstance(value, int):
+        return sp.Integer(value)
+    numerator, denominator = getattr(value, "numerator", None), getattr(value, "denominator", None)
+    if isinstance(numerator, int) and isinstance(denominator, int):
+        return sp.Rational(numerator, denominator)
+    return exact(value)
 
 
 def static_repellers(scenario: Scenario, *, parked: Sequence[Sequence[float]] = ()
@@ -94,7 +118,7 @@ def static_repellers(scenario: Scenario, *, parked: Sequence[Sequence[float]] = 
     surface = pot.distance == "surface"
     r_robot = scenario.robots.radius
     out = [
-        Repeller("tree", i, tuple(t.center), pot.rho0, (t.radius + r_robot) if surface else 0.0)
+        Repeller("tree", i, tuple(t.center), pot.rho0, (t.radius, r_robot) if surface else ())
         for i, t in enumerate(scenario.trees)
     ]
     if pot.fires_repel:
@@ -106,7 +130,7 @@ def static_repellers(scenario: Scenario, *, parked: Sequence[Sequence[float]] = 
             if len(p) != 2:
                 raise InvalidArgument(f"parked positions must be (x, y), got parked[{i}]={p!r}")
             out.append(Repeller("parked", i, (float(p[0]), float(p[1])), pot.rho0,
-                                2 * r_robot if surface else 0.0))
+                                (r_robot, r_robot) if surface else ()))
     return tuple(out)
 
 
@@ -167,7 +191,7 @@ class PotentialModel:
     def rho(self, rep: Repeller) -> sp.Expr:
         """rho of one repeller as an expression in ``x, y``."""
         x, y, _, _ = self.symbols
-        return _rho(x, y, exact(rep.center[0]), exact(rep.center[1]), exact(rep.offset))
+        return _rho(x, y, exact(rep.center[0]), exact(rep.center[1]), rep.exact_offset)
 
     @cached_property
     def repulsive_terms(self) -> tuple[sp.Expr, ...]:
@@ -200,17 +224,16 @@ class PotentialModel:
     def substitutions(self, point: Sequence, goal: Sequence) -> dict[sp.Symbol, sp.Expr]:
         """Exact substitution map for a point and a goal given as numbers or SymPy values."""
         x, y, gx, gy = self.symbols
-        conv = [sp.nsimplify(v) if isinstance(v, sp.Basic) else exact(v)
-                for v in (*point, *goal)]
+        conv = [_exact_input(v) for v in (*point, *goal)]
         return dict(zip((x, y, gx, gy), conv, strict=True))
 
     def value_at(self, point: Sequence, *, goal: Sequence) -> sp.Expr:
         """Exact ``U`` at ``point`` for ``goal`` (rationals in, algebraic numbers out)."""
-        return sp.nsimplify(self.expr.subs(self.substitutions(point, goal)))
+        return sp.radsimp(self.expr.subs(self.substitutions(point, goal)))
 
     def gradient_at(self, point: Sequence, *, goal: Sequence) -> sp.Matrix:
         """Exact ``grad U`` at ``point`` for ``goal``."""
-        return self.gradient.subs(self.substitutions(point, goal)).applyfunc(sp.nsimplify)
+        return self.gradient.subs(self.substitutions(point, goal)).applyfunc(sp.radsimp)
 
     @cached_property
     def numpy(self):
@@ -256,9 +279,10 @@ class JointPotentialModel:
         if not isinstance(n, int) or n < 1:
             raise InvalidArgument(f"n_robots must be a positive int, got n_robots={n!r}")
         pot = scenario.potential
-        offset = 2 * scenario.robots.radius if pot.distance == "surface" else 0.0
+        r = exact(scenario.robots.radius)
+        offset = 2 * r if pot.distance == "surface" else sp.Integer(0)
         return cls(PotentialModel.from_scenario(scenario), n, pot.robots_repel,
-                   exact(pot.rho0), exact(offset))
+                   exact(pot.rho0), offset)
 
     @cached_property
     def positions(self) -> tuple[sp.Symbol, ...]:

@@ -53,7 +53,12 @@ _MAX_STEPS = 10_000_000
 
 def _show(value: Any) -> str:
     """Render a received value for an error message, on one line and bounded in length."""
-    text = repr(value).replace("\n", " ")
+    try:
+        text = repr(value)
+    except RecursionError:
+        # TOML builds arbitrarily deep tables from one dotted key; don't recurse into them.
+        return f"<{type(value).__name__} nested too deeply to show>"
+    text = text.replace("\n", " ")
     return text if len(text) <= 80 else text[:77] + "..."
 
 
@@ -65,7 +70,10 @@ class _Table:
             raise InvalidScenario(path, f"expected a table, got {_show(raw)}")
         unknown = [k for k in raw if k not in allowed]
         if unknown:
-            key = f"{path}.{unknown[0]}" if path else str(unknown[0])
+            name = str(unknown[0])
+            # A quoted TOML key may hold any character; quote it so the message stays one line.
+            name = name if name.isprintable() and name.strip() == name else repr(name)
+            key = f"{path}.{name}" if path else name
             raise InvalidScenario(
                 key, f"unknown key (allowed here: {', '.join(allowed)})"
             )

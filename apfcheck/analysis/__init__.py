@@ -1,0 +1,1 @@
+"""Symbolic and certified analyses that claims build on (bounds, witness construction)."""

@@ -1,0 +1,104 @@
+"""An independent high-precision implementation of the potential, for re-checking witnesses only.
+
+This module deliberately does *not* use :mod:`apfcheck.potential.symbolic`: it reads the
+scenario's fields itself and evaluates eq. (1)-(2) term by term in mpmath, and takes gradients
+by mpmath's numerical differentiation. A REFUTED witness computed from the SymPy model is
+accepted only if this second implementation agrees. Nothing else should call it.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import mpmath
+
+from apfcheck.scenario.model import Scenario
+
+__all__ = ["reference_gradient", "reference_hessian", "reference_value"]
+
+
+def _mp(value) -> mpmath.mpf:
+    """A number as mpf: exact for rationals (Fraction or SymPy) and for "p/q" strings; a float
+    stands for the decimal the scenario file shows, as in the exact model."""
+    if isinstance(value, mpmath.mpf):
+        return value
+    if isinstance(value, str):
+        num, _, den = value.partition("/")
+        return mpmath.mpf(num) / mpmath.mpf(den) if den else mpmath.mpf(num)
+    for num_attr, den_attr in (("numerator", "denominator"), ("p", "q")):
+        num, den = getattr(value, num_attr, None), getattr(value, den_attr, None)
+        if isinstance(num, int) and isinstance(den, int):
+            return mpmath.mpf(num) / mpmath.mpf(den)
+    return mpmath.mpf(repr(float(value)))
+
+
+def _terms(scenario: Scenario, parked: Sequence[Sequence[float]]):
+    pot = scenario.potential
+    surface = pot.distance == "surface"
+    r = _mp(scenario.robots.radius)
+    for tree in scenario.trees:
+        yield _mp(tree.center[0]), _mp(tree.center[1]), _mp(pot.rho0), (
+            _mp(tree.radius) + r if surface else mpmath.mpf(0))
+    if pot.fires_repel:
+        for rho0 in pot.fire_rho0:
+            for fire in scenario.fires:
+                yield _mp(fire.center[0]), _mp(fire.center[1]), _mp(rho0), mpmath.mpf(0)
+    if pot.robots_repel:
+        for p in parked:
+            yield _mp(p[0]), _mp(p[1]), _mp(pot.rho0), (2 * r if surface else mpmath.mpf(0))
+
+
+def reference_value(scenario: Scenario, point: Sequence, goal: Sequence, *,
+                    parked: Sequence[Sequence[float]] = (), dps: int = 50) -> mpmath.mpf:
+    """U at ``point`` for ``goal``, eq. (1)-(2), in ``dps``-digit arithmetic.
+
+    Examples
+    --------
+    >>> from apfcheck.scenario import load_scenario
+    >>> float(reference_value(load_scenario("paper"), (0.5, 0.5), (0.0, 0.0)))
+    0.25
+    """
+    # Never lower the precision a caller (mpmath.diff) has raised.
+    with mpmath.workdps(max(dps, mpmath.mp.dps)):
+        x, y = (_mp(v) for v in point)
+        gx, gy = (_mp(v) for v in goal)
+        k_att, k_rep = _mp(scenario.potential.k_att), _mp(scenario.potential.k_rep)
+        total = k_att / 2 * ((x - gx) ** 2 + (y - gy) ** 2)
+        for cx, cy, rho0, offset in _terms(scenario, parked):
+            rho = mpmath.sqrt((x - cx) ** 2 + (y - cy) ** 2) - offset
+            if rho <= rho0:
+                total += k_rep / 2 * (1 / rho - 1 / rho0) ** 2
+        return +total
+
+
+def reference_gradient(scenario: Scenario, point: Sequence, goal: Sequence, *,
+                       parked: Sequence[Sequence[float]] = (), dps: int = 50
+                       ) -> tuple[mpmath.mpf, mpmath.mpf]:
+    """grad U by mpmath's numerical differentiation of :func:`reference_value`.
+
+    Accurate to far better than double precision away from the switching circles, where U
+    is smooth.
+    """
+    with mpmath.workdps(dps):
+        x0, y0 = (_mp(v) for v in point)
+
+        def u(x, y):
+            return reference_value(scenario, (x, y), goal, parked=parked, dps=dps)
+
+        return (mpmath.diff(lambda t: u(t, y0), x0), mpmath.diff(lambda t: u(x0, t), y0))
+
+
+def reference_hessian(scenario: Scenario, point: Sequence, goal: Sequence, *,
+                      parked: Sequence[Sequence[float]] = (), dps: int = 50
+                      ) -> list[list[mpmath.mpf]]:
+    """Hessian of U by mpmath's numerical differentiation (valid off the switching circles)."""
+    with mpmath.workdps(dps):
+        x0, y0 = (_mp(v) for v in point)
+
+        def u(x, y):
+            return reference_value(scenario, (x, y), goal, parked=parked, dps=dps)
+
+        hxx = mpmath.diff(u, (x0, y0), (2, 0))
+        hyy = mpmath.diff(u, (x0, y0), (0, 2))
+        hxy = mpmath.diff(u, (x0, y0), (1, 1))
+        return [[hxx, hxy], [hxy, hyy]]
