@@ -1,0 +1,1 @@
+"""The paper's claims as code, one file per section; shipped as ``apfcheck.proofs``."""

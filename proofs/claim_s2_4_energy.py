@@ -1,0 +1,169 @@
+"""Section 2.4 and 1.2: the energy model and its Lyapunov argument."""
+
+from __future__ import annotations
+
+from fractions import Fraction
+
+import sympy as sp
+
+from apfcheck.claims import Corrected, RecheckResult, Verdict, Witness, claim
+from apfcheck.potential import exact
+
+
+def _energy_symbols():
+    e0, e_ref, d, t = sp.symbols("E0 E_ref d t", positive=True)
+    energy = e0 - d * t                       # eq. (26)
+    v = (energy - e_ref) ** 2 / 2             # eq. (28)
+    return e0, e_ref, d, t, energy, v
+
+
+@claim(
+    id="energy.lyapunov",
+    source="§2.4.2 eq. (26)-(28)",
+    statement=("With V(E) = (E - E_ref)^2 / 2 and dE/dt = -battery_decay_rate, dV/dt < 0 for "
+               "E > E_ref, so the energy E(t) tends asymptotically to E_ref."),
+    scenarios="any",
+)
+def check_energy_lyapunov(ctx):
+    scenario = ctx.scenario
+    e0, e_ref, d, t, energy, v = _energy_symbols()
+    vdot = sp.diff(v, t)
+    paper_vdot = -(energy - e_ref) * d
+    derivative_ok = sp.expand(vdot - paper_vdot) == 0
+    crossing = sp.solve(sp.Eq(energy, e_ref), t)
+    limit = sp.limit(energy, t, sp.oo)
+    evidence = {
+        "dV_dt": str(sp.factor(vdot)),
+        "paper_dV_dt_matches": derivative_ok,
+        "E_reaches_E_ref_at": [str(c) for c in crossing],
+        "lim_E_t_to_infinity": str(limit),
+        "E_ref_assumption": ("E_ref is not given by the paper; the witness takes the low-battery "
+                             "threshold, the level the robot is meant to return at"),
+    }
+    # Concrete numbers: the preset's lowest starting battery and its own decay per step.
+    level = exact(min(scenario.robots.battery))
+    ref = exact(scenario.energy.low_threshold)
+    rate = exact(scenario.energy.decay_per_step)
+    if rate == 0:
+        return Verdict.proved("no decay: E stays at E(0); the claim's premise dE/dt < 0 is void",
+                              evidence=evidence)
+    if level <= ref:
+        ref = level / 2
+    t_star = (level - ref) / rate
+    t_w = 2 * t_star
+    subs = {e0: level, e_ref: ref, d: rate, t: t_w}
+    variables = {
+        "E0": str(level), "E_ref": str(ref), "decay_per_step": str(rate),
+        "t_reach_E_ref": str(t_star), "t": str(t_w),
+        "E_t": str(energy.subs(subs)), "V_0": str(v.subs(subs | {t: 0})),
+        "V_t": str(v.subs(subs)), "dV_dt_at_t": str(vdot.subs(subs)),
+    }
+
+    def recheck(w: Witness) -> RecheckResult:
+        x = {k: Fraction(val) for k, val in w.data["variables"].items()}
+        e_t = x["E0"] - x["decay_per_step"] * x["t"]
+        v_0 = (x["E0"] - x["E_ref"]) ** 2 / 2
+        v_t = (e_t - x["E_ref"]) ** 2 / 2
+        vdot_t = -(e_t - x["E_ref"]) * x["decay_per_step"]
+        ok = (e_t < x["E_ref"] and vdot_t > 0 and v_t >= v_0
+              and x["E0"] - x["decay_per_step"] * x["t_reach_E_ref"] == x["E_ref"])
+        return RecheckResult(ok, "exact fractions from eq. (26) and (28)",
+                             f"E(t) = {e_t}, V(t) = {v_t} >= V(0) = {v_0}, dV/dt = {vdot_t} > 0")
+
+    witness = Witness("state", {"variables": variables}, recheck=recheck)
+    corrected_ok = (derivative_ok and len(crossing) == 1
+                    and sp.simplify(crossing[0] - (e0 - e_ref) / d) == 0
+                    and sp.simplify(vdot.subs(t, crossing[0])) == 0
+                    and sp.simplify(sp.diff(vdot, t) - d**2) == 0)
+    corrected = Corrected(
+        "Without recharging, E reaches E_ref in finite time t* = (E(0) - E_ref)/decay and keeps "
+        "falling; dV/dt = decay^2 (t - t*) is negative before t* and positive after, so V is a "
+        "Lyapunov function only on {E >= E_ref} and E(t) -> -infinity, not E_ref. E stays "
+        "bounded only through the recharge rule (see energy.never-depleted).",
+        Verdict.proved("symbolic: the unique root of E(t) = E_ref is t*, dV/dt vanishes there "
+                       "and d^2V/dt^2 = decay^2 > 0", evidence={"t_star": str(crossing[0])})
+        if corrected_ok else Verdict.inconclusive("symbolic derivation did not reduce",
+                                                  reason="unexpected form"))
+    return Verdict.refuted(
+        f"E(t) = E(0) - decay t is linear: it reaches E_ref = {float(ref):g} at t = "
+        f"{float(t_star):g} steps and passes it; at t = {float(t_w):g}, V is back to V(0) with "
+        f"dV/dt = {float(vdot.subs(subs)):g} > 0, and lim E(t) = -infinity",
+        witness, evidence=evidence, corrected=corrected)
+
+
+@claim(
+    id="energy.model-consistency",
+    source="§1.2 against §2.4 eq. (26)",
+    statement=("The energy model consumes more energy when travelling long distances, near "
+               "obstacles, or extinguishing fires (§1.2); eq. (26), as the scenario configures "
+               "it, is that model."),
+    scenarios="any",
+)
+def check_energy_model(ctx):
+    energy_cfg = ctx.scenario.energy
+    t, path, near, ext = sp.symbols("t L T_obs T_ext", nonnegative=True)
+    e0 = sp.Symbol("E0", positive=True)
+    costs = {"distance": exact(energy_cfg.distance_cost),
+             "obstacle proximity": exact(energy_cfg.obstacle_cost),
+             "extinguishing": exact(energy_cfg.extinguish_cost)}
+    decay = exact(energy_cfg.decay_per_step)
+    # E after t steps, path length L, T_obs steps near trees and T_ext steps extinguishing.
+    model = (e0 - decay * t - costs["distance"] * path - costs["obstacle proximity"] * near
+             - costs["extinguishing"] * ext)
+    partials = {"distance": sp.diff(model, path), "obstacle proximity": sp.diff(model, near),
+                "extinguishing": sp.diff(model, ext)}
+    evidence = {"E": str(model), "partial_derivatives": {k: str(v) for k, v in partials.items()},
+                "scenario_costs": {k: str(v) for k, v in costs.items()}}
+    flat = [k for k, v in partials.items() if v == 0]
+    if not flat:
+        return Verdict.proved("each of distance, obstacle proximity and extinguishing lowers E "
+                              "(negative partial derivative), as §1.2 says", evidence=evidence)
+    idle = {"t": 1000, "L": 0, "T_obs": 0, "T_ext": 0}
+    busy = {"t": 1000, "L": 10, "T_obs": 500, "T_ext": 500}
+    e_idle = model.subs({t: 1000, path: 0, near: 0, ext: 0, e0: 100})
+    e_busy = model.subs({t: 1000, path: 10, near: 500, ext: 500, e0: 100})
+    data = {"variables": {"E0": 100, "idle_robot": idle, "busy_robot": busy,
+                          "E_idle": str(e_idle), "E_busy": str(e_busy),
+                          "decay_per_step": str(decay),
+                          "costs": {k: str(v) for k, v in costs.items()}},
+            "flat_in": flat}
+
+    def recheck(w: Witness) -> RecheckResult:
+        v = w.data["variables"]
+        c = {k: Fraction(x) for k, x in v["costs"].items()}
+        rate = Fraction(v["decay_per_step"])
+
+        def energy(r):
+            return (v["E0"] - rate * r["t"] - c["distance"] * r["L"]
+                    - c["obstacle proximity"] * r["T_obs"] - c["extinguishing"] * r["T_ext"])
+
+        busier_costs_more = all(
+            energy({**v["idle_robot"], key: v["busy_robot"][key]}) < energy(v["idle_robot"])
+            for key in ("L", "T_obs", "T_ext"))
+        return RecheckResult(not busier_costs_more, "exact fractions of the configured model",
+                             f"E idle = {energy(v['idle_robot'])}, E busy = "
+                             f"{energy(v['busy_robot'])}")
+
+    corrected = Corrected(
+        "E(t) = E(0) - decay t - c_L L(t) - c_obs T_obs(t) - c_ext T_ext(t) with c_L, c_obs, "
+        "c_ext > 0 is consistent with §1.2; eq. (26) is its special case c = 0, which §1.2 rules "
+        "out. apfcheck's simulator implements the general form (energy.distance_cost, "
+        "energy.obstacle_cost, energy.extinguish_cost).",
+        _general_model_verdict())
+    return Verdict.refuted(
+        f"E does not depend on {', '.join(flat)}: an idle robot and one that travels, works near "
+        f"trees and extinguishes for the same 1000 steps end with the same energy "
+        f"({float(e_idle):g} vs {float(e_busy):g})",
+        Witness("state", data, recheck=recheck), evidence=evidence, corrected=corrected)
+
+
+def _general_model_verdict() -> Verdict:
+    t, path, near, ext = sp.symbols("t L T_obs T_ext", nonnegative=True)
+    e0, decay, c_l, c_o, c_e = sp.symbols("E0 d c_L c_obs c_ext", positive=True)
+    model = e0 - decay * t - c_l * path - c_o * near - c_e * ext
+    signs = [sp.diff(model, v).is_negative for v in (path, near, ext)]
+    if all(signs):
+        return Verdict.proved("symbolic: dE/dL = -c_L, dE/dT_obs = -c_obs, dE/dT_ext = -c_ext, "
+                              "all negative for positive costs")
+    return Verdict.inconclusive("signs of the partial derivatives undetermined",
+                                reason="symbolic sign check failed")

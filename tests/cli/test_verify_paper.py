@@ -1,0 +1,97 @@
+"""`apfcheck verify` on the shipped presets and claims, end to end, as a new user runs it."""
+
+import json
+import subprocess
+import sys
+
+import pytest
+
+EXPECTED = {
+    "eq7.repulsive-gradient", "eq19.attractive-gradient", "eq25.equilibrium-balance",
+    "thm1.hypotheses", "thm3.hypotheses", "model.regularity", "energy.lyapunov",
+    "energy.model-consistency", "unicycle.lyapunov-decrease", "paper-vs-code",
+}
+REQUIRED_WITNESS_FIELDS = {
+    "critical_point": {"point", "goal", "type", "enclosure"},
+    "state": {"variables"},
+    "trajectory": {"scenario_toml", "step", "robots"},
+    "expression": {"lhs", "rhs", "difference"},
+    "comparison": {"rows"},
+}
+
+
+def _apfcheck(*args, cwd):
+    return subprocess.run([sys.executable, "-m", "apfcheck.cli", *args], cwd=cwd,
+                          capture_output=True, text=True, timeout=600)
+
+
+@pytest.fixture(scope="module")
+def paper_report(tmp_path_factory):
+    out = tmp_path_factory.mktemp("paper")
+    proc = _apfcheck("verify", "--out", str(out), "--profile", "ci", cwd=out)
+    assert proc.returncode == 0, proc.stderr
+    return json.loads((out / "report.json").read_text(encoding="utf-8")), out
+
+
+def test_report_follows_the_design_contract(paper_report):
+    report, out = paper_report
+    assert (out / "report.md").is_file()
+    assert {"apfcheck_version", "profile", "scenarios", "claims"} <= set(report)
+    assert report["scenarios"] == ["paper", "paper-code"]
+    assert report["profile"] == "ci"
+    for c in report["claims"]:
+        assert {"id", "source", "statement", "results"} <= set(c)
+        for r in c["results"]:
+            assert {"scenario", "status", "message", "witness", "evidence", "duration_s"} <= set(r)
+            assert r["status"] in {"PROVED", "REFUTED", "NOT_REFUTED", "INCONCLUSIVE", "ERROR"}
+
+
+def test_every_paper_claim_has_a_computed_result_per_preset(paper_report):
+    report, _ = paper_report
+    by_id = {c["id"]: c for c in report["claims"]}
+    assert set(by_id) >= EXPECTED
+    for cid in EXPECTED:
+        scenarios = {r["scenario"] for r in by_id[cid]["results"]}
+        want = {"paper-code"} if cid == "paper-vs-code" else {"paper", "paper-code"}
+        assert scenarios == want, cid
+        for r in by_id[cid]["results"]:
+            assert r["status"] != "ERROR", (cid, r["message"], r["evidence"])
+
+
+def test_every_refuted_result_carries_a_rechecked_witness(paper_report):
+    report, _ = paper_report
+    refuted = 0
+    for c in report["claims"]:
+        for r in c["results"]:
+            for result in (r, r.get("corrected") or {}):
+                if result.get("status") != "REFUTED":
+                    continue
+                refuted += 1
+                witness = result["witness"]
+                assert REQUIRED_WITNESS_FIELDS[witness["kind"]] <= set(witness)
+                assert result["revalidation"]["ok"] is True, (c["id"], result["revalidation"])
+                assert result["revalidation"]["method"]
+    assert refuted > 0
+
+
+def test_false_claims_come_with_corrected_statements(paper_report):
+    report, _ = paper_report
+    for c in report["claims"]:
+        for r in c["results"]:
+            if r["status"] == "REFUTED":
+                assert r["corrected"] and r["corrected"]["statement"], c["id"]
+                assert r["corrected"]["status"] in {"PROVED", "REFUTED", "NOT_REFUTED",
+                                                    "INCONCLUSIVE"}
+
+
+def test_malformed_scenario_exits_4_with_one_line_and_writes_nothing(tmp_path):
+    bad = tmp_path / "bad.toml"
+    bad.write_text('name = "bad"\n[robots]\ncount = 5\nbattery = [90, 80]\n', encoding="utf-8")
+    out = tmp_path / "out"
+    proc = _apfcheck("verify", "--scenario", str(bad), "--out", str(out), cwd=tmp_path)
+    assert proc.returncode == 4
+    lines = proc.stderr.strip().splitlines()
+    assert len(lines) == 1
+    assert "robots.battery" in lines[0] and "got 2" in lines[0]
+    assert "Traceback" not in proc.stderr
+    assert not out.exists()
