@@ -58,6 +58,29 @@ scenario_app = typer.Typer(
 )
 app.add_typer(scenario_app, name="scenario")
 
+#: Subsystems that add commands of their own (``equilibria``, ``simulate``, ``falsify``). Each
+#: module defines ``register(app)``; keeping them apart keeps this module thin.
+COMMAND_MODULES = (
+    "apfcheck.equilibria.commands",
+    "apfcheck.sim.commands",
+    "apfcheck.falsify.commands",
+    "apfcheck.cbf.commands",
+)
+
+
+def _register_command_modules() -> None:
+    import importlib
+
+    for name in COMMAND_MODULES:
+        try:
+            module = importlib.import_module(name)
+        except ModuleNotFoundError as exc:
+            # Only a subsystem that is not there yet is skipped; a broken one must fail loudly.
+            if exc.name is not None and name.startswith(exc.name):
+                continue
+            raise
+        module.register(app)
+
 
 def _show_version(value: bool) -> None:
     if value:
@@ -292,6 +315,9 @@ def _print_summary(audit, paths: list[Path]) -> None:  # type: ignore[no-untyped
     console.print(Text(f"results: {counts}"))
     for path in paths:
         console.print(Text(f"wrote {path}"))
+
+
+_register_command_modules()
 
 
 def _say(message: str) -> None:
