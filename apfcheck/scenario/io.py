@@ -401,9 +401,10 @@ def _check_geometry(s: Scenario) -> None:
 def _check_starts(s: Scenario, starts: np.ndarray, key: str) -> None:
     r = s.robots.radius
     for i, p in enumerate(starts):
-        if not s.arena.contains((p[0], p[1])):
-            raise InvalidScenario(f"{key}[{i}]", f"lies outside arena.bounds "
-                                  f"{list(s.arena.bounds)}, got {p.tolist()}")
+        # The whole body must start inside, as for sampled starts.
+        if not s.arena.contains((p[0], p[1]), margin=r):
+            raise InvalidScenario(f"{key}[{i}]", f"robot body (radius {r}) is not inside "
+                                  f"arena.bounds {list(s.arena.bounds)}, got {p.tolist()}")
         for j, tree in enumerate(s.trees):
             gap = math.dist(p, tree.center) - tree.radius - r
             if gap < 0:
