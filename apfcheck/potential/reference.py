@@ -66,6 +66,9 @@ def reference_value(scenario: Scenario, point: Sequence, goal: Sequence, *,
         total = k_att / 2 * ((x - gx) ** 2 + (y - gy) ** 2)
         for cx, cy, rho0, offset in _terms(scenario, parked):
             rho = mpmath.sqrt((x - cx) ** 2 + (y - cy) ** 2) - offset
+            if rho <= 0:
+                # At or inside a pole (centre, or body contact in surface mode) U is +infinity.
+                return mpmath.inf
             if rho <= rho0:
                 total += k_rep / 2 * (1 / rho - 1 / rho0) ** 2
         return +total

@@ -1,0 +1,208 @@
+"""Basins of attraction: where each start of a grid ends, under the gradient flow and under the
+simulator's discrete speed-capped update.
+
+The gradient flow ``q' = -grad U`` is integrated by explicit Euler with a per-point step
+``min(h0, 0.9 / |H|)`` (stable for the local curvature) and a length cap; a positive rescaling
+of time does not change the flow's orbits, so this traces the same paths. The discrete update
+is the simulator's ``q_{k+1} = q_k + dt * sat(-grad U, max_speed)``, at the scenario's ``dt``.
+Each end point is labelled with the certified critical point (or ring) it reached.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from apfcheck.equilibria.grid import free_mask
+from apfcheck.errors import InvalidArgument
+
+__all__ = ["BasinMap", "basins", "goal_radius"]
+
+
+@dataclass(frozen=True, eq=False)
+class BasinMap:
+    """Which critical point each start of an ``n x n`` grid reaches.
+
+    ``labels`` (n, n) holds an index into ``critical_points``, or -1 for a start outside the
+    free space or one that did not reach any critical point within ``steps``. ``final``
+    (n, n, 2) holds the end positions. ``goal_fraction`` is the fraction of free starts that
+    end at a minimum (or ring of minima) lying within ``goal_radius`` of the goal; the fraction
+    merely within that radius at the end is in ``stats``.
+    """
+
+    goal: tuple[float, float]
+    x: np.ndarray
+    y: np.ndarray
+    labels: np.ndarray
+    free: np.ndarray
+    final: np.ndarray
+    critical_points: tuple
+    goal_fraction: float
+    goal_radius: float
+    converged_fraction: float
+    fractions: Mapping[int, float]
+    discrete: bool
+    dt: float | None
+    steps: int
+    stats: Mapping[str, Any] = field(default_factory=dict)
+
+    def summary(self) -> dict[str, Any]:
+        """JSON-able summary (no arrays)."""
+        return {"mode": "discrete" if self.discrete else "gradient_flow", "n": len(self.x),
+                "dt": self.dt, "steps": self.steps, "free_starts": int(self.free.sum()),
+                "goal_fraction": round(self.goal_fraction, 6), "goal_radius": self.goal_radius,
+                "converged_fraction": round(self.converged_fraction, 6),
+                "fractions": {str(k): round(v, 6) for k, v in self.fractions.items()},
+                **dict(self.stats)}
+
+
+def goal_radius(scenario, goal) -> float:
+    """How close counts as reaching ``goal``: a fire's extinguishing range, the dock's
+    radius, else 1e-3."""
+    for f in scenario.fires:
+        if tuple(map(float, f.center)) == tuple(goal):
+            return float(f.radius)
+    if tuple(map(float, scenario.dock.center)) == tuple(goal):
+        return float(scenario.dock.radius)
+    return 1e-3
+
+
+def _goal_like(cp, goal: np.ndarray, radius: float) -> bool:
+    """A local minimum (or ring of minima) within ``radius`` of the goal: the state a robot
+    sent to the goal settles in when it succeeds."""
+    if cp.ring is not None:
+        return (cp.ring.radial_type == "minimum"
+                and float(np.hypot(*(np.asarray(cp.ring.center) - goal))) + cp.ring.radius
+                <= radius)
+    return cp.type == "minimum" and float(np.hypot(*(np.asarray(cp.point) - goal))) <= radius
+
+
+def _label(points: np.ndarray, cps, tol: float) -> np.ndarray:
+    labels = np.full(len(points), -1, dtype=int)
+    best = np.full(len(points), np.inf)
+    for i, cp in enumerate(cps):
+        if cp.ring is not None:
+            d = np.abs(np.hypot(points[:, 0] - cp.ring.center[0],
+                                points[:, 1] - cp.ring.center[1]) - cp.ring.radius)
+        else:
+            d = np.hypot(points[:, 0] - cp.point[0], points[:, 1] - cp.point[1])
+        hit = (d < tol) & (d < best)
+        labels[hit] = i
+        best[hit] = d[hit]
+    return labels
+
+
+def basins(scenario, goal, *, n: int = 41, dt: float | None = None, discrete: bool = False,
+           parked: Sequence[Sequence[float]] = (), report=None, max_steps: int | None = None,
+           tol: float | None = None) -> BasinMap:
+    """Run every free start of an ``n x n`` grid and label where it ends.
+
+    Parameters
+    ----------
+    scenario, goal
+        As for :func:`~apfcheck.equilibria.find_critical_points`.
+    n
+        Grid size per axis.
+    dt
+        Step of the discrete update (default ``scenario.sim.dt``); ignored for the flow.
+    discrete
+        False: gradient flow. True: ``q + dt * sat(-grad U, robots.max_speed)``.
+    report
+        A precomputed :class:`EquilibriumReport` for this goal (computed when None).
+    max_steps
+        Step budget (default: ``sim.steps`` for the discrete update, 4000 for the flow).
+    tol
+        Distance to a critical point that counts as arrival (default 1e-3 for the flow,
+        ``max(1e-3, 2 * max_speed * dt)`` for the discrete update).
+
+    Examples
+    --------
+    >>> from apfcheck.scenario import load_scenario
+    >>> bm = basins(load_scenario("paper"), (0.9, -0.9), n=9)
+    >>> 0.9 < bm.goal_fraction <= 1.0
+    True
+    """
+    if not isinstance(n, int) or isinstance(n, bool) or n < 2:
+        raise InvalidArgument(f"n must be an int >= 2, got n={n!r}")
+    from apfcheck.equilibria.certify import _check_goal, find_critical_points, interval_model
+
+    goal = _check_goal(goal)
+    if dt is None:
+        dt = float(scenario.sim.dt)
+    if not (isinstance(dt, int | float) and dt > 0):
+        raise InvalidArgument(f"dt must be positive, got dt={dt!r}")
+    if report is None:
+        report = find_critical_points(scenario, goal, parked=parked, revalidate=False)
+    cps = report.critical_points
+    f = interval_model(scenario, parked=parked).model.numpy
+    xmin, xmax, ymin, ymax = scenario.arena.bounds
+    x = np.linspace(xmin, xmax, n)
+    y = np.linspace(ymin, ymax, n)
+    grid = np.stack(np.meshgrid(x, y), axis=-1).reshape(-1, 2)
+    free = free_mask(scenario, grid)
+    g = np.asarray(goal)
+    q = grid[free].copy()
+    max_speed = float(scenario.robots.max_speed)
+    if discrete:
+        steps = int(scenario.sim.steps if max_steps is None else max_steps)
+        tol = max(1e-3, 2 * max_speed * dt) if tol is None else tol
+    else:
+        steps = 4000 if max_steps is None else int(max_steps)
+        tol = 1e-3 if tol is None else tol
+    active = np.ones(len(q), dtype=bool)
+    previous = q.copy()
+    done_at = np.full(len(q), -1)
+    with np.errstate(invalid="ignore", divide="ignore", over="ignore"):
+        for k in range(steps):
+            idx = np.nonzero(active)[0]
+            if len(idx) == 0:
+                break
+            qa = q[idx]
+            grad = f.gradient(qa, g)
+            grad = np.where(np.isfinite(grad), grad, 0.0)
+            if discrete:
+                force = -grad
+                norm = np.linalg.norm(force, axis=1)
+                scale = np.where(norm > max_speed, max_speed / np.maximum(norm, 1e-300), 1.0)
+                step = dt * force * scale[:, None]
+            else:
+                h = f.hessian(qa, g)
+                hn = np.sqrt(np.nan_to_num(np.sum(h * h, axis=(1, 2)), posinf=1e300))
+                hstep = np.minimum(0.25, 0.9 / np.maximum(hn, 1e-12))
+                step = -grad * hstep[:, None]
+                length = np.linalg.norm(step, axis=1)
+                step *= np.where(length > 0.02, 0.02 / np.maximum(length, 1e-300), 1.0)[:, None]
+            q[idx] = qa + step
+            # Arrival is checked every 20 steps: near a critical point, and (discrete update,
+            # which may chatter by one step) not drifting since the last check.
+            if k % 20 == 19:
+                lab = _label(q[idx], cps, tol)
+                drift = np.linalg.norm(q[idx] - previous[idx], axis=1)
+                arrived = (lab >= 0) & (drift < 0.5 * tol)
+                active[idx[arrived]] = False
+                done_at[idx[arrived]] = k + 1
+                previous[idx] = q[idx]
+    labels_free = _label(q, cps, tol)
+    labels = np.full(len(grid), -1, dtype=int)
+    labels[free] = labels_free
+    final = np.full((len(grid), 2), np.nan)
+    final[free] = q
+    rg = goal_radius(scenario, goal)
+    n_free = int(free.sum())
+    within = np.hypot(q[:, 0] - g[0], q[:, 1] - g[1]) <= rg
+    goal_labels = [i for i, cp in enumerate(cps) if _goal_like(cp, g, rg)]
+    reach = np.isin(labels_free, goal_labels)
+    goal_fraction = float(reach.sum() / n_free) if n_free else 0.0
+    converged = float((labels_free >= 0).sum() / n_free) if n_free else 0.0
+    fractions = {i: float((labels_free == i).sum() / n_free) for i in range(len(cps))
+                 } if n_free else {}
+    stats = {"tol": tol, "goal_labels": goal_labels,
+             "within_goal_radius_fraction": float(within.sum() / n_free) if n_free else 0.0,
+             "steps_used": int(done_at.max()) if len(done_at) else 0,
+             "not_converged": int((labels_free < 0).sum())}
+    return BasinMap(goal, x, y, labels.reshape(n, n), free.reshape(n, n),
+                    final.reshape(n, n, 2), cps, goal_fraction, rg, converged, fractions,
+                    discrete, dt if discrete else None, steps, stats)

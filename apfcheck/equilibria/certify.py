@@ -1,0 +1,728 @@
+"""Certified enumeration of one robot's critical points: Krawczyk, branch and prune, rings.
+
+This module owns :func:`find_critical_points` and its frozen results. It proves three things
+for a goal, with codac interval enclosures (:mod:`apfcheck.equilibria.intervals`):
+
+* each reported point is the only zero of grad U in its enclosure (Krawczyk test), and its type
+  follows from the interval Hessian (the hull of both branches on a switching circle);
+* every other box of the arena holds no zero: 0 is not in the gradient enclosure, or not in
+  ``d . grad U`` for one direction ``d``, or the radial bound near a pole is negative;
+* around a pole that is also the goal, U is radial up to the next repeller's reach, so its
+  critical set there is a union of circles, found by a 1-D interval Newton on U'(r).
+
+Boxes none of these settles are returned as ``undecided`` and make ``complete`` false. The
+numbers in the report are checked again in mpmath (:mod:`apfcheck.equilibria.revalidate`).
+It does not plot, and it does not decide claims.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field
+from functools import lru_cache
+from typing import Any
+
+import codac
+import numpy as np
+import sympy as sp
+
+from apfcheck.analysis.radial import radial_profile
+from apfcheck.equilibria.candidates import newton_candidates, newton_refine, start_points
+from apfcheck.equilibria.index import hole_winding, outer_winding
+from apfcheck.equilibria.intervals import IntervalModel, sympy_to_codac
+from apfcheck.errors import InvalidArgument
+from apfcheck.potential import exact
+from apfcheck.settings import Settings, get_profile
+
+__all__ = ["TYPES", "CriticalPoint", "EquilibriumReport", "Ring", "find_critical_points",
+           "interval_model", "krawczyk"]
+
+TYPES = ("minimum", "saddle", "maximum", "degenerate", "undecided")
+_NATURAL = codac.EvalMode.NATURAL
+Box = tuple[tuple[float, float], tuple[float, float]]
+
+
+@dataclass(frozen=True)
+class Ring:
+    """A circle of critical points ``|q - center| = radius`` (radial potential around a pole)."""
+
+    center: tuple[float, float]
+    radius: float
+    radius_enclosure: tuple[float, float]
+    radial_type: str
+
+
+@dataclass(frozen=True)
+class CriticalPoint:
+    """One critical point (or ring) of U for one goal.
+
+    ``certified`` means the enclosure is proved to hold exactly one zero (for a ring: the
+    radius enclosure holds exactly one root of U'(r)) and ``type`` is proved by the interval
+    Hessian. ``index`` is the Poincare-Hopf index (+1, -1; 0 for a ring; None if unknown).
+    ``revalidated`` is set by the mpmath re-check (None when it was not run).
+    """
+
+    point: tuple[float, float]
+    type: str
+    U: float
+    hessian_eigenvalues: tuple[float, float]
+    certified: bool
+    enclosure: Box
+    index: int | None = None
+    on_switching_circle: bool = False
+    ring: Ring | None = None
+    revalidated: bool | None = None
+    revalidation: str = ""
+
+    def to_json_dict(self) -> dict[str, Any]:
+        """The DESIGN.md equilibria entry, plus ``index``, ``on_switching_circle``, ``ring``,
+        ``revalidated`` and ``revalidation``."""
+        out: dict[str, Any] = {
+            "point": [float(self.point[0]), float(self.point[1])],
+            "type": self.type,
+            "U": _json_float(self.U),
+            "hessian_eigenvalues": [_json_float(v) for v in self.hessian_eigenvalues],
+            "certified": bool(self.certified),
+            "enclosure": [[float(a), float(b)] for a, b in self.enclosure],
+            "index": self.index,
+            "on_switching_circle": bool(self.on_switching_circle),
+            "revalidated": self.revalidated,
+            "revalidation": self.revalidation,
+        }
+        if self.ring is not None:
+            out["ring"] = {"center": list(self.ring.center), "radius": self.ring.radius,
+                           "radius_enclosure": list(self.ring.radius_enclosure),
+                           "radial_type": self.ring.radial_type}
+        return out
+
+
+def _json_float(v: float) -> float | str:
+    v = float(v)
+    if math.isfinite(v):
+        return v
+    return "nan" if math.isnan(v) else ("inf" if v > 0 else "-inf")
+
+
+@dataclass(frozen=True)
+class EquilibriumReport:
+    """Every critical point of one robot's U for one goal, with the completeness evidence.
+
+    ``complete`` is true only when no box stayed undecided, every point is certified with a
+    known index, and ``index_sum == boundary_winding``. ``boundary_winding`` is the winding of
+    grad U along the arena boundary minus one per proved hole (None when it could not be
+    certified). ``stats`` records the budget and box counts.
+    """
+
+    scenario: str
+    goal: tuple[float, float]
+    critical_points: tuple[CriticalPoint, ...]
+    index_sum: int | None
+    boundary_winding: int | None
+    complete: bool
+    undecided: tuple[Box, ...] = ()
+    outer_winding: int | None = None
+    holes: tuple[tuple[tuple[float, float], float], ...] = ()
+    notes: tuple[str, ...] = ()
+    stats: Mapping[str, Any] = field(default_factory=dict)
+
+    def at_goal(self, *, tol: float = 1e-6) -> CriticalPoint | None:
+        """The critical point at the goal itself, if there is one."""
+        for cp in self.critical_points:
+            if cp.ring is None and math.dist(cp.point, self.goal) <= tol:
+                return cp
+        return None
+
+    def others(self, *, tol: float = 1e-6) -> tuple[CriticalPoint, ...]:
+        """Critical points (and rings) other than the goal."""
+        g = self.at_goal(tol=tol)
+        return tuple(cp for cp in self.critical_points if cp is not g)
+
+    def to_json_dict(self) -> dict[str, Any]:
+        """The DESIGN.md equilibria JSON, plus ``undecided``, ``outer_winding``, ``holes``,
+        ``notes`` and ``stats``.
+
+        Examples
+        --------
+        >>> from apfcheck.scenario import load_scenario
+        >>> rep = find_critical_points(load_scenario("paper"), (0.9, -0.9), revalidate=False)
+        >>> d = rep.to_json_dict()
+        >>> d["complete"], d["index_sum"] == d["boundary_winding"]
+        (True, True)
+        """
+        return {
+            "scenario": self.scenario,
+            "goal": [float(self.goal[0]), float(self.goal[1])],
+            "critical_points": [cp.to_json_dict() for cp in self.critical_points],
+            "index_sum": self.index_sum,
+            "boundary_winding": self.boundary_winding,
+            "complete": bool(self.complete),
+            "undecided": [[list(b[0]), list(b[1])] for b in self.undecided],
+            "outer_winding": self.outer_winding,
+            "holes": [{"center": list(c), "radius": r} for c, r in self.holes],
+            "notes": list(self.notes),
+            "stats": dict(self.stats),
+        }
+
+
+@lru_cache(maxsize=16)
+def _interval_model_cached(scenario, parked: tuple) -> IntervalModel:
+    return IntervalModel.from_scenario(scenario, parked=parked)
+
+
+def interval_model(scenario, *, parked: Sequence[Sequence[float]] = ()) -> IntervalModel:
+    """The (cached) :class:`IntervalModel` of ``scenario`` with ``parked`` robots."""
+    key = tuple((float(p[0]), float(p[1])) for p in parked)
+    return _interval_model_cached(scenario, key)
+
+
+# --- Krawczyk -------------------------------------------------------------------------------
+
+def _I(v: float) -> codac.Interval:
+    return codac.Interval(float(v))
+
+
+def krawczyk(im: IntervalModel, bounds: Box, goal) -> tuple[str, Box | None]:
+    """Krawczyk test for grad U = 0 on ``bounds``.
+
+    Returns ``("unique", K)`` when the Krawczyk image K lies in the interior of the box (the
+    box then holds exactly one zero, which also lies in K), ``("none", None)`` when K misses
+    the box (no zero), and ``("unknown", None)`` otherwise. The Jacobian enclosure is the
+    interval Hessian, which on a switching circle is the hull of both branches; the mean-value
+    inclusion still holds there because grad U is continuous and piecewise C^1.
+
+    Examples
+    --------
+    >>> from apfcheck.scenario import load_scenario
+    >>> im = interval_model(load_scenario("paper"))
+    >>> krawczyk(im, ((0.85, 0.95), (-0.95, -0.85)), (0.9, -0.9))[0]
+    'unique'
+    """
+    (xlo, xhi), (ylo, yhi) = bounds
+    m = ((xlo + xhi) / 2, (ylo + yhi) / 2)
+    fm = im.gradient(((m[0], m[0]), (m[1], m[1])), goal)
+    J = im.hessian(bounds, goal)
+    if any(J[i][j].is_unbounded() or J[i][j].is_empty() for i in range(2) for j in range(2)):
+        return "unknown", None
+    if fm.is_unbounded() or fm.is_empty():
+        return "unknown", None
+    mid = np.array([[J[i][j].mid() for j in range(2)] for i in range(2)])
+    try:
+        Y = np.linalg.inv(mid)
+    except np.linalg.LinAlgError:
+        return "unknown", None
+    if not np.all(np.isfinite(Y)):
+        return "unknown", None
+    X = (codac.Interval(xlo, xhi), codac.Interval(ylo, yhi))
+    dx = (X[0] - _I(m[0]), X[1] - _I(m[1]))
+    K = []
+    for i in range(2):
+        k = _I(m[i]) - (_I(Y[i][0]) * fm[0] + _I(Y[i][1]) * fm[1])
+        for j in range(2):
+            c = _I(1.0 if i == j else 0.0) - (_I(Y[i][0]) * J[0][j] + _I(Y[i][1]) * J[1][j])
+            k = k + c * dx[j]
+        K.append(k)
+    if any(K[i].is_empty() or K[i].is_disjoint(X[i]) for i in range(2)):
+        return "none", None
+    if all(X[i].lb() < K[i].lb() and K[i].ub() < X[i].ub() for i in range(2)):
+        return "unique", ((K[0].lb(), K[0].ub()), (K[1].lb(), K[1].ub()))
+    return "unknown", None
+
+
+def _classify(im: IntervalModel, bounds: Box, goal) -> tuple[str, int | None]:
+    """Type and index from the interval Hessian over a box holding one zero."""
+    H = im.hessian(bounds, goal)
+    a, c = H[0][0], H[1][1]
+    b = H[0][1] | H[1][0]
+    det = a * c - codac.sqr(b)
+    if det.lb() > 0:
+        if a.lb() > 0:
+            return "minimum", 1
+        if a.ub() < 0:
+            return "maximum", 1
+        return "undecided", 1
+    if det.ub() < 0:
+        return "saddle", -1
+    return "degenerate", None
+
+
+def _on_circle(im: IntervalModel, bounds: Box) -> bool:
+    for g in im.groups:
+        rho = im.rho_range(g, bounds)
+        if any(rho.lb() <= r0 <= rho.ub() for r0 in g.rho0):
+            return True
+    return False
+
+
+def _regular(im: IntervalModel, bounds: Box, goal) -> bool:
+    """Whether every matrix in the interval Hessian over the box is nonsingular."""
+    H = im.polar_hessian(bounds, goal)
+    det = H[0][0] * H[1][1] - H[0][1] * H[1][0]
+    return not det.is_unbounded() and not det.contains(0.0)
+
+
+def _certify_point(im: IntervalModel, p: np.ndarray, goal, *, r_max: float
+                   ) -> tuple[Box, Box] | None:
+    """(small box, large box) around a Newton point, both proved to hold exactly one zero.
+
+    The small box comes from the Krawczyk test. The large one only needs a regular interval
+    Jacobian: on a convex box where every matrix of the hull is nonsingular, grad U(x) -
+    grad U(y) = M (x - y) with M in the hull (grad U is continuous and piecewise C^1), so
+    grad U is injective there and the zero in the small box is the only one.
+    """
+    r = max(1e-9, 1e-9 * float(np.max(np.abs(p))))
+    small = None
+    while r <= r_max:
+        box = ((p[0] - r, p[0] + r), (p[1] - r, p[1] + r))
+        if krawczyk(im, box, goal)[0] == "unique":
+            small = box
+            break
+        r *= 10.0
+        if r > 1e-5:
+            return None
+    if small is None:
+        return None
+    big = small
+    while r * 2 <= r_max:
+        box = ((p[0] - 2 * r, p[0] + 2 * r), (p[1] - 2 * r, p[1] + 2 * r))
+        if not _regular(im, box, goal):
+            break
+        big, r = box, 2 * r
+    return small, big
+
+
+# --- holes and rings ------------------------------------------------------------------------
+
+def _disc_box(center, radius) -> Box:
+    return ((center[0] - radius, center[0] + radius), (center[1] - radius, center[1] + radius))
+
+
+def _prove_hole(im: IntervalModel, k: int, goal) -> float | None:
+    """Largest tried radius (centre distance) of a disc around group k's pole on which
+    e_r . grad U < 0 is proved, or None."""
+    g = im.groups[k]
+    r = 0.5 * min(g.rho0)
+    for _ in range(30):
+        radius = g.offset + r
+        if im.radial_bound(k, _disc_box(g.center, radius), goal) < 0:
+            return radius
+        r /= 2
+    return None
+
+
+@dataclass(frozen=True)
+class _RingRegion:
+    center: tuple[float, float]
+    r_in: float
+    r_out: float
+
+
+@lru_cache(maxsize=64)
+def _radial_functions(im: IntervalModel, k: int):
+    """U'(r) and U''(r) around group ``k``'s centre with the goal there, as codac functions.
+
+    Only valid where no other repeller reaches (the caller keeps r below that): there
+    ``U = k_att r^2 / 2 + sum phi_i(r)`` over the group's members, with phi the SymPy radial
+    profile of eq. (2), each member switched off past its own rho0.
+    """
+    p = radial_profile()
+    r = sp.Symbol("r", positive=True)
+    d1 = im.model.k_att * r
+    d2 = im.model.k_att
+    for i in im.groups[k].members:
+        rho0 = exact(im.model.repellers[i].rho0)
+        subs = {p.k_rep: im.model.k_rep, p.rho0: rho0, p.rho: r}
+        d1 += sp.Piecewise((p.dphi.subs(subs), r <= rho0), (0, True))
+        d2 += sp.Piecewise((p.d2phi.subs(subs), r <= rho0), (0, True))
+    R = codac.VectorVar(1)
+    return (codac.AnalyticFunction([R], sympy_to_codac(d1, {r: R[0]})),
+            codac.AnalyticFunction([R], sympy_to_codac(d2, {r: R[0]})))
+
+
+def _ring_roots(f1, f2, lo: float, hi: float, *, tol: float = 1e-12, budget: int = 4000):
+    """Roots of U'(r) on [lo, hi] by 1-D branch and prune with a Krawczyk test.
+
+    Returns (roots as (lo, hi, type), undecided intervals)."""
+    roots, undecided = [], []
+    stack = [(lo, hi)]
+    steps = 0
+    while stack:
+        a, b = stack.pop()
+        steps += 1
+        box = codac.IntervalVector([[a, b]])
+        v = f1.eval(_NATURAL, box)
+        if not v.contains(0.0):
+            continue
+        d = f2.eval(_NATURAL, box)
+        if not d.is_unbounded() and not d.contains(0.0):
+            m = (a + b) / 2
+            fm = f1.eval(_NATURAL, codac.IntervalVector([[m, m]]))
+            y = 1.0 / d.mid()
+            K = _I(m) - _I(y) * fm + (_I(1.0) - _I(y) * d) * (codac.Interval(a, b) - _I(m))
+            if K.is_disjoint(codac.Interval(a, b)):
+                continue
+            if a < K.lb() and K.ub() < b:
+                lo_k, hi_k = K.lb(), K.ub()
+                for _ in range(30):  # contract: Krawczyk images of K stay inside K
+                    I2 = codac.Interval(lo_k, hi_k)
+                    m2 = (lo_k + hi_k) / 2
+                    d2 = f2.eval(_NATURAL, codac.IntervalVector([[lo_k, hi_k]]))
+                    f2m = f1.eval(_NATURAL, codac.IntervalVector([[m2, m2]]))
+                    K2 = (_I(m2) - _I(1.0 / d2.mid()) * f2m
+                          + (_I(1.0) - _I(1.0 / d2.mid()) * d2) * (I2 - _I(m2))) & I2
+                    if K2.is_empty() or K2.diam() >= 0.9 * (hi_k - lo_k):
+                        break
+                    lo_k, hi_k = K2.lb(), K2.ub()
+                roots.append((lo_k, hi_k, "minimum" if d.lb() > 0 else "maximum"))
+                continue
+        if b - a < tol or steps > budget:
+            undecided.append((a, b))
+            continue
+        m = (a + b) / 2
+        stack += [(m, b), (a, m)]
+    return roots, undecided
+
+
+# --- branch and prune -----------------------------------------------------------------------
+
+def _inside_box(inner: Box, outer: Box) -> bool:
+    return (outer[0][0] <= inner[0][0] and inner[0][1] <= outer[0][1]
+            and outer[1][0] <= inner[1][0] and inner[1][1] <= outer[1][1])
+
+
+def _overlaps(a: Box, b: Box) -> bool:
+    return (a[0][0] <= b[0][1] and b[0][0] <= a[0][1] and a[1][0] <= b[1][1]
+            and b[1][0] <= a[1][1])
+
+
+def _box_dist_range(bounds: Box, center) -> tuple[float, float]:
+    (xlo, xhi), (ylo, yhi) = bounds
+    cx, cy = center
+    dx = max(xlo - cx, 0.0, cx - xhi)
+    dy = max(ylo - cy, 0.0, cy - yhi)
+    far_x = max(abs(xlo - cx), abs(xhi - cx))
+    far_y = max(abs(ylo - cy), abs(yhi - cy))
+    return math.hypot(dx, dy), math.hypot(far_x, far_y)
+
+
+def _excluded(im: IntervalModel, bounds: Box, goal) -> bool:
+    """Whether the box provably holds no zero of grad U (in the domain).
+
+    Cheapest and tightest first: the polar enclosure (exact phi' ranges), then ``d . grad U``
+    for the gradient direction at the centre and the tangential directions of nearby
+    repellers, then the radial pole bound, and last codac's Cartesian enclosure.
+    """
+    terms = im.polar_terms(bounds, goal)
+    px, py = im.polar_gradient(bounds, goal, terms=terms)
+    if not px.contains(0.0) or not py.contains(0.0):
+        return True
+    (xlo, xhi), (ylo, yhi) = bounds
+    mx, my = (xlo + xhi) / 2, (ylo + yhi) / 2
+    near = []
+    for k, g in enumerate(im.groups):
+        lo, hi = _box_dist_range(bounds, g.center)
+        if lo - g.offset <= max(g.rho0) and hi - g.offset >= 0.0:
+            near.append((k, g, lo - g.offset, hi - g.offset))
+    bounded = not (px.is_unbounded() or py.is_unbounded())
+    if bounded:
+        cx, cy = im.polar_gradient(((mx, mx), (my, my)), goal)
+        v = np.array([cx.mid(), cy.mid()])
+        norm = float(np.hypot(*v))
+        directions = [v / norm] if math.isfinite(norm) and norm > 0 else []
+        # Across a switching circle grad U changes fast only along e_r, so the tangential
+        # component often excludes a box the full gradient cannot.
+        for _, g, _, _ in near:
+            e = np.array([mx - g.center[0], my - g.center[1]])
+            n = float(np.hypot(*e))
+            if n > 0:
+                directions.append(np.array([-e[1], e[0]]) / n)
+        for d in directions:
+            val = im.polar_directional(bounds, goal, d, terms=terms)
+            if val.lb() > 0 or val.ub() < 0:
+                return True
+    for k, g, rho_lo, _ in near:
+        if rho_lo < 0.5 * min(g.rho0) and im.radial_bound(k, bounds, goal) < 0:
+            return True
+    if bounded:
+        gx, gy = im.near_gradient(bounds, goal)
+        if not gx.contains(0.0) or not gy.contains(0.0):
+            return True
+    return False
+
+
+def _excluded_near_zero(im: IntervalModel, bounds: Box, goal, small: Box, Y: np.ndarray
+                        ) -> bool:
+    """Preconditioned mean-value exclusion next to a certified zero z in ``small``.
+
+    For q in the box, grad U(q) = M (q - z) with M in the Hessian hull over the box spanning
+    both, so ``Y grad U(q)`` lies in ``(Y J)(B - small)``; with ``Y`` the inverse Hessian at
+    the zero, ``Y J`` is close to the identity and the test stays sharp even at saddles whose
+    Hessian is ill-conditioned. The box must not meet ``small``.
+    """
+    if _overlaps(bounds, small):
+        return False
+    hull = ((min(bounds[0][0], small[0][0]), max(bounds[0][1], small[0][1])),
+            (min(bounds[1][0], small[1][0]), max(bounds[1][1], small[1][1])))
+    J = im.polar_hessian(hull, goal)
+    if any(J[i][j].is_unbounded() for i in range(2) for j in range(2)):
+        return False
+    D = (codac.Interval(bounds[0][0] - small[0][1], bounds[0][1] - small[0][0]),
+         codac.Interval(bounds[1][0] - small[1][1], bounds[1][1] - small[1][0]))
+    for i in range(2):
+        v = codac.Interval(0.0)
+        for j in range(2):
+            t = _I(Y[i][0]) * J[0][j] + _I(Y[i][1]) * J[1][j]
+            v = v + t * D[j]
+        if not v.contains(0.0):
+            return True
+    return False
+
+
+def _check_goal(goal) -> tuple[float, float]:
+    try:
+        gx, gy = (float(v) for v in goal)
+    except (TypeError, ValueError):
+        raise InvalidArgument(f"goal must be (x, y), got goal={goal!r}") from None
+    if not (math.isfinite(gx) and math.isfinite(gy)):
+        raise InvalidArgument(f"goal must be finite, got goal={goal!r}")
+    return gx, gy
+
+
+def find_critical_points(scenario, goal, *, parked: Sequence[Sequence[float]] = (),
+                         settings: Settings | None = None, revalidate: bool = True,
+                         max_boxes: int = 200_000, min_width: float = 1e-7
+                         ) -> EquilibriumReport:
+    """Every critical point of one robot's U for ``goal``, certified, with completeness proof.
+
+    Parameters
+    ----------
+    scenario
+        A validated scenario; its static repellers (trees, fires where they repel) act.
+    goal
+        ``(x, y)``; see :func:`~apfcheck.equilibria.resolve_goal` for ``fire:K`` / ``dock``.
+    parked
+        Positions of stationary robots that repel (when ``potential.robots_repel``).
+    settings
+        Budget profile; ``search_samples`` sets the multistart grid (default profile ``ci``).
+    revalidate
+        Re-check every reported point in 50-digit mpmath (independent implementation).
+    max_boxes, min_width
+        Branch-and-prune budget: total boxes, and the width below which a box that cannot be
+        settled is reported as undecided.
+
+    Returns
+    -------
+    EquilibriumReport
+
+    Raises
+    ------
+    InvalidArgument
+        If ``goal`` is not two finite numbers, or a budget is not positive.
+
+    Examples
+    --------
+    >>> from apfcheck.scenario import load_scenario
+    >>> rep = find_critical_points(load_scenario("paper"), (0.0, -0.5), revalidate=False)
+    >>> sorted(cp.type for cp in rep.critical_points), rep.complete
+    (['minimum', 'saddle', 'saddle'], True)
+    """
+    goal = _check_goal(goal)
+    if settings is None:
+        settings = get_profile("ci")
+    if not isinstance(settings, Settings):
+        raise InvalidArgument(f"settings must be a Settings, got settings={settings!r}")
+    if max_boxes < 1 or not min_width > 0:
+        raise InvalidArgument(f"max_boxes and min_width must be positive, got "
+                              f"max_boxes={max_boxes!r}, min_width={min_width!r}")
+    t0 = time.perf_counter()
+    im = interval_model(scenario, parked=parked)
+    bounds = scenario.arena.bounds
+    xmin, xmax, ymin, ymax = bounds
+    notes: list[str] = []
+
+    # Holes around poles, proved zero-free.
+    holes: list[tuple[tuple[float, float], float]] = []
+    for k, g in enumerate(im.groups):
+        radius = _prove_hole(im, k, goal)
+        if radius is None:
+            notes.append(f"no zero-free disc proved around the pole at {list(g.center)}")
+        else:
+            holes.append((g.center, radius))
+    holes_valid = len(holes) == len(im.groups) and all(
+        xmin < c[0] - r and c[0] + r < xmax and ymin < c[1] - r and c[1] + r < ymax
+        for c, r in holes) and all(
+        math.dist(a[0], b[0]) > a[1] + b[1] for i, a in enumerate(holes) for b in holes[i + 1:])
+    if not holes_valid and im.groups:
+        notes.append("holes overlap, leave the arena or are missing: the index check is off")
+    bodies = [(g.center, g.offset) for g in im.groups if g.offset > 0]
+
+    # Rings: a pole at the goal makes U radial until the next repeller reaches in.
+    points: list[CriticalPoint] = []
+    rings: list[_RingRegion] = []
+    undecided: list[Box] = []
+    for k, g in enumerate(im.groups):
+        if math.dist(g.center, goal) > 0 or g.offset > 0:
+            continue
+        hole = next((r for c, r in holes if c == g.center), None)
+        if hole is None:
+            continue
+        reach = min((math.dist(g.center, o.center) - o.offset - max(o.rho0)
+                     for j, o in enumerate(im.groups) if j != k), default=math.inf)
+        r_out = min(reach, math.hypot(xmax - xmin, ymax - ymin)) * (1 - 1e-9)
+        if r_out <= hole:
+            continue
+        f1, f2 = _radial_functions(im, k)
+        roots, bad = _ring_roots(f1, f2, hole, r_out)
+        rings.append(_RingRegion(g.center, hole, r_out))
+        for _, hi in bad:
+            undecided.append(_disc_box(g.center, hi))
+        for lo, hi, kind in roots:
+            r = (lo + hi) / 2
+            p = (g.center[0] + r, g.center[1])
+            d2 = f2.eval(_NATURAL, codac.IntervalVector([[lo, hi]])).mid()
+            points.append(CriticalPoint(
+                p, "degenerate", float(im.model.numpy.value(np.array(p), np.array(goal))),
+                (float(d2), 0.0), True, _disc_box(g.center, hi), index=0,
+                on_switching_circle=any(lo <= r0 <= hi for r0 in g.rho0),
+                ring=Ring(g.center, r, (lo, hi), kind)))
+            notes.append(f"U is radial around the pole at {list(g.center)} out to r = "
+                         f"{r_out:.4g}: a circle of {kind}s at r = {r:.10g}")
+
+    # Candidates and their Krawczyk boxes.
+    n_grid = int(min(80, max(10, math.sqrt(settings.search_samples) / 5)))
+    f = im.model.numpy
+    starts = start_points(bounds, im.groups, n_grid=n_grid)
+    cands = newton_candidates(f, starts, goal, bounds)
+    certified_boxes: list[Box] = []
+    anchors: list[tuple[np.ndarray, Box, np.ndarray]] = []
+    failed_candidates = 0
+
+    def in_ring(b: Box) -> bool:
+        for ring in rings:
+            lo, hi = _box_dist_range(b, ring.center)
+            if lo >= ring.r_in and hi <= ring.r_out:
+                return True
+        return False
+
+    def add_candidate(p: np.ndarray) -> bool:
+        nonlocal failed_candidates
+        if any(_inside_box(((p[0], p[0]), (p[1], p[1])), b) for b in certified_boxes):
+            return False
+        if in_ring(((p[0], p[0]), (p[1], p[1]))):
+            return False
+        # A zero of the formula inside a body (surface distance, rho < 0) is not in the domain.
+        if any(math.dist(p, c) <= off for c, off in bodies):
+            return False
+        res = _certify_point(im, p, goal, r_max=0.05)
+        if res is None:
+            failed_candidates += 1
+            return False
+        small, big = res
+        kind, index = _classify(im, small, goal)
+        h = f.hessian(p, np.asarray(goal))
+        eig = np.linalg.eigvalsh(0.5 * (h + h.T))
+        points.append(CriticalPoint(
+            (float(p[0]), float(p[1])), kind, float(f.value(p, np.asarray(goal))),
+            (float(eig[0]), float(eig[1])), kind in ("minimum", "saddle", "maximum"), small,
+            index=index, on_switching_circle=_on_circle(im, small)))
+        certified_boxes.append(big)
+        try:
+            anchors.append((p.copy(), small, np.linalg.inv(h)))
+        except np.linalg.LinAlgError:
+            pass
+        return True
+
+    for p in cands:
+        add_candidate(p)
+
+    # Branch and prune over the arena.
+    stack: list[Box] = [((xmin, xmax), (ymin, ymax))]
+    n_boxes = n_excluded = 0
+    newton_tries = 0
+    while stack:
+        b = stack.pop()
+        n_boxes += 1
+        if n_boxes > max_boxes:
+            undecided.append(b)
+            undecided.extend(stack)
+            notes.append(f"box budget max_boxes={max_boxes} exhausted")
+            break
+        if any(_inside_box(b, cb) for cb in certified_boxes) or in_ring(b):
+            continue
+        if holes_valid and any(_box_dist_range(b, c)[1] < r for c, r in holes):
+            continue
+        if any(_box_dist_range(b, c)[1] < off for c, off in bodies):
+            continue  # inside a body (surface distance): not part of the domain
+        if _excluded(im, b, goal):
+            n_excluded += 1
+            continue
+        w = max(b[0][1] - b[0][0], b[1][1] - b[1][0])
+        mid = ((b[0][0] + b[0][1]) / 2, (b[1][0] + b[1][1]) / 2)
+        if any(math.dist(mid, a[0]) < 0.05 and w < 0.05
+               and _excluded_near_zero(im, b, goal, a[1], a[2]) for a in anchors):
+            n_excluded += 1
+            continue
+        # Next to a known zero Krawczyk fails anyway (the box would hold it or nearly so).
+        if w < 0.01 and not any(math.dist(mid, a[0]) < 4 * w for a in anchors):
+            # A small box the exclusion tests cannot settle: either it holds a zero the
+            # multistart missed, or Krawczyk proves it holds none.
+            newton_tries += 1
+            status, kbox = krawczyk(im, b, goal)
+            if status == "none":
+                n_excluded += 1
+                continue
+            if status == "unique":
+                m = np.array([(kbox[0][0] + kbox[0][1]) / 2, (kbox[1][0] + kbox[1][1]) / 2])
+                p = newton_refine(f, m[None, :], goal, iterations=8, max_step=w)[0]
+                if add_candidate(p):
+                    stack.append(b)
+                    continue
+        if w < min_width:
+            undecided.append(b)
+            if len(undecided) > 500:
+                notes.append("more than 500 undecided boxes: stopped")
+                undecided.extend(stack)
+                break
+            continue
+        if b[0][1] - b[0][0] >= b[1][1] - b[1][0]:
+            m = (b[0][0] + b[0][1]) / 2
+            stack += [((m, b[0][1]), b[1]), ((b[0][0], m), b[1])]
+        else:
+            m = (b[1][0] + b[1][1]) / 2
+            stack += [(b[0], (m, b[1][1])), (b[0], (b[1][0], m))]
+
+    points.sort(key=lambda cp: (cp.point[0], cp.point[1]))
+    indices = [cp.index for cp in points]
+    index_sum = None if any(i is None for i in indices) else int(sum(indices))
+    outer = outer_winding(im, goal, bounds)
+    if outer is None:
+        crossing = [cp for cp in points if cp.ring is not None and not (
+            xmin < cp.ring.center[0] - cp.ring.radius and cp.ring.center[0] + cp.ring.radius
+            < xmax and ymin < cp.ring.center[1] - cp.ring.radius
+            and cp.ring.center[1] + cp.ring.radius < ymax)]
+        notes.append("the winding along the arena boundary could not be certified"
+                     + (": a ring of critical points crosses the arena boundary, so grad U "
+                        "vanishes on it" if crossing else ""))
+    boundary = (outer - hole_winding() * len(holes)) if ((outer is not None and holes_valid)
+                                                         or (outer is not None and not im.groups)
+                                                         ) else None
+    complete = (not undecided and index_sum is not None and boundary is not None
+                and index_sum == boundary and all(cp.certified for cp in points))
+    if failed_candidates:
+        # Only a hint: the branch and prune above is the proof, and it either certified or
+        # left undecided every box near such a candidate.
+        notes.append(f"{failed_candidates} Newton candidate(s) failed the Krawczyk test "
+                     "(near-duplicates or ring points); the paving settled their boxes")
+    stats = {"boxes": n_boxes, "excluded": n_excluded, "newton_starts": len(starts),
+             "multistart_grid": n_grid, "candidates": len(cands),
+             "newton_in_boxes": newton_tries, "min_width": min_width, "max_boxes": max_boxes,
+             "seconds": round(time.perf_counter() - t0, 4)}
+    report = EquilibriumReport(scenario.name, goal, tuple(points), index_sum, boundary,
+                               complete, tuple(undecided), outer, tuple(holes), tuple(notes),
+                               stats)
+    if revalidate:
+        from apfcheck.equilibria.revalidate import revalidate_report
+
+        report = revalidate_report(scenario, report, parked=parked)
+    return report

@@ -1,0 +1,93 @@
+"""The ``apfcheck equilibria`` command: certified critical points for one goal.
+
+Parses and validates, calls :func:`find_critical_points`, prints a table and writes the
+DESIGN.md equilibria JSON atomically. No computation lives here.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import sys
+import tempfile
+from pathlib import Path
+from typing import Annotated
+
+import typer
+
+from apfcheck.errors import InvalidArgument
+
+__all__ = ["register"]
+
+
+def _atomic_write(target: Path, text: str) -> None:
+    fd, tmp = tempfile.mkstemp(dir=target.parent, prefix=f".{target.name}.", suffix=".tmp")
+    try:
+        with os.fdopen(fd, "w", encoding="utf-8") as fh:
+            fh.write(text)
+        os.replace(tmp, target)
+    except BaseException:
+        if os.path.exists(tmp):
+            os.unlink(tmp)
+        raise
+
+
+def _check_json_target(path: Path) -> Path:
+    parent = path.parent if str(path.parent) else Path(".")
+    if path.exists() and path.is_dir():
+        raise InvalidArgument(f"json: is a directory, got json={str(path)!r}")
+    if not parent.is_dir():
+        raise InvalidArgument(f"json: no such directory {str(parent)!r}, got json={str(path)!r}")
+    return path
+
+
+def _table(report) -> None:
+    from rich.console import Console
+    from rich.table import Table
+
+    t = Table(title=f"critical points of U, scenario {report.scenario}, goal "
+                    f"({report.goal[0]:g}, {report.goal[1]:g})")
+    for col in ("#", "type", "x", "y", "U", "eigenvalues", "certified", "re-checked"):
+        t.add_column(col)
+    for i, cp in enumerate(report.critical_points, 1):
+        kind = cp.type + (f" (ring r={cp.ring.radius:.6g})" if cp.ring else "")
+        t.add_row(str(i), kind, f"{cp.point[0]:.9f}", f"{cp.point[1]:.9f}", f"{cp.U:.6g}",
+                  ", ".join(f"{v:.4g}" for v in cp.hessian_eigenvalues),
+                  "yes" if cp.certified else "no",
+                  {True: "yes", False: "NO", None: "-"}[cp.revalidated])
+    # Off a terminal (pipes, tests) rich would wrap at 80 columns and cut the coordinates.
+    console = Console(file=sys.stdout, width=None if sys.stdout.isatty() else 160)
+    console.print(t)
+    console.print(f"index sum {report.index_sum}, boundary winding {report.boundary_winding}, "
+                  f"complete: {str(report.complete).lower()}, undecided boxes "
+                  f"{len(report.undecided)}")
+    for note in report.notes:
+        console.print(f"note: {note}")
+
+
+def register(app: typer.Typer) -> None:
+    """Add the ``equilibria`` command to ``app``."""
+
+    @app.command("equilibria")
+    def equilibria(
+        scenario: Annotated[str, typer.Option("--scenario", help="Preset name or scenario file.")],
+        goal: Annotated[str, typer.Option("--goal", help="fire:K (1-based), dock, or X,Y.")],
+        json_path: Annotated[Path | None, typer.Option("--json", help="Write the JSON here.")
+                             ] = None,
+        profile: Annotated[str, typer.Option("--profile", help="quick, ci or deep.")] = "ci",
+    ) -> None:
+        """Certified critical points of one robot's potential for GOAL, with the scenario's
+        static repellers; a completeness proof by interval branch and prune."""
+        from apfcheck.equilibria.certify import find_critical_points
+        from apfcheck.equilibria.goals import resolve_goal
+        from apfcheck.scenario import load_scenario
+        from apfcheck.settings import get_profile
+
+        s = load_scenario(scenario)
+        g = resolve_goal(s, goal)
+        settings = get_profile(profile)
+        target = _check_json_target(json_path) if json_path is not None else None
+        report = find_critical_points(s, g, settings=settings)
+        _table(report)
+        if target is not None:
+            _atomic_write(target, json.dumps(report.to_json_dict(), indent=2) + "\n")

@@ -1,0 +1,460 @@
+"""Interval enclosures of grad U and its Hessian, compiled from the SymPy model into codac.
+
+This module owns the translation of :class:`~apfcheck.potential.PotentialModel`'s gradient and
+Hessian into codac ``AnalyticFunction`` objects, and the radial bound that proves a box near a
+pole holds no critical point. It does no searching and no bookkeeping (see ``certify.py``).
+
+Two facts shape it:
+
+* ``Piecewise((inner, rho <= rho0), (0, True))`` becomes ``chi(rho - rho0, inner, 0)``; on a box
+  that straddles the switching circle codac returns the interval hull of both branches, which
+  is what a C^1 function with a jumping Hessian needs.
+* Every evaluation uses ``EvalMode.NATURAL``. codac's centred form treats ``chi`` as smooth and
+  returned an enclosure that misses the true range of a discontinuous ``chi`` in our tests, so
+  it is unsound for the Hessian.
+
+Constants enter as ``Interval(p) / Interval(q)``, an enclosure of the exact rational the
+scenario file shows, so no decimal is silently rounded.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass
+from functools import cached_property
+
+import codac
+import numpy as np
+import sympy as sp
+
+from apfcheck.analysis.radial import radial_profile
+from apfcheck.errors import InvalidArgument
+from apfcheck.potential import PotentialModel, exact
+
+__all__ = ["IntervalModel", "RepellerGroup", "sympy_to_codac"]
+
+_NATURAL = codac.EvalMode.NATURAL
+_INF = math.inf
+
+
+def _constant(value: sp.Expr) -> codac.Interval:
+    value = sp.nsimplify(value) if not isinstance(value, sp.Rational) else value
+    if isinstance(value, sp.Integer):
+        return codac.Interval(float(int(value)))
+    if isinstance(value, sp.Rational):
+        return codac.Interval(float(value.p)) / codac.Interval(float(value.q))
+    raise InvalidArgument(f"cannot enclose constant {value} exactly")
+
+
+def _power(base, n: int):
+    if n == 1:
+        return base
+    if n == 2:
+        return codac.sqr(base)
+    return codac.pow(base, n)
+
+
+def sympy_to_codac(expr: sp.Basic, mapping: dict, _cache: dict | None = None):
+    """Translate a SymPy expression node by node into a codac scalar expression.
+
+    Supports sums, products, integer and half-integer powers, and ``Piecewise`` with one
+    relational condition and a zero (or any) default branch, which becomes ``chi``.
+
+    Examples
+    --------
+    >>> x = sp.Symbol("x")
+    >>> X = codac.VectorVar(1)
+    >>> f = codac.AnalyticFunction([X], sympy_to_codac(
+    ...     sp.Piecewise((x**2, x <= 1), (0, True)), {x: X[0]}))
+    >>> f.eval(codac.EvalMode.NATURAL, codac.IntervalVector([[0.5, 2]]))
+    [0, 4]
+    """
+    cache = {} if _cache is None else _cache
+    if expr in cache:
+        return cache[expr]
+
+    def rec(e):
+        return sympy_to_codac(e, mapping, cache)
+
+    if isinstance(expr, sp.Symbol):
+        if expr not in mapping:
+            raise InvalidArgument(f"no codac variable for symbol {expr}")
+        out = mapping[expr]
+    elif expr.is_Number:
+        out = codac.ScalarExpr(_constant(expr))
+    elif isinstance(expr, sp.Add):
+        out = rec(expr.args[0])
+        for a in expr.args[1:]:
+            out = out + rec(a)
+    elif isinstance(expr, sp.Mul):
+        out = rec(expr.args[0])
+        for a in expr.args[1:]:
+            out = out * rec(a)
+    elif isinstance(expr, sp.Pow):
+        base, e = expr.args
+        if not e.is_Rational or e.q not in (1, 2):
+            raise InvalidArgument(f"cannot translate power {expr} to codac")
+        b = rec(base)
+        if e.q == 2:
+            b = codac.sqrt(b)
+        n = abs(int(e.p))
+        out = _power(b, n)
+        if e < 0:
+            out = codac.ScalarExpr(codac.Interval(1.0)) / out
+    elif isinstance(expr, sp.Abs):
+        out = codac.abs(rec(expr.args[0]))
+    elif isinstance(expr, sp.Piecewise):
+        (value, cond), (default, last) = expr.args[0], expr.args[-1]
+        if len(expr.args) != 2 or last is not sp.true:
+            raise InvalidArgument(f"cannot translate Piecewise {expr} to codac")
+        if isinstance(cond, sp.LessThan | sp.StrictLessThan):
+            switch = rec(cond.lhs - cond.rhs)
+        elif isinstance(cond, sp.GreaterThan | sp.StrictGreaterThan):
+            switch = rec(cond.rhs - cond.lhs)
+        else:
+            raise InvalidArgument(f"cannot translate condition {cond} to codac")
+        out = codac.chi(switch, rec(value), rec(default))
+    else:
+        raise InvalidArgument(f"cannot translate {type(expr).__name__} to codac: {expr}")
+    cache[expr] = out
+    return out
+
+
+@dataclass(frozen=True)
+class RepellerGroup:
+    """Repellers sharing one centre and one offset (a fire repels once per radius).
+
+    Their gradients all point along the same ``e_r``, so near the shared pole they add up
+    instead of competing, which the radial bound uses.
+    """
+
+    center: tuple[float, float]
+    offset: float
+    rho0: tuple[float, ...]
+    members: tuple[int, ...]
+
+
+@dataclass(frozen=True, eq=False)
+class IntervalModel:
+    """codac enclosures of one robot's grad U, Hessian and radial bounds, for any goal.
+
+    Examples
+    --------
+    >>> from apfcheck.scenario import load_scenario
+    >>> im = IntervalModel.from_scenario(load_scenario("paper"))
+    >>> g = im.gradient(((0.6, 0.7), (0.6, 0.7)), (0.0, 0.0))
+    >>> g[0].lb() > 0 and g[1].lb() > 0
+    True
+    """
+
+    model: PotentialModel
+    k_att: float
+
+    @classmethod
+    def from_scenario(cls, scenario, *, parked: Sequence[Sequence[float]] = ()) -> IntervalModel:
+        """Build the enclosures for ``scenario``'s static repellers (and ``parked`` robots)."""
+        model = PotentialModel.from_scenario(scenario, parked=parked)
+        return cls(model, float(model.k_att))
+
+    @cached_property
+    def _vars(self):
+        return codac.VectorVar(2), codac.VectorVar(2), codac.VectorVar(2)
+
+    @cached_property
+    def _mapping(self) -> dict:
+        x, g, _ = self._vars
+        sx, sy, sgx, sgy = self.model.symbols
+        return {sx: x[0], sy: x[1], sgx: g[0], sgy: g[1]}
+
+    @cached_property
+    def gradient_function(self) -> codac.AnalyticFunction:
+        """``(q, goal) -> grad U`` as a codac function."""
+        x, g, _ = self._vars
+        cache: dict = {}
+        comps = [sympy_to_codac(e, self._mapping, cache) for e in self.model.gradient]
+        return codac.AnalyticFunction([x, g], codac.vec(*comps))
+
+    @cached_property
+    def directional_function(self) -> codac.AnalyticFunction:
+        """``(q, goal, d) -> d . grad U``; one expression, so codac keeps the correlation."""
+        x, g, d = self._vars
+        cache: dict = {}
+        gx, gy = (sympy_to_codac(e, self._mapping, cache) for e in self.model.gradient)
+        return codac.AnalyticFunction([x, g, d], d[0] * gx + d[1] * gy)
+
+    @cached_property
+    def group_gradient_functions(self) -> tuple[codac.AnalyticFunction, ...]:
+        """One codac function ``q -> grad (sum of the group's repulsive terms)`` per group,
+        from the SymPy terms, so a box only pays for the repellers that reach it."""
+        x, _, _ = self._vars
+        sx, sy, _, _ = self.model.symbols
+        out = []
+        for group in self.groups:
+            expr = sp.Add(*(self.model.repulsive_terms[i] for i in group.members))
+            cache: dict = {}
+            comps = [sympy_to_codac(sp.diff(expr, v), self._mapping, cache) for v in (sx, sy)]
+            out.append(codac.AnalyticFunction([x], codac.vec(*comps)))
+        return tuple(out)
+
+    def near_gradient(self, bounds, goal) -> tuple[codac.Interval, codac.Interval] | None:
+        """Cartesian codac enclosure of grad U over the box, summing only the groups whose
+        influence disc meets the box (the others are exactly zero there)."""
+        X = self.box(bounds)
+        k = codac.Interval(self.k_att)
+        gx = k * (X[0] - codac.Interval(goal[0]))
+        gy = k * (X[1] - codac.Interval(goal[1]))
+        (xlo, xhi), (ylo, yhi) = bounds
+        for group, fn in zip(self.groups, self.group_gradient_functions, strict=True):
+            cx, cy = group.center
+            near = math.hypot(max(xlo - cx, 0.0, cx - xhi), max(ylo - cy, 0.0, cy - yhi))
+            if near - group.offset > max(group.rho0) * (1 + 1e-9) + 1e-12:
+                continue
+            v = fn.eval(_NATURAL, X)
+            gx, gy = gx + v[0], gy + v[1]
+        return gx, gy
+
+    @cached_property
+    def hessian_function(self) -> codac.AnalyticFunction:
+        """``(q, goal) -> (H_xx, H_xy, H_yx, H_yy)``, hull of both branches on the circles."""
+        x, g, _ = self._vars
+        cache: dict = {}
+        comps = [sympy_to_codac(e, self._mapping, cache) for e in self.model.hessian]
+        return codac.AnalyticFunction([x, g], codac.vec(*comps))
+
+    @cached_property
+    def groups(self) -> tuple[RepellerGroup, ...]:
+        """Repellers grouped by (centre, offset)."""
+        found: dict[tuple, list[int]] = {}
+        for i, r in enumerate(self.model.repellers):
+            found.setdefault((tuple(r.center), r.offset), []).append(i)
+        return tuple(RepellerGroup(c, off, tuple(self.model.repellers[i].rho0 for i in idx),
+                                   tuple(idx)) for (c, off), idx in found.items())
+
+    @cached_property
+    def _dphi(self):
+        # phi'(rho) of eq. (2)'s inner branch, from the SymPy profile, one codac function per
+        # influence radius; phi' is increasing on (0, rho0] (apfcheck.analysis.radial proves
+        # it), so its range over [a, b] is [phi'(a), phi'(b)].
+        p = radial_profile()
+        rho = codac.VectorVar(1)
+        out = {}
+        for r in self.model.repellers:
+            if r.rho0 in out:
+                continue
+            e = p.dphi.subs({p.k_rep: self.model.k_rep, p.rho0: exact(r.rho0)})
+            out[r.rho0] = codac.AnalyticFunction([rho], sympy_to_codac(e, {p.rho: rho[0]}))
+        return out
+
+    @cached_property
+    def _d2phi(self):
+        # phi''(rho) of eq. (2)'s inner branch, one codac function per influence radius.
+        p = radial_profile()
+        rho = codac.VectorVar(1)
+        out = {}
+        for r in self.model.repellers:
+            if r.rho0 in out:
+                continue
+            e = p.d2phi.subs({p.k_rep: self.model.k_rep, p.rho0: exact(r.rho0)})
+            out[r.rho0] = codac.AnalyticFunction([rho], sympy_to_codac(e, {p.rho: rho[0]}))
+        return out
+
+    def _d2phi_range(self, rho0: float, rho: codac.Interval) -> codac.Interval:
+        """Enclosure of phi'' over ``rho`` within the domain; the hull with 0 (the outer
+        branch) when ``rho`` reaches past rho0, unbounded when it reaches the pole."""
+        a, b = rho.lb(), rho.ub()
+        if a >= rho0:
+            return codac.Interval(0.0)
+        if a <= 0:
+            return codac.Interval(-_INF, _INF)
+        inner = self._d2phi[rho0].eval(_NATURAL, codac.IntervalVector([[a, min(b, rho0)]]))
+        return inner | codac.Interval(0.0) if b >= rho0 else inner
+
+    def _dphi_range(self, rho0: float, rho: codac.Interval) -> tuple[float, float]:
+        """Enclosure (lo, hi) of phi' over ``rho`` intersected with rho > 0; phi' = 0 past rho0."""
+        a, b = rho.lb(), rho.ub()
+        if a >= rho0:
+            return 0.0, 0.0
+        f = self._dphi[rho0]
+        lo = -_INF if a <= 0 else f.eval(_NATURAL, codac.IntervalVector([[a, a]])).lb()
+        hi = 0.0 if b >= rho0 else f.eval(_NATURAL, codac.IntervalVector([[b, b]])).ub()
+        return lo, min(hi, 0.0)
+
+    @staticmethod
+    def box(bounds) -> codac.IntervalVector:
+        """``((xlo, xhi), (ylo, yhi))`` as a codac box."""
+        (xlo, xhi), (ylo, yhi) = bounds
+        return codac.IntervalVector([[xlo, xhi], [ylo, yhi]])
+
+    @staticmethod
+    def point(goal) -> codac.IntervalVector:
+        """A goal or point as a degenerate box."""
+        return codac.IntervalVector([[goal[0], goal[0]], [goal[1], goal[1]]])
+
+    def gradient(self, bounds, goal) -> codac.IntervalVector:
+        """Enclosure of grad U over the box ``bounds`` (unbounded where it meets a pole)."""
+        return self.gradient_function.eval(_NATURAL, self.box(bounds), self.point(goal))
+
+    def directional(self, bounds, goal, d) -> codac.Interval:
+        """Enclosure of ``d . grad U`` over the box."""
+        return self.directional_function.eval(_NATURAL, self.box(bounds), self.point(goal),
+                                              self.point(d))
+
+    def hessian(self, bounds, goal) -> list[list[codac.Interval]]:
+        """Enclosure of the (generalised) Hessian over the box, as a 2x2 list of Intervals:
+        the intersection of codac's Cartesian enclosure and :meth:`polar_hessian` (both
+        contain the true range, so their intersection does)."""
+        h = self.hessian_function.eval(_NATURAL, self.box(bounds), self.point(goal))
+        p = self.polar_hessian(bounds, goal)
+        cart = [[h[0], h[1]], [h[2], h[3]]]
+        return [[cart[i][j] & p[i][j] for j in range(2)] for i in range(2)]
+
+    @cached_property
+    def _exact_groups(self) -> dict:
+        out = {}
+        for group in self.groups:
+            rep = self.model.repellers[group.members[0]]
+            out[group.members] = (_constant(exact(rep.center[0])),
+                                  _constant(exact(rep.center[1])), _constant(rep.exact_offset))
+        return out
+
+    def _exact_group(self, group: RepellerGroup):
+        return self._exact_groups[group.members]
+
+    def rho_range(self, group: RepellerGroup, bounds) -> codac.Interval:
+        """Enclosure of rho (centre distance minus offset) over the box."""
+        X = self.box(bounds)
+        cx, cy, off = self._exact_group(group)
+        return codac.sqrt(codac.sqr(X[0] - cx) + codac.sqr(X[1] - cy)) - off
+
+    def radial_bound(self, k: int, bounds, goal) -> float:
+        """Upper bound of ``e_r . grad U`` over the box minus the pole of group ``k``.
+
+        ``e_r`` is the unit vector away from group ``k``'s centre. The group's own terms
+        contribute at most ``sum phi'(rho_max)`` (phi' increasing, negative inside rho0); every
+        other term at most its gradient norm; attraction at most ``k_att max |q - goal|``.
+        A negative bound proves grad U != 0 on the part of the box that is in the domain,
+        however close the box comes to the pole.
+        """
+        group = self.groups[k]
+        total = 0.0
+        rho = self.rho_range(group, bounds)
+        for i in group.members:
+            total += self._dphi_range(self.model.repellers[i].rho0, rho)[1]
+        for j, other in enumerate(self.groups):
+            if j == k:
+                continue
+            rho_j = self.rho_range(other, bounds)
+            for i in other.members:
+                lo, _ = self._dphi_range(self.model.repellers[i].rho0, rho_j)
+                total += -lo
+        X = self.box(bounds)
+        dist = codac.sqrt(codac.sqr(X[0] - codac.Interval(goal[0]))
+                          + codac.sqr(X[1] - codac.Interval(goal[1])))
+        total += self.k_att * dist.ub()
+        # Floating sums of upper bounds: widen by a relative ulp-scale margin.
+        return total + 1e-12 * abs(total) if math.isfinite(total) else total
+
+    def polar_terms(self, bounds, goal):
+        """Per-term pieces of grad U over the box in polar form.
+
+        Returns ``(ax, ay, terms)``: the attraction ``k_att (q - goal)`` as two Intervals, and
+        for every group within reach of the box ``(phi', ex, ey)``, the range of the summed
+        phi' of its members over the box and the enclosure of its unit vector ``e_r``.
+        Each term's gradient is ``phi'(rho) e_r`` (chain rule on eq. (2)); the range of phi' is
+        taken over ``rho`` *clipped to (0, rho0]*, so a box that straddles a switching circle
+        gets the true hull of both branches instead of the inner formula continued outside.
+        """
+        X = self.box(bounds)
+        k = codac.Interval(self.k_att)
+        ax = k * (X[0] - codac.Interval(goal[0]))
+        ay = k * (X[1] - codac.Interval(goal[1]))
+        terms = []
+        unit = codac.Interval(-1.0, 1.0)
+        (xlo, xhi), (ylo, yhi) = bounds
+        for group in self.groups:
+            # Cheap float pre-check (with a wide margin for rounding) before interval work.
+            gx_, gy_ = group.center
+            near_x = max(xlo - gx_, 0.0, gx_ - xhi)
+            near_y = max(ylo - gy_, 0.0, gy_ - yhi)
+            if math.hypot(near_x, near_y) - group.offset > max(group.rho0) * (1 + 1e-9) + 1e-12:
+                continue
+            cx, cy, off = self._exact_group(group)
+            dx, dy = X[0] - cx, X[1] - cy
+            dist = codac.sqrt(codac.sqr(dx) + codac.sqr(dy))
+            rho = dist - off
+            if rho.lb() >= max(group.rho0):
+                continue
+            lo = hi = 0.0
+            for i in group.members:
+                a, b = self._dphi_range(self.model.repellers[i].rho0, rho)
+                lo += a
+                hi += b
+            if dist.lb() > 0:
+                ex, ey = (dx / dist) & unit, (dy / dist) & unit
+            else:
+                ex = ey = unit
+            terms.append((codac.Interval(lo, hi) if lo <= hi else codac.Interval(hi, lo),
+                          ex, ey))
+        return ax, ay, terms
+
+    def polar_gradient(self, bounds, goal, *, terms=None
+                       ) -> tuple[codac.Interval, codac.Interval]:
+        """Enclosure of grad U from :meth:`polar_terms` (tight across switching circles)."""
+        ax, ay, terms = self.polar_terms(bounds, goal) if terms is None else terms
+        for dphi, ex, ey in terms:
+            ax = ax + dphi * ex
+            ay = ay + dphi * ey
+        return ax, ay
+
+    def polar_directional(self, bounds, goal, d, *, terms=None) -> codac.Interval:
+        """Enclosure of ``d . grad U`` from :meth:`polar_terms`."""
+        ax, ay, terms = self.polar_terms(bounds, goal) if terms is None else terms
+        d0, d1 = codac.Interval(float(d[0])), codac.Interval(float(d[1]))
+        total = d0 * ax + d1 * ay
+        for dphi, ex, ey in terms:
+            total = total + dphi * (d0 * ex + d1 * ey)
+        return total
+
+    def polar_hessian(self, bounds, goal) -> list[list[codac.Interval]]:
+        """Enclosure of the (generalised) Hessian from the polar form of each term.
+
+        A term ``phi(rho)`` with ``rho = |q - c| - offset`` has Hessian
+        ``phi'' e e^T + (phi' / |q - c|) (I - e e^T)``; phi'' and phi' are enclosed over the
+        box's rho range (the hull with the outer branch 0 across a switching circle). This is
+        much tighter than the Cartesian natural extension near repellers.
+        """
+        X = self.box(bounds)
+        k = codac.Interval(self.k_att)
+        hxx, hxy, hyy = k, codac.Interval(0.0), k
+        unit = codac.Interval(-1.0, 1.0)
+        for group in self.groups:
+            cx, cy, off = self._exact_group(group)
+            dx, dy = X[0] - cx, X[1] - cy
+            dist = codac.sqrt(codac.sqr(dx) + codac.sqr(dy))
+            rho = dist - off
+            if rho.lb() >= max(group.rho0):
+                continue
+            if dist.lb() <= 0:
+                inf = codac.Interval(-_INF, _INF)
+                return [[inf, inf], [inf, inf]]
+            d2 = codac.Interval(0.0)
+            lo = hi = 0.0
+            for i in group.members:
+                r0 = self.model.repellers[i].rho0
+                d2 = d2 + self._d2phi_range(r0, rho)
+                a, b = self._dphi_range(r0, rho)
+                lo += a
+                hi += b
+            d1 = codac.Interval(lo, hi) / dist
+            ex, ey = (dx / dist) & unit, (dy / dist) & unit
+            exx, eyy = codac.sqr(ex), codac.sqr(ey)
+            exy = ex * ey
+            hxx = hxx + d2 * exx + d1 * (codac.Interval(1.0) - exx)
+            hyy = hyy + d2 * eyy + d1 * (codac.Interval(1.0) - eyy)
+            hxy = hxy + (d2 - d1) * exy
+        return [[hxx, hxy], [hxy, hyy]]
+
+    def point_gradient(self, q, goal) -> np.ndarray:
+        """Float grad U at one point (numpy back end), for choosing test directions."""
+        return self.model.numpy.gradient(np.asarray(q, dtype=float), np.asarray(goal, float))

@@ -1,0 +1,306 @@
+"""Sections 2.1.1, 2.1.3, 2.3 and 2.5: convergence, stability, LaSalle's invariant set and the
+solutions of the equilibrium equation, decided with certified critical points.
+
+Every goal of the scenario (each fire, then the dock) is analysed once and shared by the four
+claims: :func:`apfcheck.equilibria.find_critical_points` (interval branch and prune, Krawczyk,
+index check, mpmath re-validation) and basins of the gradient flow and of the simulator's
+speed-capped update. A REFUTED verdict carries a certified, re-validated critical point.
+"""
+
+from __future__ import annotations
+
+import math
+from functools import lru_cache
+
+from apfcheck.claims import Corrected, RecheckResult, Verdict, Witness, claim
+from apfcheck.equilibria import find_critical_points, scenario_goals
+from apfcheck.equilibria.basins import basins
+from apfcheck.equilibria.revalidate import revalidate_point
+from apfcheck.potential.reference import reference_value
+
+
+def _basin_n(settings) -> int:
+    # 2000 samples (quick) -> 11 x 11 starts, 5000 (ci) -> 17 x 17, deep -> 41 x 41.
+    return int(min(41, max(9, math.sqrt(settings.search_samples) / 4)))
+
+
+@lru_cache(maxsize=8)
+def _analysis(scenario, settings):
+    out = []
+    n = _basin_n(settings)
+    for spec, goal in scenario_goals(scenario):
+        report = find_critical_points(scenario, goal, settings=settings)
+        flow = basins(scenario, goal, n=n, report=report, max_steps=3000)
+        disc = basins(scenario, goal, n=n, report=report, discrete=True)
+        out.append((spec, goal, report, flow, disc))
+    return tuple(out)
+
+
+def _cp_summary(cp) -> dict:
+    d = {"type": cp.type, "point": [round(cp.point[0], 9), round(cp.point[1], 9)],
+         "certified": cp.certified, "revalidated": cp.revalidated, "U": cp.U}
+    if cp.ring is not None:
+        d["ring_radius"] = cp.ring.radius
+        d["ring_center"] = list(cp.ring.center)
+    return d
+
+
+def _goal_evidence(entry) -> dict:
+    spec, goal, report, flow, disc = entry
+    return {"goal": spec, "position": list(goal), "complete": report.complete,
+            "index_sum": report.index_sum, "boundary_winding": report.boundary_winding,
+            "undecided_boxes": len(report.undecided),
+            "critical_points": [_cp_summary(cp) for cp in report.critical_points],
+            "notes": list(report.notes), "certification_stats": dict(report.stats),
+            "basins_gradient_flow": flow.summary(), "basins_discrete": disc.summary()}
+
+
+def _usable(cp) -> bool:
+    return bool(cp.certified and cp.revalidated)
+
+
+def _witness(scenario, spec: str, goal, cp) -> Witness:
+    data = {"point": list(cp.point), "goal": list(goal), "type": cp.type,
+            "enclosure": [list(cp.enclosure[0]), list(cp.enclosure[1])], "goal_spec": spec,
+            "hessian_eigenvalues": list(cp.hessian_eigenvalues),
+            "on_switching_circle": cp.on_switching_circle}
+    if cp.ring is not None:
+        data["ring"] = {"center": list(cp.ring.center), "radius": cp.ring.radius,
+                        "radius_enclosure": list(cp.ring.radius_enclosure)}
+
+    def recheck(w: Witness) -> RecheckResult:
+        # Independent of the SymPy/codac/numpy path: eq. (1)-(2) re-implemented in mpmath.
+        d = w.data
+        if "ring" in d:
+            c, r = d["ring"]["center"], d["ring"]["radius"]
+            width = d["ring"]["radius_enclosure"][1] - d["ring"]["radius_enclosure"][0]
+            checks = [revalidate_point(scenario, (c[0] + r * math.cos(t), c[1] + r * math.sin(t)),
+                                       d["goal"], d["type"], scale=width * 1e3, check_type=False)
+                      for t in (0.5, 2.5, 4.5)]
+            ok = all(x.ok for x in checks)
+            return RecheckResult(ok, "mpmath 50-digit gradient of eq. (1)-(2) at 3 points of "
+                                 "the ring", "; ".join(x.detail for x in checks))
+        half = max(b - a for a, b in d["enclosure"]) / 2
+        scale = half * max(1.0, max(abs(v) for v in d["hessian_eigenvalues"]))
+        res = revalidate_point(scenario, d["point"], d["goal"], d["type"], scale=scale,
+                               check_type=not d["on_switching_circle"])
+        dist = math.dist(d["point"], d["goal"])
+        return RecheckResult(bool(res.ok and dist > 1e-6), "mpmath 50-digit gradient and "
+                             "Hessian of eq. (1)-(2) (independent implementation)",
+                             res.detail + f"; distance to goal {dist:.4g}")
+
+    return Witness("critical_point", data, recheck=recheck)
+
+
+def _pick(analysis, kinds):
+    for kind in kinds:
+        for spec, goal, report, _, _ in analysis:
+            for cp in report.others():
+                if _usable(cp) and (cp.type == kind or (kind == "ring" and cp.ring)):
+                    return spec, goal, cp
+    return None
+
+
+def _basins_corrected(analysis, statement: str) -> Corrected:
+    rows = {e[0]: {"flow_goal_fraction": e[3].goal_fraction,
+                   "discrete_goal_fraction": e[4].goal_fraction,
+                   "flow_not_converged": e[3].stats["not_converged"],
+                   "discrete_not_converged": e[4].stats["not_converged"]} for e in analysis}
+    n = len(analysis[0][3].x) if analysis else 0
+    budget = {"starts_per_goal": n * n, "grid": f"{n}x{n}", "goals": len(analysis),
+              "flow_max_steps": 3000, "discrete_steps": analysis[0][4].steps if analysis else 0}
+    stuck = [k for k, v in rows.items() if v["flow_not_converged"]]
+    if stuck:
+        return Corrected(statement, Verdict.inconclusive(
+            f"gradient flow from some starts did not reach a certified critical point within "
+            f"the step budget (goals {', '.join(stuck)})", reason="integration budget",
+            evidence={"basins": rows, "budget": budget}))
+    text = "; ".join(f"{k}: flow {v['flow_goal_fraction']:.1%}, discrete "
+                     f"{v['discrete_goal_fraction']:.1%}" for k, v in rows.items())
+    return Corrected(statement, Verdict.not_refuted(
+        "every sampled free start of the gradient flow ended at a certified critical point; "
+        f"fraction reaching the goal: {text}", budget=budget, evidence={"basins": rows}))
+
+
+def _incomplete(analysis) -> list[str]:
+    return [e[0] for e in analysis if not e[2].complete]
+
+
+@claim(
+    id="thm1.convergence",
+    source="§2.1.1 Theorem 1",
+    statement=("With U_att convex and grad U_rep bounded, every trajectory of q' = -grad U "
+               "converges to the goal q_g."),
+    scenarios=("paper", "paper-code"),
+)
+def check_thm1_convergence(ctx):
+    analysis = _analysis(ctx.scenario, ctx.settings)
+    evidence = {"goals": [_goal_evidence(e) for e in analysis]}
+    corrected = _basins_corrected(
+        analysis, "Every gradient-flow trajectory converges to the certified critical set; "
+        "the basins (fraction of free starts reaching the goal, for the flow and for the "
+        "simulator's speed-capped update) are as listed.")
+    found = _pick(analysis, ("minimum", "ring", "saddle", "maximum"))
+    if found is not None:
+        spec, goal, cp = found
+        what = (f"a circle of minima of radius {cp.ring.radius:.6g} around the goal, which is "
+                "itself a pole of U" if cp.ring else
+                f"a certified {cp.type} at ({cp.point[0]:.6f}, {cp.point[1]:.6f})")
+        return Verdict.refuted(
+            f"goal {spec}: U has {what}; trajectories that reach it stay there and never "
+            "reach q_g", _witness(ctx.scenario, spec, goal, cp), evidence=evidence,
+            corrected=corrected)
+    missing = _incomplete(analysis)
+    if missing:
+        return Verdict.inconclusive("no critical point other than the goal was certified, but "
+                                    f"the enumeration is incomplete for {', '.join(missing)}",
+                                    reason="undecided boxes or failed index check",
+                                    evidence=evidence, corrected=corrected)
+    return Verdict.proved("for every goal the goal is the only critical point in the arena "
+                          "(certified complete enumeration)", evidence=evidence,
+                          corrected=corrected)
+
+
+@claim(
+    id="thm3.asymptotic-stability",
+    source="§2.1.3 Theorem 3",
+    statement=("With U bounded below and grad U Lipschitz, the APF system is asymptotically "
+               "stable: it converges to an equilibrium q* with grad U(q*) = 0 that is "
+               "asymptotically stable."),
+    scenarios=("paper", "paper-code"),
+)
+def check_thm3_stability(ctx):
+    analysis = _analysis(ctx.scenario, ctx.settings)
+    evidence = {"goals": [_goal_evidence(e) for e in analysis]}
+    minima = [(e[0], cp) for e in analysis for cp in e[2].critical_points
+              if cp.type == "minimum" or (cp.ring and cp.ring.radial_type == "minimum")]
+    ok_minima = [m for m in minima if _usable(m[1])]
+    statement = ("Each certified strict local minimum is asymptotically stable (U - U(q*) is a "
+                 "strict Lyapunov function on its Krawczyk box, where the interval Hessian is "
+                 "positive definite); a ring of minima is asymptotically stable as a set; "
+                 "saddles are unstable.")
+    if minima and len(ok_minima) == len(minima):
+        corrected = Corrected(statement, Verdict.proved(
+            f"{len(ok_minima)} minima (or rings of minima) certified by interval Hessians and "
+            "re-validated in mpmath", evidence={"minima": [
+                {"goal": s, **_cp_summary(cp)} for s, cp in ok_minima]}))
+    else:
+        corrected = Corrected(statement, Verdict.inconclusive(
+            "some minimum is not certified or not re-validated", reason="certification gap",
+            evidence={"minima": [{"goal": s, **_cp_summary(cp)} for s, cp in minima]}))
+    found = _pick(analysis, ("saddle", "maximum"))
+    if found is not None:
+        spec, goal, cp = found
+        return Verdict.refuted(
+            f"goal {spec}: a certified {cp.type} at ({cp.point[0]:.6f}, {cp.point[1]:.6f}) is "
+            "an equilibrium that is not stable; trajectories on its stable manifold converge to "
+            "it, so convergence to an equilibrium does not give asymptotic stability",
+            _witness(ctx.scenario, spec, goal, cp), evidence=evidence, corrected=corrected)
+    missing = _incomplete(analysis)
+    if missing:
+        return Verdict.inconclusive(f"enumeration incomplete for {', '.join(missing)}",
+                                    reason="undecided boxes or failed index check",
+                                    evidence=evidence, corrected=corrected)
+    return Verdict.proved("every equilibrium is a certified strict minimum", evidence=evidence,
+                          corrected=corrected)
+
+
+def _joint_evidence(scenario, settings) -> dict:
+    if not scenario.potential.robots_repel or not scenario.fires:
+        return {"skipped": "robots do not repel each other in this scenario"}
+    from apfcheck.equilibria.joint import joint_equilibria
+    from apfcheck.errors import SolverFailure
+
+    goal = tuple(map(float, scenario.fires[0].center))
+    try:
+        eqs = joint_equilibria(scenario, [goal, goal], n_starts=6, seed=settings.seed % 2**31)
+    except SolverFailure as exc:
+        return {"two_robots_share": "fire:1", "failed": str(exc)}
+    return {"two_robots_share": "fire:1", "certified": False,
+            "equilibria": [e.to_json_dict() for e in eqs[:4]],
+            "note": "two robots sent to one goal cannot both stand on it: every joint "
+                    "equilibrium has them at distance ~rho0 apart around it"}
+
+
+@claim(
+    id="lasalle.invariant-set",
+    source="§2.5.2-2.5.3 (LaSalle's invariance principle)",
+    statement=("The largest invariant set contained in {dV/dt = 0} is the goal configuration "
+               "q_i = q_g, so every robot converges to its goal."),
+    scenarios=("paper", "paper-code"),
+)
+def check_lasalle(ctx):
+    analysis = _analysis(ctx.scenario, ctx.settings)
+    evidence = {"goals": [_goal_evidence(e) for e in analysis],
+                "joint_space": _joint_evidence(ctx.scenario, ctx.settings)}
+    missing = _incomplete(analysis)
+    statement = ("{dV/dt = 0} = {grad U = 0}, and every equilibrium is an invariant set, so "
+                 "the largest invariant set in it is the whole certified critical set listed "
+                 "for each goal.")
+    corrected = Corrected(statement, Verdict.proved(
+        "the critical set of every goal is enumerated completely (index sum = boundary "
+        "winding, no undecided box) and re-validated", evidence={"complete_goals": [
+            e[0] for e in analysis]})
+        if not missing else Verdict.inconclusive(
+            f"enumeration incomplete for {', '.join(missing)}",
+            reason="undecided boxes or failed index check"))
+    found = _pick(analysis, ("saddle", "minimum", "ring", "maximum"))
+    if found is not None:
+        spec, goal, cp = found
+        return Verdict.refuted(
+            f"goal {spec}: {{dV/dt = 0}} also contains the certified {cp.type} at "
+            f"({cp.point[0]:.6f}, {cp.point[1]:.6f}), an equilibrium and hence an invariant "
+            "set that is not the goal", _witness(ctx.scenario, spec, goal, cp),
+            evidence=evidence, corrected=corrected)
+    if missing:
+        return Verdict.inconclusive(f"enumeration incomplete for {', '.join(missing)}",
+                                    reason="undecided boxes or failed index check",
+                                    evidence=evidence, corrected=corrected)
+    return Verdict.proved("the goal is the only equilibrium for every goal", evidence=evidence,
+                          corrected=corrected)
+
+
+@claim(
+    id="eq24.equilibrium-solutions",
+    source="§2.3 eq. (24)-(25)",
+    statement=("The solutions of the equilibrium equation (24), F_x = F_y = 0, are isolated "
+               "configurations where the attraction toward the goal balances the repulsion "
+               "(eq. 25); apfcheck lists all of them for every goal."),
+    scenarios=("paper", "paper-code"),
+)
+def check_eq24_solutions(ctx):
+    analysis = _analysis(ctx.scenario, ctx.settings)
+    evidence = {"goals": [_goal_evidence(e) for e in analysis]}
+    for spec, goal, report, _, _ in analysis:
+        for cp in report.critical_points:
+            if cp.ring is not None and _usable(cp):
+                # U itself is infinite at the goal; show its size 1e-4 away, in mpmath.
+                near = (goal[0] + 1e-4, goal[1])
+                evidence["U_reference_1e-4_from_goal"] = str(
+                    reference_value(ctx.scenario, near, goal))
+                return Verdict.refuted(
+                    f"goal {spec}: the goal is a pole of U (the goal fire repels), and the "
+                    f"solutions of eq. (24) around it form a whole circle of radius "
+                    f"{cp.ring.radius:.9f}: not isolated", _witness(ctx.scenario, spec, goal, cp),
+                    evidence=evidence, corrected=Corrected(
+                        "The solutions of eq. (24) are the certified critical set listed for "
+                        "each goal: isolated points, plus circles of minima around a goal that "
+                        "is itself a repeller.", _listing_verdict(analysis)))
+    return _listing_verdict(analysis, evidence=evidence)
+
+
+def _listing_verdict(analysis, *, evidence=None) -> Verdict:
+    missing = _incomplete(analysis)
+    unvalidated = [e[0] for e in analysis for cp in e[2].critical_points if not _usable(cp)]
+    counts = ", ".join(f"{e[0]}: {len(e[2].critical_points)}" for e in analysis)
+    evidence = evidence if evidence is not None else {
+        "counts": {e[0]: len(e[2].critical_points) for e in analysis}}
+    if missing or unvalidated:
+        return Verdict.inconclusive(
+            f"listing not complete (incomplete: {', '.join(missing) or '-'}; not re-validated: "
+            f"{', '.join(sorted(set(unvalidated))) or '-'})",
+            reason="undecided boxes, failed index check or failed re-validation",
+            evidence=evidence)
+    return Verdict.proved(f"complete certified listing of the solutions ({counts}); index sum "
+                          "= boundary winding for every goal; every point re-validated in "
+                          "mpmath", evidence=evidence)
