@@ -24,11 +24,11 @@ from dataclasses import dataclass, field
 from functools import lru_cache
 from typing import Any
 
-import codac
 import numpy as np
 import sympy as sp
 
 from apfcheck.analysis.radial import radial_profile
+from apfcheck.equilibria._codac import codac, with_interval_rounding
 from apfcheck.equilibria.candidates import newton_candidates, newton_refine, start_points
 from apfcheck.equilibria.index import hole_winding, outer_winding
 from apfcheck.equilibria.intervals import IntervalModel, sympy_to_codac
@@ -171,6 +171,7 @@ def _interval_model_cached(scenario, parked: tuple) -> IntervalModel:
     return IntervalModel.from_scenario(scenario, parked=parked)
 
 
+@with_interval_rounding
 def interval_model(scenario, *, parked: Sequence[Sequence[float]] = ()) -> IntervalModel:
     """The (cached) :class:`IntervalModel` of ``scenario`` with ``parked`` robots."""
     key = tuple((float(p[0]), float(p[1])) for p in parked)
@@ -183,6 +184,7 @@ def _I(v: float) -> codac.Interval:
     return codac.Interval(float(v))
 
 
+@with_interval_rounding
 def krawczyk(im: IntervalModel, bounds: Box, goal) -> tuple[str, Box | None]:
     """Krawczyk test for grad U = 0 on ``bounds``.
 
@@ -489,6 +491,7 @@ def _check_goal(goal) -> tuple[float, float]:
     return gx, gy
 
 
+@with_interval_rounding
 def find_critical_points(scenario, goal, *, parked: Sequence[Sequence[float]] = (),
                          settings: Settings | None = None, revalidate: bool = True,
                          max_boxes: int = 200_000, min_width: float = 1e-7

@@ -15,6 +15,8 @@ import math
 
 import numpy as np
 
+from apfcheck.equilibria._codac import with_interval_rounding
+
 __all__ = ["hole_winding", "outer_winding", "segment_angle"]
 
 
@@ -30,6 +32,7 @@ def _point_gradient(im, v, goal) -> np.ndarray:
     return np.array([gx.mid(), gy.mid()])
 
 
+@with_interval_rounding
 def segment_angle(im, goal, a, b, *, max_depth: int = 30) -> float | None:
     """Certified change of the angle of grad U from ``a`` to ``b`` (an axis-parallel
     segment), or None when some piece could not be certified (e.g. a zero on the segment).
@@ -67,6 +70,7 @@ def segment_angle(im, goal, a, b, *, max_depth: int = 30) -> float | None:
     return total
 
 
+@with_interval_rounding
 def outer_winding(im, goal, bounds) -> int | None:
     """Winding number of grad U along the arena boundary, counter-clockwise, or None.
 

@@ -24,11 +24,11 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 from functools import cached_property
 
-import codac
 import numpy as np
 import sympy as sp
 
 from apfcheck.analysis.radial import radial_profile
+from apfcheck.equilibria._codac import codac, interval_class, with_interval_rounding
 from apfcheck.errors import InvalidArgument
 from apfcheck.potential import PotentialModel, exact
 
@@ -55,6 +55,7 @@ def _power(base, n: int):
     return codac.pow(base, n)
 
 
+@with_interval_rounding
 def sympy_to_codac(expr: sp.Basic, mapping: dict, _cache: dict | None = None):
     """Translate a SymPy expression node by node into a codac scalar expression.
 
@@ -63,11 +64,13 @@ def sympy_to_codac(expr: sp.Basic, mapping: dict, _cache: dict | None = None):
 
     Examples
     --------
+    >>> from apfcheck.equilibria._codac import interval_rounding
     >>> x = sp.Symbol("x")
-    >>> X = codac.VectorVar(1)
-    >>> f = codac.AnalyticFunction([X], sympy_to_codac(
-    ...     sp.Piecewise((x**2, x <= 1), (0, True)), {x: X[0]}))
-    >>> f.eval(codac.EvalMode.NATURAL, codac.IntervalVector([[0.5, 2]]))
+    >>> with interval_rounding():
+    ...     X = codac.VectorVar(1)
+    ...     f = codac.AnalyticFunction([X], sympy_to_codac(
+    ...         sp.Piecewise((x**2, x <= 1), (0, True)), {x: X[0]}))
+    ...     print(f.eval(codac.EvalMode.NATURAL, codac.IntervalVector([[0.5, 2]])))
     [0, 4]
     """
     cache = {} if _cache is None else _cache
@@ -135,6 +138,7 @@ class RepellerGroup:
     members: tuple[int, ...]
 
 
+@interval_class
 @dataclass(frozen=True, eq=False)
 class IntervalModel:
     """codac enclosures of one robot's grad U, Hessian and radial bounds, for any goal.
