@@ -1,0 +1,334 @@
+"""Section 2.6: control-barrier-function safety filters (forward invariance, feasibility,
+liveness).
+
+Parameters the paper leaves open, and their values here:
+- ``alpha`` (linear form, preset ``paper``): 1.0 per unit time, the value ``apfcheck.sim``
+  uses for ``filter = "cbf"``; ``d_min`` = 2 robot radii; speed bound = ``robots.max_speed``.
+- preset ``paper-code`` runs the Robotarium certificate (gamma h^3, gamma = 100, r = 0.17,
+  nominal clipped to 0.2, no speed bound) on the projection points, mapped to unicycles.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import sympy as sp
+
+from apfcheck.cbf import ROBOTARIUM_GAMMA, ROBOTARIUM_SAFETY_RADIUS, safety_filter
+from apfcheck.cbf.closed_loop import closed_loop
+from apfcheck.cbf.sampled import continuous_invariance, feasibility_at_zero, sampled_condition
+from apfcheck.cbf.search import (
+    find_deadlock,
+    find_invariance_violation,
+    mp_unicycle_barrier,
+    reference_filter,
+    stalled,
+)
+from apfcheck.claims import Corrected, RecheckResult, Verdict, Witness, claim
+
+#: Class-K gain of the paper's linear form (the paper gives none), per unit time.
+PAPER_ALPHA = 1.0
+
+
+def _filter_params(scenario) -> dict:
+    """Form and gains the scenario's filter uses (robotarium for paper-code, linear else)."""
+    if scenario.sim.filter == "robotarium":
+        return {"form": "robotarium", "d_min": ROBOTARIUM_SAFETY_RADIUS,
+                "alpha": ROBOTARIUM_GAMMA, "max_speed": None}
+    return {"form": "linear", "d_min": 2 * scenario.robots.radius, "alpha": PAPER_ALPHA,
+            "max_speed": scenario.robots.max_speed}
+
+
+def _head_on(scenario, a: float) -> float:
+    """Min barrier of a head-on swap of two single integrators at alpha * dt = a."""
+    dt = scenario.sim.dt
+    vmax = scenario.robots.max_speed
+    d_min = 2 * scenario.robots.radius
+    r = closed_loop([[-0.5, 0.0], [0.5, 0.0]], [[0.5, 0.0], [-0.5, 0.0]],
+                    steps=math.ceil(3 / (vmax * dt)), dt=dt, d_min=d_min, alpha=a / dt,
+                    max_speed=vmax, nominal_limit=vmax)
+    return float(r.barrier.min())
+
+
+def _sampled_witness_state(a: float) -> dict:
+    """Exact state and admissible input with h_k > 0 > h_{k+1} for a = alpha dt > 1."""
+    a = sp.Rational(a).limit_denominator(1000)
+    d_min = sp.Rational(11, 100)
+    t_star = 4 * (a - 1) / a ** 2
+    t = min(t_star / 2, sp.Rational(1, 2))
+    r2 = d_min ** 2 / (1 - t)
+    h = r2 - d_min ** 2
+    # Relative velocity along -d at exactly the CBF boundary, dt = 1 (only a matters).
+    dist = sp.sqrt(r2)
+    w = -a * h / (2 * dist)  # component of w along d/|d|
+    h_next = (dist + w) ** 2 - d_min ** 2
+    return {"a": str(a), "d_min": str(d_min), "distance": str(sp.nsimplify(dist)),
+            "h": str(h), "relative_speed_along_d": str(sp.nsimplify(w)),
+            "h_next": str(sp.nsimplify(h_next)), "h_next_float": float(h_next)}
+
+
+@claim(
+    id="cbf.forward-invariance",
+    source="§2.6, barrier constraint dh/dt + alpha h >= 0",
+    statement=("Enforcing grad h^T u + alpha h >= 0 in the QP ensures that h never goes below "
+               "zero, so robots keep at least d_min apart."),
+    scenarios=("paper", "paper-code"),
+)
+def check_forward_invariance(ctx):
+    scenario = ctx.scenario
+    ci = continuous_invariance()
+    sc = sampled_condition()
+    if not (ci.holds and sc.safe_for_a_le_1 and sc.unsafe_for_a_gt_1):
+        return Verdict.inconclusive("a symbolic step did not reduce as expected",
+                                    reason=f"continuous={ci}, sampled={sc}")
+    dt = scenario.sim.dt
+    evidence = {
+        "continuous_time": "d/dt h = grad h^T u (chain rule, simplified to 0); "
+                           "d/dt(h e^{alpha t}) = e^{alpha t}(h' + alpha h) >= 0, so "
+                           "h(t) >= h(0) e^{-alpha t}; Robotarium form: y' = -gamma y^3 has "
+                           "y0/sqrt(1 + 2 gamma y0^2 t) > 0",
+        "sampled_worst_case_h_next": str(sc.worst_case),
+        "sampled_threshold_h_over_d2": str(sc.threshold),
+        "sampled_condition": "alpha * dt <= 1 (single integrators, linear form, pairwise h)",
+        "decentralised_note": "half shares per robot keep alpha*dt <= 1; the paper's literal "
+                              "per-robot QP (full alpha h each) needs alpha*dt <= 1/2",
+        "dt": dt,
+    }
+    a_values = (0.5, 1.0, 1.5)
+    head_on = {str(a): _head_on(scenario, a) for a in a_values}
+    evidence["linear_head_on_min_h_by_alpha_dt"] = head_on
+    evidence["state_violating_at_a_1.5"] = _sampled_witness_state(1.5)
+    if scenario.robots.dynamics != "unicycle":
+        evidence.update(_cbf_episode(scenario))
+        corrected = Corrected(
+            f"For Euler-sampled single integrators with step dt = {dt:g}, h_(k+1) >= 0 for "
+            f"every input the constraint admits iff alpha * dt <= 1 (alpha <= {1 / dt:g} "
+            "here); for alpha * dt > 1 states just outside contact admit a violating input.",
+            Verdict.proved(
+                "SymPy: min h_(k+1) over admissible inputs is h(1 - a + a^2 h/(4|d|^2)), "
+                ">= 0 for a <= 1 and < 0 for h/|d|^2 < 4(a - 1)/a^2 when a > 1; a head-on "
+                f"swap gives min h {head_on}",
+                evidence={"linear_head_on_min_h_by_alpha_dt": head_on}))
+        return Verdict.proved(
+            "in continuous time (x_dot = u) the comparison lemma gives h(t) >= h(0) e^(-alpha t) "
+            "> 0, checked symbolically; sampled data needs alpha * dt <= 1",
+            evidence=evidence, corrected=corrected)
+
+    # paper-code: the Robotarium certificate on projection points, unicycle mapping and the
+    # wheel cap applied after the filter, Euler steps of dt.
+    rob = scenario.robots
+    params = {"dt": dt, "d_min": ROBOTARIUM_SAFETY_RADIUS, "form": "robotarium",
+              "alpha": ROBOTARIUM_GAMMA, "nominal_limit": rob.max_speed, "k_att": 2.0,
+              "projection_distance": rob.projection_distance,
+              "max_angular_speed": rob.max_angular_speed,
+              "max_wheel_speed": rob.max_wheel_speed, "wheel_radius": rob.wheel_radius,
+              "base_length": rob.base_length}
+    episodes = min(4000, max(20, ctx.settings.search_samples // 25))
+    steps = 60
+    evidence["cubic_sampled_safe_below_h"] = 1 / math.sqrt(ROBOTARIUM_GAMMA * dt)
+    evidence["cubic_note"] = ("single integrators: h_(k+1) >= 0 for every admissible input "
+                              "whenever gamma dt h_k^2 <= 1 (the linear result with "
+                              "a = gamma dt h_k^2)")
+    found, worst = find_invariance_violation(n_robots=rob.count, episodes=episodes,
+                                             steps=steps, seed=ctx.settings.seed, **params)
+    evidence["search_min_h"] = worst
+    evidence.update(_preset_episode(scenario))
+    budget = {"episodes": episodes, "steps_per_episode": steps, "seed": ctx.settings.seed,
+              "robots": f"2..{rob.count}", "nominal_limit": rob.max_speed,
+              "starts": "random in [-0.4, 0.4]^2, pairs > 1.01 r, random headings and goals"}
+    if found is None:
+        return Verdict.not_refuted(
+            "continuous time PROVED (comparison lemma); with the unicycle mapping and wheel cap "
+            f"after the filter, no step with h_k >= 0 > h_(k+1) in {episodes} episodes",
+            budget=budget, evidence=evidence)
+    data = {"variables": {
+        "axle": found.axle.tolist(), "headings": found.headings.tolist(),
+        "u_filtered": found.u.tolist(), "u_nominal": found.u_nominal.tolist(),
+        "h_before": found.h_before, "h_after": found.h_after, **params}}
+    return Verdict.refuted(
+        f"a safe state (h = {found.h_before:.3g}) whose filtered unicycle step ends at "
+        f"h = {found.h_after:.3g} < 0: the wheel cap and |w| clip act after the filter",
+        Witness("state", data, recheck=_recheck_violation), evidence=evidence)
+
+
+def _preset_episode(scenario) -> dict:
+    """Min barrier of the filter's own h over one full preset episode of apfcheck.sim."""
+    try:
+        from apfcheck.sim import simulate
+    except ImportError:
+        return {"preset_episode": "apfcheck.sim not available"}
+    r = simulate(scenario, record=True)
+    cp = r.control_points
+    i, j = np.triu_indices(cp.shape[1], 1)
+    d = cp[:, i] - cp[:, j]
+    h = (d ** 2).sum(-1) - ROBOTARIUM_SAFETY_RADIUS ** 2
+    return {"preset_episode_steps": int(r.steps_run),
+            "preset_episode_min_h_control_points": float(h.min())}
+
+
+def _cbf_episode(scenario) -> dict:
+    """Min of ||p_i - p_j||^2 - (2 r)^2 over one preset episode of apfcheck.sim, filter "cbf"."""
+    try:
+        from apfcheck.sim import simulate
+    except ImportError:
+        return {"preset_episode": "apfcheck.sim not available"}
+    r = simulate(scenario, filter="cbf", record=False)
+    return {"preset_episode_filter": "cbf (apfcheck.sim: linear form, alpha = 1, speed bound, "
+                                     "trees)",
+            "preset_episode_steps": int(r.steps_run),
+            "preset_episode_min_h": float(np.min(r.min_barrier)),
+            "preset_episode_filter_events": len(r.events_of("filter"))}
+
+
+def _recheck_violation(witness: Witness) -> RecheckResult:
+    v = witness.data["variables"]
+    axle, th = np.array(v["axle"]), np.array(v["headings"])
+    u = np.array(v["u_filtered"])
+    points = axle + v["projection_distance"] * np.stack([np.cos(th), np.sin(th)], 1)
+    u_ref = reference_filter(points, np.array(v["u_nominal"]), d_min=v["d_min"],
+                             alpha=v["alpha"], form="robotarium")
+    gap = float(np.abs(u_ref - u).max())
+    before, after = mp_unicycle_barrier(
+        axle, th, u_ref, dt=v["dt"], d_min=v["d_min"],
+        projection_distance=v["projection_distance"], max_angular_speed=v["max_angular_speed"],
+        max_wheel_speed=v["max_wheel_speed"], wheel_radius=v["wheel_radius"],
+        base_length=v["base_length"])
+    ok = gap < 1e-5 and before >= 0 and after < 0
+    return RecheckResult(ok, "SLSQP re-solve of the certificate QP, then the unicycle step "
+                             "re-implemented in mpmath (40 digits)",
+                         f"|u_slsqp - u| = {gap:.2e}; h before {float(before):.6g}, "
+                         f"after {float(after):.6g}")
+
+
+@claim(
+    id="cbf.feasibility",
+    source="§2.6, QP formulation",
+    statement=("The CBF quadratic program has a solution at every configuration inside the "
+               "safe set (all h >= 0), with or without a speed bound ||u_i|| <= max_speed, "
+               "obstacles and arena boundaries."),
+    scenarios=("paper", "paper-code"),
+)
+def check_feasibility(ctx):
+    scenario = ctx.scenario
+    checks = feasibility_at_zero()
+    if not all(checks.values()):
+        return Verdict.inconclusive("SymPy could not confirm u = 0 is feasible",
+                                    reason=str(checks))
+    rob = scenario.robots
+    n = rob.count
+    r_safe = [t.radius + rob.radius for t in scenario.trees]
+    obstacles = np.array([(*t.center, rs) for t, rs in zip(scenario.trees, r_safe,
+                                                             strict=True)]).reshape(-1, 3)
+    xmin, xmax, ymin, ymax = scenario.arena.bounds
+    bounds = np.array([xmin + rob.radius, xmax - rob.radius, ymin + rob.radius,
+                       ymax - rob.radius])
+    rng = ctx.rng()
+    samples = max(50, ctx.settings.search_samples // 20)
+    counts: dict[str, int] = {}
+    d_min = 2 * rob.radius
+    for _ in range(samples):
+        while True:
+            p = rng.uniform(bounds[[0, 2]], bounds[[1, 3]], (n, 2))
+            gaps = np.linalg.norm(p[:, None] - p[None], axis=2) + 10 * np.eye(n)
+            obs_gap = np.linalg.norm(p[:, None] - obstacles[None, :, :2], axis=2) \
+                - obstacles[None, :, 2]
+            if gaps.min() >= d_min and (obs_gap.size == 0 or obs_gap.min() >= 0):
+                break
+        u_nom = rng.normal(scale=rob.max_speed, size=(n, 2))
+        for form, variant, speed in (("linear", "centralised", rob.max_speed),
+                                     ("linear", "decentralised", rob.max_speed),
+                                     ("linear", "centralised", None),
+                                     ("robotarium", "centralised", rob.max_speed)):
+            r = safety_filter(p, u_nom, d_min=d_min, alpha=PAPER_ALPHA if form == "linear"
+                              else ROBOTARIUM_GAMMA, max_speed=speed, obstacles=obstacles,
+                              bounds=bounds, form=form, variant=variant)
+            key = f"{form}/{variant}/{'speed' if speed else 'nospeed'}:{r.status}"
+            counts[key] = counts.get(key, 0) + 1
+    # Just outside the safe set a speed bound can make the QP infeasible; the filter then stops.
+    outside = safety_filter([[0.0, 0.0], [0.08, 0.0]], [[0.0, 0.0], [0.0, 0.0]], d_min=0.11,
+                            alpha=10.0, max_speed=rob.max_speed)
+    evidence = {"symbolic": checks, "sampled_configurations": samples,
+                "statuses": counts,
+                "outside_safe_set_example": {
+                    "positions": [[0.0, 0.0], [0.08, 0.0]], "d_min": 0.11, "alpha": 10.0,
+                    "max_speed": rob.max_speed, "status": outside.status,
+                    "events": [e.detail for e in outside.events]}}
+    solved = sum(c for k, c in counts.items() if k.endswith((":optimal", ":optimal_inaccurate")))
+    total = sum(counts.values())
+    tail = (f"all {total} sampled solves succeeded" if solved == total else
+            f"{total - solved} of {total} sampled solves fell back although u = 0 was "
+            "feasible (solver failures, recorded as events)")
+    return Verdict.proved(
+        "u = 0 satisfies every row (it reduces to kappa(h) >= 0) and every speed cone "
+        "wherever all h >= 0, checked symbolically for the linear, Robotarium and "
+        f"decentralised rows; {tail}", evidence=evidence)
+
+
+@claim(
+    id="cbf.liveness",
+    source="§2.6 'In a nutshell' (robots follow nominal commands unless a constraint is "
+           "about to be violated) with §2.5 convergence",
+    statement=("With the safety filter, each robot still reaches its goal: the filter never "
+               "holds robots still away from their goals."),
+    scenarios=("paper", "paper-code"),
+)
+def check_liveness(ctx):
+    scenario = ctx.scenario
+    fp = _filter_params(scenario)
+    dt = scenario.sim.dt
+    vmax = scenario.robots.max_speed
+    params = {"dt": dt, "d_min": fp["d_min"], "alpha": fp["alpha"], "form": fp["form"],
+              "max_speed": fp["max_speed"], "nominal_limit": vmax, "k_att": 1.0}
+    examples = ctx.settings.hypothesis_max_examples
+    found, tried = find_deadlock(max_robots=scenario.robots.count, max_examples=examples,
+                                 seed=ctx.settings.seed, **params)
+    budget = {"hypothesis_examples": examples, "tried": tried, "seed": ctx.settings.seed,
+              "scenes": "2..N robots on a circle, antipodal goals, jittered angles"}
+    if found is None:
+        return Verdict.not_refuted("no stalled filtered loop found", budget=budget)
+    data = {"variables": {"start": found.start.tolist(), "goals": found.goals.tolist(),
+                          "steps": found.steps, "window": found.window,
+                          "final": found.final.tolist(),
+                          "max_recent_speed": found.max_recent_speed,
+                          "goal_gap": found.goal_gap, **params}}
+    corrected = Corrected(
+        "The filtered loop can only come to rest away from the goals on the boundary of the "
+        "safe set: a rest point u* = 0 with u_nom != 0 needs an active row at u = 0, i.e. "
+        "kappa(h) = 0, i.e. h = 0 (robots exactly d_min apart).",
+        Verdict.proved("KKT: 0 = 2(0 - u_nom) + A^T lambda needs some lambda > 0 on a row "
+                       "active at u = 0, whose slack is kappa(h); kappa(h) = 0 iff h = 0 "
+                       f"(SymPy solve: {sp.solve(sp.Symbol('alpha') * sp.Symbol('h'), 'h')}, "
+                       f"{sp.solve(sp.Symbol('gamma') * sp.Symbol('h') ** 3, 'h')})",
+                       evidence={"min_barrier_at_deadlock": found.min_barrier}))
+    return Verdict.refuted(
+        f"{len(found.start)} robots swapping places stall {found.goal_gap:.3f} from their "
+        f"goals (speed {found.max_recent_speed:.2e} over the last {found.window} steps); found "
+        f"after {tried} Hypothesis examples",
+        Witness("state", data, recheck=_recheck_deadlock),
+        evidence={"search_budget": budget}, corrected=corrected)
+
+
+def _recheck_deadlock(witness: Witness) -> RecheckResult:
+    """Re-simulate with the SLSQP filter and a plain Euler loop (no apfcheck.cbf solver)."""
+    v = witness.data["variables"]
+    p = np.array(v["start"], dtype=float)
+    goals = np.array(v["goals"], dtype=float)
+    trace = [p.copy()]
+    for _ in range(v["steps"]):
+        u_nom = -v["k_att"] * (p - goals)
+        norms = np.linalg.norm(u_nom, axis=1)
+        big = norms > v["nominal_limit"]
+        u_nom[big] *= (v["nominal_limit"] / norms[big])[:, None]
+        u = reference_filter(p, u_nom, d_min=v["d_min"], alpha=v["alpha"], form=v["form"],
+                             max_speed=v["max_speed"])
+        p = p + v["dt"] * u
+        trace.append(p.copy())
+    pts = np.array(trace)
+    ok, speed, gap = stalled(pts, goals, dt=v["dt"], window=v["window"],
+                             speed_tol=1e-2 * v["nominal_limit"], goal_tol=v["d_min"])
+    drift = float(np.abs(pts[-1] - np.array(v["final"])).max())
+    return RecheckResult(ok and drift < 1e-3, "re-simulated with an SLSQP solve of the QP "
+                                              "at every step and a plain Euler loop",
+                         f"final speed {speed:.2e}, goal gap {gap:.3f}, "
+                         f"distance to the recorded final state {drift:.2e}")
