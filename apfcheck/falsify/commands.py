@@ -1,0 +1,67 @@
+"""``apfcheck falsify``: search for a replayable counterexample to one monitored property."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Annotated
+
+import typer
+
+from apfcheck.errors import InvalidArgument
+
+__all__ = ["register"]
+
+
+def register(app: typer.Typer) -> None:
+    """Add ``falsify`` to the apfcheck command line."""
+
+    @app.command("falsify")
+    def falsify_command(
+        property: Annotated[str, typer.Option("--property", "-p", metavar="NAME",
+                                              help="Monitored property: robot_overlap, "
+                                              "collision, tree_entry, battery, arena, "
+                                              "fires_out, dock_within, stuck.")],
+        scenario: Annotated[str, typer.Option("--scenario", "-s", metavar="NAME|FILE",
+                                              help="Base scenario to perturb.")],
+        examples: Annotated[int, typer.Option("--examples", help="Scenarios to try.")] = 50,
+        out: Annotated[Path, typer.Option("--out", metavar="DIR",
+                                          help="Folder for the counterexample TOML.")
+                       ] = Path("counterexamples"),
+        seed: Annotated[int, typer.Option("--seed", help="Search seed.")] = 0,
+        steps: Annotated[int | None, typer.Option("--steps", help="Main-loop steps of each "
+                                                  "drawn scenario.")] = None,
+        vary: Annotated[str, typer.Option("--vary", help="Comma-separated: starts, battery, "
+                                          "trees, gains, dt, robots.")] = "starts,battery",
+    ) -> None:
+        """Search for a scenario that violates PROPERTY; write it shrunk as a scenario TOML."""
+        from apfcheck.falsify.search import PROPERTIES, falsify, write_counterexample
+        from apfcheck.falsify.strategies import VARY
+        from apfcheck.scenario import load_scenario
+
+        if property not in PROPERTIES:
+            raise InvalidArgument(f"--property: expected one of {', '.join(PROPERTIES)}, "
+                                  f"got {property!r}")
+        parts = tuple(v.strip() for v in vary.split(",") if v.strip())
+        bad = [v for v in parts if v not in VARY]
+        if bad or not parts:
+            raise InvalidArgument(f"--vary: expected names from {', '.join(VARY)}, got {vary!r}")
+        if examples < 1:
+            raise InvalidArgument(f"--examples: expected a positive integer, got {examples}")
+        if out.exists() and not out.is_dir():
+            raise InvalidArgument(f"--out: not a folder, got {str(out)!r}")
+        from apfcheck.sim.fpenv import round_to_nearest
+
+        with round_to_nearest():  # exact TOML floats (see apfcheck.sim.fpenv)
+            base = load_scenario(scenario)
+        result = falsify(property, base, max_examples=examples, seed=seed, steps=steps,
+                         vary=parts)
+        if not result.found:
+            typer.echo(f"no counterexample to {property!r} in {examples} scenarios near "
+                       f"{base.name!r} (varying {', '.join(parts)}; seed {seed}); this does not "
+                       "show that none exists")
+            return
+        path = write_counterexample(result, out)
+        m = result.counterexample.monitor
+        typer.echo(f"counterexample to {property!r}: margin {m.margin:.6g} at step {m.step}, "
+                   f"robots {[r + 1 for r in m.robots]}")
+        typer.echo(f"wrote {path} (replay: apfcheck simulate --scenario {path})")

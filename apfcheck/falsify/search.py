@@ -1,0 +1,149 @@
+"""Counterexample search with shrinking, and the TOML writer that makes it replayable.
+
+:func:`falsify` asks Hypothesis for a scenario (drawn by :mod:`apfcheck.falsify.strategies`)
+on which a monitor's margin is negative, lets Hypothesis shrink it to a minimal one, and returns
+it with its TOML text.  Simulating that TOML (``apfcheck simulate --scenario FILE``) gives the
+same run bit for bit, because the starts are written out and the simulator is deterministic.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import random
+from collections.abc import Callable, Iterable, Mapping
+from dataclasses import dataclass
+from pathlib import Path
+
+from apfcheck.errors import InvalidArgument
+from apfcheck.falsify.strategies import scenarios as scenario_strategy
+from apfcheck.scenario import Scenario, dumps_scenario
+from apfcheck.sim import simulate
+from apfcheck.sim.fpenv import round_to_nearest
+from apfcheck.sim.monitors import MONITORS, MonitorResult
+
+__all__ = ["PROPERTIES", "Counterexample", "FalsifyResult", "falsify", "write_counterexample"]
+
+#: Property names ``apfcheck falsify --property`` accepts, each a monitor of
+#: :mod:`apfcheck.sim.monitors`.
+PROPERTIES: Mapping[str, Callable] = MONITORS
+
+
+@dataclass(frozen=True)
+class Counterexample:
+    """A minimal scenario on which a property fails, and the monitor's verdict on it."""
+
+    scenario: Scenario
+    toml: str
+    monitor: MonitorResult
+
+
+@dataclass(frozen=True)
+class FalsifyResult:
+    """Outcome of :func:`falsify`.
+
+    ``counterexample`` is None when the search found nothing, which does not show that no
+    counterexample exists: ``examples`` says how hard it looked.
+    """
+
+    property: str
+    base: str
+    examples: int
+    seed: int
+    vary: tuple[str, ...]
+    counterexample: Counterexample | None
+
+    @property
+    def found(self) -> bool:
+        """Whether a counterexample was found."""
+        return self.counterexample is not None
+
+
+def falsify(property: str, base: Scenario, *, max_examples: int = 50, seed: int = 0,
+            steps: int | None = None, vary: Iterable[str] = ("starts", "battery")
+            ) -> FalsifyResult:
+    """Search for a scenario near ``base`` that violates ``property``; shrink it.
+
+    Parameters
+    ----------
+    property
+        A key of :data:`PROPERTIES` (``tree_entry``, ``robot_overlap``, ...).
+    base
+        Scenario to perturb.
+    max_examples
+        Hypothesis's budget of generated scenarios (shrinking comes on top).
+    seed
+        Seed of the search, so the same call finds the same counterexample.
+    steps
+        Override the main-loop steps of every drawn scenario (kept in its TOML).
+    vary
+        What to vary, see :data:`apfcheck.falsify.strategies.VARY`.
+
+    Examples
+    --------
+    >>> import dataclasses
+    >>> from apfcheck.scenario import load_scenario
+    >>> s = load_scenario("paper")
+    >>> bad = dataclasses.replace(s, sim=dataclasses.replace(s.sim, dt=6.0))
+    >>> res = falsify("tree_entry", bad, max_examples=20, steps=30)
+    >>> res.found, res.counterexample.monitor.margin < 0
+    (True, True)
+    """
+    from hypothesis import HealthCheck, Phase, find, settings
+    from hypothesis.errors import NoSuchExample
+
+    if property not in PROPERTIES:
+        raise InvalidArgument(f"property must be one of {', '.join(PROPERTIES)}, "
+                              f"got property={property!r}")
+    if isinstance(max_examples, bool) or not isinstance(max_examples, int) or max_examples < 1:
+        raise InvalidArgument(f"max_examples must be a positive int, got "
+                              f"max_examples={max_examples!r}")
+    if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
+        raise InvalidArgument(f"seed must be a non-negative int, got seed={seed!r}")
+    if steps is not None and (isinstance(steps, bool) or not isinstance(steps, int) or steps < 1):
+        raise InvalidArgument(f"steps must be a positive int, got steps={steps!r}")
+    vary = tuple(vary)
+    if steps is not None:
+        base = dataclasses.replace(base, sim=dataclasses.replace(base.sim, steps=steps))
+    monitor = PROPERTIES[property]
+    strategy = scenario_strategy(base, vary=vary)
+
+    def violated(s: Scenario) -> bool:
+        return not monitor(simulate(s, record=False)).holds
+
+    config = settings(max_examples=max_examples, database=None, deadline=None,
+                      phases=(Phase.generate, Phase.shrink),
+                      suppress_health_check=list(HealthCheck))
+    with round_to_nearest():
+        try:
+            found = find(strategy, violated, settings=config, random=random.Random(seed))
+        except NoSuchExample:
+            return FalsifyResult(property, base.name, max_examples, seed, vary, None)
+        found = dataclasses.replace(found, name=f"{base.name}-counterexample-{property}",
+                                    description=f"Shrunk counterexample to {property!r} found "
+                                    f"by apfcheck falsify from {base.name!r} (seed {seed}).")
+        toml = dumps_scenario(found)
+        result = monitor(simulate(found, record=False))
+    return FalsifyResult(property, base.name, max_examples, seed, vary,
+                         Counterexample(found, toml, result))
+
+
+def write_counterexample(result: FalsifyResult, out_dir: str | Path) -> Path:
+    """Write the counterexample TOML to ``out_dir`` atomically; return its path.
+
+    Raises
+    ------
+    InvalidArgument
+        If there is no counterexample or ``out_dir`` cannot be created.
+    """
+    from apfcheck.sim.commands import write_atomic
+
+    if not result.found:
+        raise InvalidArgument("no counterexample to write: the search found none")
+    out = Path(out_dir)
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise InvalidArgument(f"--out: cannot create folder {str(out)!r}: {exc.strerror}") from None
+    path = out / f"counterexample-{result.property}.toml"
+    write_atomic(path, result.counterexample.toml.encode("utf-8"))
+    return path

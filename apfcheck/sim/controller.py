@@ -1,0 +1,102 @@
+"""The controller's pieces outside the compiled step: the APF force API and the safety filter.
+
+The force is :func:`apf_force`, the negative gradient printed from the SymPy potential
+(:mod:`apfcheck.sim.codegen`); the kernels use the same generated functions.  The safety-filter
+hook hands the nominal velocities to :func:`apfcheck.cbf.safety_filter` (imported lazily, it is
+another subsystem) and never runs unfiltered when a filter was asked for.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from apfcheck.errors import InvalidArgument, SolverFailure
+from apfcheck.potential import static_repellers
+from apfcheck.scenario import Scenario
+from apfcheck.sim import _force_generated as gen
+from apfcheck.sim.state import ROBOTARIUM_GAMMA, ROBOTARIUM_SAFETY_RADIUS
+
+__all__ = ["CBF_ALPHA", "FilterOutcome", "apf_force", "apply_filter"]
+
+#: Class-K gain of the linear CBF (``filter="cbf"``), per unit time.  The paper's §2.6 gives no
+#: value; 1.0 lets h decay at most like e^{-t}.
+CBF_ALPHA = 1.0
+
+
+def apf_force(scenario: Scenario, points, goals) -> np.ndarray:
+    """APF force ``-grad U`` on robots at ``points`` (N, 2) pursuing ``goals`` (N, 2).
+
+    Static repellers of the scenario plus, when ``potential.robots_repel``, every other robot
+    of ``points``.  Evaluated with the generated code the kernels use (no saturation).
+
+    Examples
+    --------
+    >>> from apfcheck.scenario import load_scenario
+    >>> apf_force(load_scenario("paper"), [[0.5, 0.5]], [[0.0, 0.0]]).tolist()
+    [[-0.5, -0.5]]
+    """
+    pts = np.asarray(points, dtype=float)
+    gl = np.broadcast_to(np.asarray(goals, dtype=float), pts.shape)
+    if pts.ndim != 2 or pts.shape[1] != 2:
+        raise InvalidArgument(f"points must have shape (N, 2), got points.shape={pts.shape}")
+    pot = scenario.potential
+    reps = [(r.center[0], r.center[1], r.offset, r.rho0) for r in static_repellers(scenario)]
+    pair_off = 2 * scenario.robots.radius if pot.distance == "surface" else 0.0
+    out = np.zeros_like(pts)
+    for i, (x, y) in enumerate(pts):
+        gx, gy = gen.grad_att(x, y, gl[i, 0], gl[i, 1], pot.k_att)
+        others = [(p[0], p[1], pair_off, pot.rho0) for j, p in enumerate(pts)
+                  if j != i] if pot.robots_repel else []
+        for cx, cy, off, rho0 in reps + others:
+            if gen.rep_rho(x, y, cx, cy, off) <= rho0:
+                hx, hy = gen.grad_rep_inside(x, y, cx, cy, off, pot.k_rep, rho0)
+                gx, gy = gx + hx, gy + hy
+        out[i] = (-gx, -gy)
+    return out
+
+
+@dataclass(frozen=True)
+class FilterOutcome:
+    """What the safety filter returned for one step: velocities (N, 2) and solver status."""
+
+    u: np.ndarray
+    status: str
+
+
+def apply_filter(kind: str, points: np.ndarray, u_nominal: np.ndarray, scenario: Scenario
+                 ) -> FilterOutcome:
+    """Pass nominal velocities through the safety filter ``kind`` (``robotarium`` or ``cbf``).
+
+    ``robotarium`` is the published script's certificate (gamma h^3, gamma = 100, safety radius
+    0.17 between control points); ``cbf`` is the paper's §2.6 linear form with
+    ``d_min = 2 * robots.radius``, ``alpha = CBF_ALPHA``, the speed bound and the trees.
+
+    Raises
+    ------
+    SolverFailure
+        If :mod:`apfcheck.cbf` is not installed: a run never silently goes unfiltered.
+    """
+    try:
+        from apfcheck.cbf import safety_filter
+    except ImportError:
+        raise SolverFailure("cbf", "apfcheck.cbf not available") from None
+    if kind == "robotarium":
+        res = safety_filter(points, u_nominal, d_min=ROBOTARIUM_SAFETY_RADIUS,
+                            alpha=ROBOTARIUM_GAMMA, form="robotarium")
+    elif kind == "cbf":
+        obstacles = np.array([(t.center[0], t.center[1], t.radius + scenario.robots.radius)
+                              for t in scenario.trees], dtype=float).reshape(-1, 3)
+        res = safety_filter(points, u_nominal, d_min=2 * scenario.robots.radius,
+                            alpha=CBF_ALPHA, max_speed=scenario.robots.max_speed,
+                            obstacles=obstacles, form="linear")
+    else:
+        raise InvalidArgument(f"filter must be 'robotarium' or 'cbf', got filter={kind!r}")
+    u = np.asarray(res.u, dtype=float)
+    status = str(res.status)
+    if u.shape != u_nominal.shape or not np.all(np.isfinite(u)):
+        # A failed solve gives no usable velocity; holding still is the conservative fallback,
+        # and the status is logged as an event by the caller.
+        return FilterOutcome(np.zeros_like(u_nominal), status)
+    return FilterOutcome(u, status)

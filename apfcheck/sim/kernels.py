@@ -1,0 +1,521 @@
+"""The simulator's compiled hot path: one step for every scenario of a batch, no Python loops.
+
+This module owns the step semantics (targets, APF force, saturation, dynamics, battery, fires,
+dock, checks, event logging); :mod:`apfcheck.sim.loop` owns the arrays and the calls.  The force
+comes from :mod:`apfcheck.sim._force_generated`, printed from the SymPy potential, so no formula
+is restated here.  The functions are compiled with numba when it is installed; without it the
+very same code runs as plain Python (slow, identical results up to floating-point
+contraction), so there is one implementation of the step, not two.
+
+Order of one step ``t -> t + 1`` (documented because the published script fixes it implicitly):
+
+1. targets and modes from the state at ``t`` (start-up target, dock when low, else the
+   assigned fire; ``fixed-order`` = first fire still burning);
+2. APF force ``-grad U`` at each control point, scaled to norm ``max_speed`` when larger;
+3. (outside this module) the optional safety filter;
+4. motion: single integrator ``p += dt u``, or unicycle through the projection point with
+   ``|w| <= max_angular_speed`` and the wheel cap;
+5. battery: decay plus optional distance/obstacle costs; low-battery crossing; a low robot
+   whose control point is within the dock radius is set to ``recharge_to``;
+6. fires: each robot within a burning fire's radius lowers it by ``reduction_rate`` (paused
+   while any robot is low when ``fire.pause_when_any_low``); out at ``<= threshold``;
+7. checks at ``t + 1``: Robotarium collision, body overlap, trees, bounds, stuck.
+
+No battery is drawn and no fire burns down during the start-up phase.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from apfcheck.sim import _force_generated as _gen
+from apfcheck.sim.state import (
+    MAX_EVENTS,
+    STUCK_PROGRESS,
+    STUCK_WINDOW_STEPS,
+    EventKind,
+    Mode,
+    P,
+)
+
+__all__ = ["HAVE_NUMBA", "advance", "apply_all", "check_state", "nominal_all"]
+
+try:  # numba is optional: it only makes the same code fast.
+    import numba
+
+    HAVE_NUMBA = True
+
+    def _jit(fn):
+        return numba.njit(cache=True, nogil=True, error_model="numpy")(fn)
+except ImportError:  # pragma: no cover - exercised only where numba is absent
+    HAVE_NUMBA = False
+
+    def _jit(fn):
+        return fn
+
+
+_grad_att = _jit(_gen.grad_att)
+_rep_rho = _jit(_gen.rep_rho)
+_grad_rep_inside = _jit(_gen.grad_rep_inside)
+
+# IntEnum members become plain ints so numba sees constants.
+_SEEK, _EXT, _RET, _CHG, _IDLE, _DEPL, _START = (int(m) for m in Mode)
+_EV_COLL = int(EventKind.COLLISION)
+_EV_BOUND = int(EventKind.BOUNDARY)
+_EV_WHEEL = int(EventKind.WHEEL)
+_EV_TREE = int(EventKind.TREE)
+_EV_LOW = int(EventKind.LOW_BATTERY)
+_EV_RECH = int(EventKind.RECHARGE)
+_EV_OUT = int(EventKind.FIRE_OUT)
+_EV_DEPL = int(EventKind.DEPLETED)
+_EV_STUCK = int(EventKind.STUCK)
+_EV_OVL = int(EventKind.BODY_OVERLAP)
+_MAXE = MAX_EVENTS
+_WINDOW = STUCK_WINDOW_STEPS
+_PROGRESS = STUCK_PROGRESS
+
+# Columns of the accumulator array acc (B, N_ACC).
+A_PAIR, A_PAIR_T, A_PAIR_I, A_PAIR_J = 0, 1, 2, 3
+A_TREE, A_TREE_T, A_TREE_I, A_TREE_M = 4, 5, 6, 7
+A_GAP, A_GAP_T, A_GAP_I, A_GAP_M = 8, 9, 10, 11
+A_ARENA, A_ARENA_T, A_ARENA_I = 12, 13, 14
+A_COLL, A_COLL_T, A_COLL_I, A_COLL_J = 15, 16, 17, 18
+N_ACC = 19
+
+(_K_ATT, _K_REP, _PAIR_RHO0, _PAIR_OFF, _REPEL, _VMAX, _DT, _DECAY, _LOW, _RECH, _DCOST,
+ _OCOST, _ECOST, _RED, _FTHR, _PAUSE, _UNI, _PROJ, _WMAX, _WHEEL, _WR, _BASE, _CDIST, _COFF,
+ _CX0, _CX1, _CY0, _CY1, _RR, _DX, _DY, _DR, _AX0, _AX1, _AY0, _AY1, _ORHO, _FIXED, _STARTUP,
+ _STOP, _STEPS) = (int(p) for p in P)
+
+
+@_jit
+def _event(b, t, kind, a, c, val, events, ev_val, ev_count):
+    k = ev_count[b]
+    if k < _MAXE:
+        events[b, k, 0] = t
+        events[b, k, 1] = kind
+        events[b, k, 2] = a
+        events[b, k, 3] = c
+        ev_val[b, k] = val
+    ev_count[b] = k + 1
+
+
+@_jit
+def _norm(dx, dy):
+    # sqrt of the sum of squares (what np.linalg.norm computes), cheaper than hypot.
+    return math.sqrt(dx * dx + dy * dy)
+
+
+@_jit
+def _control_point(pos, head, par, b, i):
+    if par[b, _UNI] > 0.5:
+        lp = par[b, _PROJ]
+        return pos[b, i, 0] + lp * math.cos(head[b, i]), pos[b, i, 1] + lp * math.sin(head[b, i])
+    return pos[b, i, 0], pos[b, i, 1]
+
+
+@_jit
+def _nominal_one(b, par, rep, fires, stargets, pos, head, batt, inten, assign, step,
+                 prev_avail, prev_burn, mode_now, target_now, u_out, cps_all):
+    """Phase A for scenario b. Returns True when nearest-energy needs a new assignment."""
+    n = pos.shape[1]
+    nf = inten.shape[1]
+    t = step[b]
+    startup = t < par[b, _STARTUP]
+    low = par[b, _LOW]
+    if not startup and par[b, _FIXED] < 0.5:
+        changed = False
+        for i in range(n):
+            a = 1 if (batt[b, i] >= low and batt[b, i] > 0.0) else 0
+            if a != prev_avail[b, i]:
+                changed = True
+        for f in range(nf):
+            a = 1 if inten[b, f] > par[b, _FTHR] else 0
+            if a != prev_burn[b, f]:
+                changed = True
+        if changed:
+            return True
+    first = -1
+    for f in range(nf):
+        if inten[b, f] > par[b, _FTHR]:
+            first = f
+            break
+    cps = cps_all[b]
+    for i in range(n):
+        cx, cy = _control_point(pos, head, par, b, i)
+        cps[i, 0] = cx
+        cps[i, 1] = cy
+    k_att = par[b, _K_ATT]
+    krep = par[b, _K_REP]
+    repel = par[b, _REPEL] > 0.5
+    pair_off = par[b, _PAIR_OFF]
+    pair_rho0 = par[b, _PAIR_RHO0]
+    vmax = par[b, _VMAX]
+    fixed = par[b, _FIXED] > 0.5
+    thr = par[b, _FTHR]
+    n_rep = rep.shape[1]
+    for i in range(n):
+        x = cps[i, 0]
+        y = cps[i, 1]
+        if startup:
+            mode = _START
+            tx, ty = stargets[b, i, 0], stargets[b, i, 1]
+        elif batt[b, i] <= 0.0:
+            mode = _DEPL
+            tx, ty = x, y
+        elif batt[b, i] < low:
+            mode = _RET
+            tx, ty = par[b, _DX], par[b, _DY]
+        else:
+            f = first if fixed else assign[b, i]
+            if f < 0 or inten[b, f] <= thr:
+                mode = _IDLE
+                tx, ty = x, y
+            else:
+                tx, ty = fires[b, f, 0], fires[b, f, 1]
+                d = _norm(x - tx, y - ty)
+                mode = _EXT if d <= fires[b, f, 2] else _SEEK
+        mode_now[b, i] = mode
+        target_now[b, i, 0] = tx
+        target_now[b, i, 1] = ty
+        if mode == _IDLE or mode == _DEPL:
+            u_out[b, i, 0] = 0.0
+            u_out[b, i, 1] = 0.0
+            continue
+        gx, gy = _grad_att(x, y, tx, ty, k_att)
+        pole = False
+        for r in range(n_rep):
+            cx, cy, off, r0 = rep[b, r, 0], rep[b, r, 1], rep[b, r, 2], rep[b, r, 3]
+            rho = _rep_rho(x, y, cx, cy, off)
+            if rho == 0.0 or rho == -off:
+                pole = True
+            elif rho <= r0:
+                hx, hy = _grad_rep_inside(x, y, cx, cy, off, krep, r0)
+                gx += hx
+                gy += hy
+        if repel:
+            for j in range(n):
+                if j == i:
+                    continue
+                cx, cy = cps[j, 0], cps[j, 1]
+                rho = _rep_rho(x, y, cx, cy, pair_off)
+                if rho == 0.0 or rho == -pair_off:
+                    pole = True
+                elif rho <= pair_rho0:
+                    hx, hy = _grad_rep_inside(x, y, cx, cy, pair_off, krep, pair_rho0)
+                    gx += hx
+                    gy += hy
+        ux = -gx
+        uy = -gy
+        if pole or not (math.isfinite(ux) and math.isfinite(uy)):
+            # At a pole the direction is undefined; holding still is the only honest choice.
+            ux = 0.0
+            uy = 0.0
+        norm = _norm(ux, uy)
+        if norm > vmax:
+            ux *= vmax / norm
+            uy *= vmax / norm
+        u_out[b, i, 0] = ux
+        u_out[b, i, 1] = uy
+    return False
+
+
+@_jit
+def _check_one(b, t, par, trees, pos, head, flags_pair, flags_tree, flags_robot, acc,
+               events, ev_val, ev_count, min_barrier):
+    n = pos.shape[1]
+    rr = par[b, _RR]
+    uni = par[b, _UNI] > 0.5
+    coff = par[b, _COFF]
+    contact2 = (2.0 * rr) ** 2
+    hmin = np.inf
+    for i in range(n):
+        xi, yi = pos[b, i, 0], pos[b, i, 1]
+        qix, qiy = xi, yi
+        if uni:
+            qix += coff * math.cos(head[b, i])
+            qiy += coff * math.sin(head[b, i])
+        for j in range(i + 1, n):
+            dx = xi - pos[b, j, 0]
+            dy = yi - pos[b, j, 1]
+            d2 = dx * dx + dy * dy
+            d = math.sqrt(d2)
+            h = d2 - contact2
+            if h < hmin:
+                hmin = h
+            if d < acc[b, A_PAIR]:
+                acc[b, A_PAIR] = d
+                acc[b, A_PAIR_T] = t
+                acc[b, A_PAIR_I] = i
+                acc[b, A_PAIR_J] = j
+            over = d < 2.0 * rr
+            if over and flags_pair[b, i, j, 1] == 0:
+                _event(b, t, _EV_OVL, i, j, d, events, ev_val, ev_count)
+            flags_pair[b, i, j, 1] = 1 if over else 0
+            dc = d
+            if uni:
+                # Robotarium checks the points ahead of the robots, not their centres.
+                ex = qix - pos[b, j, 0] - coff * math.cos(head[b, j])
+                ey = qiy - pos[b, j, 1] - coff * math.sin(head[b, j])
+                dc = math.sqrt(ex * ex + ey * ey)
+            gap = dc - par[b, _CDIST]
+            if gap < acc[b, A_COLL]:
+                acc[b, A_COLL] = gap
+                acc[b, A_COLL_T] = t
+                acc[b, A_COLL_I] = i
+                acc[b, A_COLL_J] = j
+            coll = gap < 0.0
+            if coll and flags_pair[b, i, j, 0] == 0:
+                _event(b, t, _EV_COLL, i, j, dc, events, ev_val, ev_count)
+            flags_pair[b, i, j, 0] = 1 if coll else 0
+        for m in range(trees.shape[1]):
+            ex = xi - trees[b, m, 0]
+            ey = yi - trees[b, m, 1]
+            d = math.sqrt(ex * ex + ey * ey)
+            if d < acc[b, A_TREE]:
+                acc[b, A_TREE] = d
+                acc[b, A_TREE_T] = t
+                acc[b, A_TREE_I] = i
+                acc[b, A_TREE_M] = m
+            gap = d - trees[b, m, 2] - rr
+            if gap < acc[b, A_GAP]:
+                acc[b, A_GAP] = gap
+                acc[b, A_GAP_T] = t
+                acc[b, A_GAP_I] = i
+                acc[b, A_GAP_M] = m
+            hit = gap < 0.0
+            if hit and flags_tree[b, i, m] == 0:
+                _event(b, t, _EV_TREE, i, m, gap, events, ev_val, ev_count)
+            flags_tree[b, i, m] = 1 if hit else 0
+        out = (xi < par[b, _CX0] or xi > par[b, _CX1] or yi < par[b, _CY0]
+               or yi > par[b, _CY1])
+        if out and flags_robot[b, i, 0] == 0:
+            _event(b, t, _EV_BOUND, i, -1, 0.0, events, ev_val, ev_count)
+        flags_robot[b, i, 0] = 1 if out else 0
+        margin = min(xi - par[b, _AX0], par[b, _AX1] - xi, yi - par[b, _AY0], par[b, _AY1] - yi)
+        if margin < acc[b, A_ARENA]:
+            acc[b, A_ARENA] = margin
+            acc[b, A_ARENA_T] = t
+            acc[b, A_ARENA_I] = i
+    min_barrier[b, t] = hmin
+
+
+@_jit
+def _record_one(b, t, par, pos, head, batt, inten, mode_now, target_now, tr_pos, tr_head,
+                tr_cp, tr_batt, tr_int, tr_mode, tr_tgt):
+    n = pos.shape[1]
+    for i in range(n):
+        tr_pos[b, t, i, 0] = pos[b, i, 0]
+        tr_pos[b, t, i, 1] = pos[b, i, 1]
+        tr_head[b, t, i] = head[b, i]
+        cx, cy = _control_point(pos, head, par, b, i)
+        tr_cp[b, t, i, 0] = cx
+        tr_cp[b, t, i, 1] = cy
+        tr_batt[b, t, i] = batt[b, i]
+        tr_mode[b, t, i] = mode_now[b, i]
+        tr_tgt[b, t, i, 0] = target_now[b, i, 0]
+        tr_tgt[b, t, i, 1] = target_now[b, i, 1]
+    for f in range(inten.shape[1]):
+        tr_int[b, t, f] = inten[b, f]
+
+
+@_jit
+def _apply_one(b, u, par, fires, trees, pos, head, batt, inten, step, done, mode_now,
+               target_now, flags_robot, stuck_i, stuck_f, minbatt, fire_out, events, ev_val,
+               ev_count, cps_all):
+    """Phase B for scenario b: move with velocities u[b], then battery, dock and fires."""
+    n = pos.shape[1]
+    nf = inten.shape[1]
+    t = step[b]
+    t1 = t + 1
+    dt = par[b, _DT]
+    startup = t < par[b, _STARTUP]
+    uni = par[b, _UNI] > 0.5
+    low = par[b, _LOW]
+    for i in range(n):
+        ux = u[b, i, 0]
+        uy = u[b, i, 1]
+        x0, y0 = pos[b, i, 0], pos[b, i, 1]
+        if uni:
+            th = head[b, i]
+            c = math.cos(th)
+            s = math.sin(th)
+            lp = par[b, _PROJ]
+            v = c * ux + s * uy
+            w = (-s * ux + c * uy) / lp
+            wmax = par[b, _WMAX]
+            w = min(max(w, -wmax), wmax)
+            wr = par[b, _WR]
+            base = par[b, _BASE]
+            left = (2.0 * v - base * w) / (2.0 * wr)
+            right = (2.0 * v + base * w) / (2.0 * wr)
+            cap = par[b, _WHEEL]
+            over = abs(left) > cap or abs(right) > cap
+            if over and flags_robot[b, i, 1] == 0:
+                _event(b, t1, _EV_WHEEL, i, -1, max(abs(left), abs(right)), events, ev_val,
+                       ev_count)
+            flags_robot[b, i, 1] = 1 if over else 0
+            if over:
+                left = min(max(left, -cap), cap)
+                right = min(max(right, -cap), cap)
+                v = wr / 2.0 * (left + right)
+                w = wr / base * (right - left)
+            pos[b, i, 0] = x0 + dt * v * c
+            pos[b, i, 1] = y0 + dt * v * s
+            th = th + dt * w
+            head[b, i] = math.atan2(math.sin(th), math.cos(th))
+        else:
+            pos[b, i, 0] = x0 + dt * ux
+            pos[b, i, 1] = y0 + dt * uy
+        cx, cy = _control_point(pos, head, par, b, i)
+        cps_all[b, i, 0] = cx
+        cps_all[b, i, 1] = cy
+        if not startup:
+            cost = par[b, _DECAY] + par[b, _DCOST] * _norm(pos[b, i, 0] - x0,
+                                                               pos[b, i, 1] - y0)
+            if par[b, _OCOST] > 0.0:
+                for m in range(trees.shape[1]):
+                    if _norm(pos[b, i, 0] - trees[b, m, 0],
+                                  pos[b, i, 1] - trees[b, m, 1]) < par[b, _ORHO]:
+                        cost += par[b, _OCOST]
+                        break
+            before = batt[b, i]
+            after = max(before - cost, 0.0)
+            batt[b, i] = after
+            if before >= low and after < low:
+                _event(b, t1, _EV_LOW, i, -1, after, events, ev_val, ev_count)
+            if before > 0.0 and after <= 0.0:
+                _event(b, t1, _EV_DEPL, i, -1, after, events, ev_val, ev_count)
+            if after < low:
+                if _norm(cx - par[b, _DX], cy - par[b, _DY]) <= par[b, _DR]:
+                    batt[b, i] = par[b, _RECH]
+                    mode_now[b, i] = _CHG
+                    _event(b, t1, _EV_RECH, i, -1, after, events, ev_val, ev_count)
+    if not startup:
+        frozen = False
+        if par[b, _PAUSE] > 0.5:
+            for i in range(n):
+                if batt[b, i] < low:
+                    frozen = True
+        if not frozen:
+            for f in range(nf):
+                if inten[b, f] <= par[b, _FTHR]:
+                    continue
+                count = 0
+                for i in range(n):
+                    if batt[b, i] <= 0.0:
+                        continue
+                    if _norm(cps_all[b, i, 0] - fires[b, f, 0],
+                             cps_all[b, i, 1] - fires[b, f, 1]) <= fires[b, f, 2]:
+                        count += 1
+                        if par[b, _ECOST] > 0.0:
+                            batt[b, i] = max(batt[b, i] - par[b, _ECOST], 0.0)
+                if count > 0:
+                    inten[b, f] = max(inten[b, f] - par[b, _RED] * count, 0.0)
+                    if inten[b, f] <= par[b, _FTHR]:
+                        fire_out[b, f] = t1
+                        _event(b, t1, _EV_OUT, f, count, inten[b, f], events, ev_val,
+                               ev_count)
+    for i in range(n):
+        if batt[b, i] < minbatt[b, i, 0]:
+            minbatt[b, i, 0] = batt[b, i]
+            minbatt[b, i, 1] = t1
+        mode = mode_now[b, i]
+        dist = _norm(cps_all[b, i, 0] - target_now[b, i, 0],
+                     cps_all[b, i, 1] - target_now[b, i, 1])
+        seeking = mode == _SEEK or mode == _RET
+        same_goal = (stuck_f[b, i, 1] == target_now[b, i, 0]
+                     and stuck_f[b, i, 2] == target_now[b, i, 1])
+        if not seeking:
+            stuck_i[b, i] = -1
+        elif stuck_i[b, i] < 0 or not same_goal:
+            stuck_i[b, i] = t1
+            stuck_f[b, i, 0] = dist
+            stuck_f[b, i, 1] = target_now[b, i, 0]
+            stuck_f[b, i, 2] = target_now[b, i, 1]
+        elif t1 - stuck_i[b, i] >= _WINDOW:
+            progress = stuck_f[b, i, 0] - dist
+            if progress < _PROGRESS:
+                _event(b, t1, _EV_STUCK, i, -1, progress, events, ev_val, ev_count)
+            stuck_i[b, i] = t1
+            stuck_f[b, i, 0] = dist
+    step[b] = t1
+    total = par[b, _STARTUP] + par[b, _STEPS]
+    if t1 >= total:
+        done[b] = True
+    elif par[b, _STOP] > 0.5 and t1 > par[b, _STARTUP]:
+        out = True
+        for f in range(nf):
+            if inten[b, f] > par[b, _FTHR]:
+                out = False
+        if out:
+            done[b] = True
+
+
+@_jit
+def check_state(par, trees, pos, head, step, flags_pair, flags_tree, flags_robot, acc, events,
+                ev_val, ev_count, min_barrier):
+    """Run the validity checks on the current state of every scenario (used at t = 0)."""
+    for b in range(pos.shape[0]):
+        _check_one(b, step[b], par, trees, pos, head, flags_pair, flags_tree, flags_robot, acc,
+                   events, ev_val, ev_count, min_barrier)
+
+
+@_jit
+def nominal_all(par, rep, fires, stargets, pos, head, batt, inten, assign, step, done,
+                prev_avail, prev_burn, mode_now, target_now, u_out, need, cps_all):
+    """Phase A for every running scenario; ``need[b]`` says nearest-energy must re-assign."""
+    for b in range(pos.shape[0]):
+        need[b] = False
+        if done[b]:
+            continue
+        need[b] = _nominal_one(b, par, rep, fires, stargets, pos, head, batt, inten, assign,
+                               step, prev_avail, prev_burn, mode_now, target_now, u_out,
+                               cps_all)
+
+
+@_jit
+def apply_all(u, par, fires, trees, pos, head, batt, inten, step, done, mode_now, target_now,
+              flags_pair, flags_tree, flags_robot, stuck_i, stuck_f, acc, minbatt, fire_out,
+              events, ev_val, ev_count, min_barrier, cps_all, record, tr_pos, tr_head, tr_cp,
+              tr_batt, tr_int, tr_mode, tr_tgt):
+    """Phase B, checks and recording for every running scenario, with given velocities."""
+    for b in range(pos.shape[0]):
+        if done[b]:
+            continue
+        _apply_one(b, u, par, fires, trees, pos, head, batt, inten, step, done, mode_now,
+                   target_now, flags_robot, stuck_i, stuck_f, minbatt, fire_out, events,
+                   ev_val, ev_count, cps_all)
+        t = step[b]
+        _check_one(b, t, par, trees, pos, head, flags_pair, flags_tree, flags_robot, acc,
+                   events, ev_val, ev_count, min_barrier)
+        if record:
+            _record_one(b, t, par, pos, head, batt, inten, mode_now, target_now, tr_pos,
+                        tr_head, tr_cp, tr_batt, tr_int, tr_mode, tr_tgt)
+
+
+@_jit
+def advance(par, rep, fires, trees, stargets, pos, head, batt, inten, assign, step, done,
+            prev_avail, prev_burn, mode_now, target_now, u, need, flags_pair, flags_tree,
+            flags_robot, stuck_i, stuck_f, acc, minbatt, fire_out, events, ev_val, ev_count,
+            min_barrier, cps_all, record, tr_pos, tr_head, tr_cp, tr_batt, tr_int, tr_mode,
+            tr_tgt):
+    """Run each unfiltered scenario until it is done or needs a new assignment (``need``)."""
+    for b in range(pos.shape[0]):
+        need[b] = False
+        while not done[b]:
+            if _nominal_one(b, par, rep, fires, stargets, pos, head, batt, inten, assign, step,
+                            prev_avail, prev_burn, mode_now, target_now, u, cps_all):
+                need[b] = True
+                break
+            _apply_one(b, u, par, fires, trees, pos, head, batt, inten, step, done, mode_now,
+                       target_now, flags_robot, stuck_i, stuck_f, minbatt, fire_out, events,
+                       ev_val, ev_count, cps_all)
+            t = step[b]
+            _check_one(b, t, par, trees, pos, head, flags_pair, flags_tree, flags_robot, acc,
+                       events, ev_val, ev_count, min_barrier)
+            if record:
+                _record_one(b, t, par, pos, head, batt, inten, mode_now, target_now, tr_pos,
+                            tr_head, tr_cp, tr_batt, tr_int, tr_mode, tr_tgt)

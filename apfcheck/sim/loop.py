@@ -1,0 +1,258 @@
+"""The simulation loop: allocate the batch arrays, drive the kernels, freeze the results.
+
+:func:`simulate` runs one scenario; :func:`simulate_batch` runs many structurally equal
+scenarios at once (state arrays of shape (B, N, ...)).  Without a safety filter the compiled
+kernel runs whole episodes and only returns to Python when ``nearest-energy`` needs a new
+assignment; with a filter, Python solves one QP per scenario and step between the kernel's two
+phases.  This module must not restate the step (see :mod:`apfcheck.sim.kernels`).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from collections.abc import Sequence
+
+import numpy as np
+
+from apfcheck.errors import InvalidArgument
+from apfcheck.scenario import Scenario
+from apfcheck.scenario.model import FILTERS
+from apfcheck.sim import kernels as K
+from apfcheck.sim.allocation import nearest_energy_assignment
+from apfcheck.sim.controller import apply_filter
+from apfcheck.sim.fpenv import round_to_nearest
+from apfcheck.sim.result import Event, Extremum, SimResult
+from apfcheck.sim.state import MAX_EVENTS, P, build_batch
+
+__all__ = ["simulate", "simulate_batch", "with_overrides"]
+
+
+def with_overrides(scenario: Scenario, *, steps: int | None = None, seed: int | None = None,
+                   filter: str | None = None) -> Scenario:
+    """The scenario with ``sim.steps``, ``sim.seed`` or ``sim.filter`` replaced (validated).
+
+    A new ``seed`` re-draws sampled starts, headings and start-up targets.
+
+    Examples
+    --------
+    >>> from apfcheck.scenario import load_scenario
+    >>> with_overrides(load_scenario("paper"), steps=10).sim.steps
+    10
+    """
+    if not isinstance(scenario, Scenario):
+        raise InvalidArgument(f"scenario must be a Scenario, got {type(scenario).__name__}")
+    changes = {}
+    if steps is not None:
+        if isinstance(steps, bool) or not isinstance(steps, int) or steps < 1:
+            raise InvalidArgument(f"steps must be a positive int, got steps={steps!r}")
+        changes["steps"] = steps
+    if seed is not None:
+        if isinstance(seed, bool) or not isinstance(seed, int) or not 0 <= seed < 2**32:
+            raise InvalidArgument(f"seed must be an int in [0, 2**32), got seed={seed!r}")
+        changes["seed"] = seed
+    if filter is not None:
+        if filter not in FILTERS:
+            raise InvalidArgument(f"filter must be one of {', '.join(FILTERS)}, "
+                                  f"got filter={filter!r}")
+        changes["filter"] = filter
+    if not changes:
+        return scenario
+    return dataclasses.replace(scenario, sim=dataclasses.replace(scenario.sim, **changes))
+
+
+def simulate(scenario: Scenario, *, steps: int | None = None, seed: int | None = None,
+             filter: str | None = None, record: bool = True) -> SimResult:
+    """Simulate one episode of ``scenario``.
+
+    Parameters
+    ----------
+    scenario
+        A validated scenario.
+    steps, seed, filter
+        Override ``sim.steps`` (main-loop steps), ``sim.seed`` and ``sim.filter``.
+    record
+        Keep full traces (positions, battery, ...).  Monitors and the summary never need them.
+
+    Returns
+    -------
+    SimResult
+
+    Raises
+    ------
+    InvalidArgument
+        On a bad argument.
+    SolverFailure
+        If a filter is asked for and :mod:`apfcheck.cbf` is missing.
+
+    Examples
+    --------
+    >>> from apfcheck.scenario import load_scenario
+    >>> r = simulate(load_scenario("paper"), steps=5, record=False)
+    >>> r.steps_run, r.recorded
+    (5, False)
+    """
+    return simulate_batch([scenario], steps=steps, seed=seed, filter=filter, record=record)[0]
+
+
+def simulate_batch(scenarios: Sequence[Scenario], *, steps: int | None = None,
+                   seed: int | None = None, filter: str | None = None,
+                   record: bool = False) -> tuple[SimResult, ...]:
+    """Simulate structurally equal scenarios together, one result per scenario.
+
+    All scenarios must share robot, fire, tree and repeller counts, allocation, filter and
+    step budget; their numbers (starts, batteries, gains, dt, geometry) may all differ.  With
+    ``record=False`` only monitors and summaries are kept: a batch of 1000 x 5 robots over 3000
+    steps needs a few MB.
+
+    Examples
+    --------
+    >>> from apfcheck.scenario import load_scenario
+    >>> s = load_scenario("paper")
+    >>> rs = simulate_batch([s, with_overrides(s, seed=7)], steps=50)
+    >>> len(rs), rs[0].steps_run
+    (2, 50)
+    """
+    if not isinstance(record, bool):
+        raise InvalidArgument(f"record must be a bool, got record={record!r}")
+    if isinstance(scenarios, Scenario):
+        scenarios = [scenarios]
+    if not isinstance(scenarios, Sequence) or isinstance(scenarios, str):
+        raise InvalidArgument(f"scenarios must be a sequence of Scenario, got "
+                              f"{type(scenarios).__name__}")
+    scenarios = [with_overrides(s, steps=steps, seed=seed, filter=filter) for s in scenarios]
+    # Bit-identical replays need the default rounding mode (see apfcheck.sim.fpenv).
+    with round_to_nearest():
+        st = build_batch(scenarios)
+        return _run(scenarios, st, record)
+
+
+def _run(scenarios: list[Scenario], st, record: bool) -> tuple[SimResult, ...]:
+    b, n = st.battery.shape
+    nf, nm = st.intensity.shape[1], st.trees.shape[1]
+    total = int(st.params[0, P.STARTUP_STEPS] + st.params[0, P.STEPS])
+    filt = scenarios[0].sim.filter
+    tlen = total + 1 if record else 1
+    step = np.zeros(b, dtype=np.int64)
+    done = np.zeros(b, dtype=np.bool_)
+    prev_avail = np.full((b, n), -1, dtype=np.int8)
+    prev_burn = np.full((b, nf), -1, dtype=np.int8)
+    mode_now = np.zeros((b, n), dtype=np.int64)
+    cp_work = np.zeros((b, n, 2))
+    target_now = np.zeros((b, n, 2))
+    u = np.zeros((b, n, 2))
+    need = np.zeros(b, dtype=np.bool_)
+    flags_pair = np.zeros((b, n, n, 2), dtype=np.uint8)
+    flags_tree = np.zeros((b, n, max(nm, 1)), dtype=np.uint8)
+    flags_robot = np.zeros((b, n, 2), dtype=np.uint8)
+    stuck_i = np.full((b, n), -1, dtype=np.int64)
+    stuck_f = np.zeros((b, n, 3))
+    acc = np.zeros((b, K.N_ACC))
+    for col in (K.A_PAIR, K.A_TREE, K.A_GAP, K.A_ARENA, K.A_COLL):
+        acc[:, col] = np.inf
+        acc[:, col + 1] = -1
+    minbatt = np.zeros((b, n, 2))
+    minbatt[:, :, 0] = st.battery
+    fire_out = np.full((b, nf), -1, dtype=np.int64)
+    events = np.zeros((b, MAX_EVENTS, 4), dtype=np.int32)
+    ev_val = np.zeros((b, MAX_EVENTS))
+    ev_count = np.zeros(b, dtype=np.int64)
+    min_barrier = np.full((b, total + 1), np.nan)
+    tr = (np.zeros((b, tlen, n, 2)), np.zeros((b, tlen, n)), np.zeros((b, tlen, n, 2)),
+          np.zeros((b, tlen, n)), np.zeros((b, tlen, nf)), np.zeros((b, tlen, n), dtype=np.int64),
+          np.zeros((b, tlen, n, 2)))
+    pos, head, batt, inten = st.positions, st.headings, st.battery, st.intensity
+    K.check_state(st.params, st.trees, pos, head, step, flags_pair, flags_tree, flags_robot, acc,
+                  events, ev_val, ev_count, min_barrier)
+    if record:
+        for k in range(b):
+            K._record_one(k, 0, st.params, pos, head, batt, inten, mode_now, target_now, *tr)
+    filter_events: list[list[Event]] = [[] for _ in range(b)]
+
+    def reassign(which: np.ndarray) -> None:
+        for k in np.flatnonzero(which):
+            s = scenarios[k]
+            pts = _control_points(pos[k], head[k], st.params[k])
+            burning = inten[k] > st.params[k, P.FIRE_THRESHOLD]
+            st.assign[k] = nearest_energy_assignment(
+                pts, batt[k], st.fires[k, :, :2], burning, low_threshold=s.energy.low_threshold,
+                recharge_to=s.energy.recharge_to)
+            avail = (batt[k] >= s.energy.low_threshold) & (batt[k] > 0)
+            prev_avail[k] = avail.astype(np.int8)
+            prev_burn[k] = burning.astype(np.int8)
+
+    if filt == "none":
+        while True:
+            K.advance(st.params, st.rep, st.fires, st.trees, st.startup_targets, pos, head, batt,
+                      inten, st.assign, step, done, prev_avail, prev_burn, mode_now, target_now,
+                      u, need, flags_pair, flags_tree, flags_robot, stuck_i, stuck_f, acc,
+                      minbatt, fire_out, events, ev_val, ev_count, min_barrier, cp_work, record,
+                      *tr)
+            if not need.any():
+                break
+            reassign(need)
+    else:
+        while not done.all():
+            K.nominal_all(st.params, st.rep, st.fires, st.startup_targets, pos, head, batt,
+                          inten, st.assign, step, done, prev_avail, prev_burn, mode_now,
+                          target_now, u, need, cp_work)
+            if need.any():
+                reassign(need)
+                continue
+            for k in np.flatnonzero(~done):
+                pts = _control_points(pos[k], head[k], st.params[k])
+                out = apply_filter(filt, pts, u[k].copy(), scenarios[k])
+                u[k] = out.u
+                if out.status != "optimal":
+                    filter_events[k].append(Event(int(step[k]) + 1, "filter", tuple(range(n)),
+                                                  {"status": out.status}))
+            K.apply_all(u, st.params, st.fires, st.trees, pos, head, batt, inten, step, done,
+                        mode_now, target_now, flags_pair, flags_tree, flags_robot, stuck_i,
+                        stuck_f, acc, minbatt, fire_out, events, ev_val, ev_count, min_barrier,
+                        cp_work, record, *tr)
+    results = []
+    for k, s in enumerate(scenarios):
+        t_end = int(step[k])
+        kept = int(min(ev_count[k], MAX_EVENTS))
+        table = (events[k, :kept, :4].copy(), ev_val[k, :kept].copy(), tuple(filter_events[k]))
+        traces = {}
+        if record:
+            names = ("positions", "headings", "control_points", "battery", "fire_intensity",
+                     "mode", "targets")
+            for name, arr in zip(names, tr, strict=True):
+                traces[name] = arr[k, : t_end + 1].copy()
+            if t_end >= 1:
+                traces["mode"][0] = traces["mode"][1]
+                traces["targets"][0] = traces["targets"][1]
+        a = acc[k]
+        results.append(SimResult(
+            scenario=s, steps_run=t_end, dt=s.sim.dt, startup_steps=s.sim.startup_steps,
+            filter=s.sim.filter, event_table=table,
+            min_barrier=min_barrier[k, : t_end + 1].copy(),
+            min_robot_distance=Extremum(a[K.A_PAIR], int(a[K.A_PAIR_T]), _pair(a, K.A_PAIR_I)),
+            min_tree_distance=Extremum(a[K.A_TREE], int(a[K.A_TREE_T]), _one(a, K.A_TREE_I),
+                                       int(a[K.A_TREE_M]) if a[K.A_TREE_T] >= 0 else -1),
+            min_tree_gap=Extremum(a[K.A_GAP], int(a[K.A_GAP_T]), _one(a, K.A_GAP_I),
+                                  int(a[K.A_GAP_M]) if a[K.A_GAP_T] >= 0 else -1),
+            min_arena_margin=Extremum(a[K.A_ARENA], int(a[K.A_ARENA_T]), _one(a, K.A_ARENA_I)),
+            min_collision_gap=Extremum(a[K.A_COLL], int(a[K.A_COLL_T]), _pair(a, K.A_COLL_I)),
+            min_battery=tuple(Extremum(float(minbatt[k, i, 0]), int(minbatt[k, i, 1]), (i,))
+                              for i in range(n)),
+            fires_out_step=tuple(int(x) if x >= 0 else None for x in fire_out[k]),
+            final_battery=batt[k].copy(), final_intensity=inten[k].copy(),
+            events_dropped=int(max(ev_count[k] - MAX_EVENTS, 0)), **traces))
+    return tuple(results)
+
+
+def _pair(a: np.ndarray, col: int) -> tuple[int, ...]:
+    return (int(a[col]), int(a[col + 1])) if a[col - 1] >= 0 else ()
+
+
+def _one(a: np.ndarray, col: int) -> tuple[int, ...]:
+    return (int(a[col]),) if a[col - 1] >= 0 else ()
+
+
+def _control_points(pos: np.ndarray, head: np.ndarray, par: np.ndarray) -> np.ndarray:
+    if par[P.UNICYCLE] > 0.5:
+        lp = par[P.PROJECTION]
+        return pos + lp * np.stack([np.cos(head), np.sin(head)], axis=-1)
+    return pos.copy()

@@ -1,0 +1,260 @@
+"""Simulator state: the mode and event codes, the packed parameters and the batch arrays.
+
+This module owns the array layout the kernels read and write, and how a validated
+:class:`~apfcheck.scenario.Scenario` becomes those arrays.  It must not step the dynamics
+(:mod:`apfcheck.sim.kernels`) or interpret results (:mod:`apfcheck.sim.result`).
+
+Shapes: ``B`` scenarios in the batch, ``N`` robots, ``F`` fires, ``M`` trees, ``R`` static
+repellers (trees, and fires once per ``fire_rho0`` when fires repel).
+"""
+
+from __future__ import annotations
+
+import enum
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+from apfcheck.errors import InvalidArgument
+from apfcheck.potential import static_repellers
+from apfcheck.scenario import Scenario, initial_positions
+
+__all__ = [
+    "ROBOTARIUM_GAMMA",
+    "ROBOTARIUM_SAFETY_RADIUS",
+    "STARTUP_TARGET_BOUNDS",
+    "STUCK_PROGRESS",
+    "STUCK_WINDOW_STEPS",
+    "BatchState",
+    "EventKind",
+    "Mode",
+    "P",
+    "build_batch",
+]
+
+#: The published script's start-up targets are uniform in [-1, 1]^2.
+STARTUP_TARGET_BOUNDS = (-1.0, 1.0, -1.0, 1.0)
+#: The published script's barrier certificate: gamma h^3 with gamma = 100 and safety radius 0.17.
+ROBOTARIUM_GAMMA = 100.0
+ROBOTARIUM_SAFETY_RADIUS = 0.17
+#: A robot seeking a goal is "stuck" when its distance to that goal shrank by less than
+#: STUCK_PROGRESS over STUCK_WINDOW_STEPS steps with the goal unchanged.
+STUCK_WINDOW_STEPS = 300
+STUCK_PROGRESS = 0.01
+#: Capacity of the per-scenario event buffer; overflow is counted, never silent.
+MAX_EVENTS = 4096
+
+
+class Mode(enum.IntEnum):
+    """Integer codes of ``SimResult.mode``: what a robot does during a step."""
+
+    SEEK = 0
+    """Moving toward its assigned burning fire."""
+    EXTINGUISH = 1
+    """Within the extinguishing range of its assigned burning fire."""
+    RETURN = 2
+    """Battery below the low threshold: heading for the dock."""
+    CHARGE = 3
+    """Reached the dock while low and was recharged at the end of this step."""
+    IDLE = 4
+    """No fire left to fight (or none assigned): holds still."""
+    DEPLETED = 5
+    """Battery at zero: cannot move."""
+    STARTUP = 6
+    """The published script's start-up phase toward a random target."""
+
+
+class EventKind(enum.IntEnum):
+    """Codes of the events the kernels log (at the first step a condition holds)."""
+
+    COLLISION = 0      #: Robotarium check: points ahead of two robots closer than the limit
+    BOUNDARY = 1       #: robot centre outside checks.bounds
+    WHEEL = 2          #: a wheel speed above robots.max_wheel_speed (then capped)
+    TREE = 3           #: robot body overlaps a tree body
+    LOW_BATTERY = 4    #: battery crossed below energy.low_threshold
+    RECHARGE = 5       #: recharged at the dock
+    FIRE_OUT = 6       #: a fire's intensity reached fire.threshold
+    DEPLETED = 7       #: battery reached zero
+    STUCK = 8          #: no progress toward the goal over the stuck window
+    BODY_OVERLAP = 9   #: two robot bodies overlap (centre distance < 2 radius)
+    FILTER = 10        #: the safety filter returned a status other than optimal
+
+
+class P(enum.IntEnum):
+    """Column indices of the packed per-scenario float parameters ``params`` (B, len(P))."""
+
+    K_ATT = 0
+    K_REP = 1
+    PAIR_RHO0 = 2
+    PAIR_OFFSET = 3
+    ROBOTS_REPEL = 4
+    MAX_SPEED = 5
+    DT = 6
+    DECAY = 7
+    LOW = 8
+    RECHARGE_TO = 9
+    DIST_COST = 10
+    OBS_COST = 11
+    EXT_COST = 12
+    REDUCTION = 13
+    FIRE_THRESHOLD = 14
+    PAUSE_WHEN_LOW = 15
+    UNICYCLE = 16
+    PROJECTION = 17
+    MAX_W = 18
+    MAX_WHEEL = 19
+    WHEEL_RADIUS = 20
+    BASE_LENGTH = 21
+    COLLISION_DISTANCE = 22
+    COLLISION_OFFSET = 23
+    CHECK_XMIN = 24
+    CHECK_XMAX = 25
+    CHECK_YMIN = 26
+    CHECK_YMAX = 27
+    ROBOT_RADIUS = 28
+    DOCK_X = 29
+    DOCK_Y = 30
+    DOCK_R = 31
+    ARENA_XMIN = 32
+    ARENA_XMAX = 33
+    ARENA_YMIN = 34
+    ARENA_YMAX = 35
+    OBS_RHO0 = 36
+    FIXED_ORDER = 37
+    STARTUP_STEPS = 38
+    STOP_WHEN_OUT = 39
+    STEPS = 40
+
+
+@dataclass(eq=False)
+class BatchState:
+    """Mutable arrays of a running batch (internal; results are frozen copies).
+
+    Attributes are documented by shape: ``positions`` (B, N, 2) robot centres, ``headings``
+    (B, N), ``battery`` (B, N), ``intensity`` (B, F), ``assign`` (B, N) fire index or -1,
+    ``params`` (B, len(P)), ``rep`` (B, R, 4) static repellers ``(cx, cy, offset, rho0)``,
+    ``fires`` (B, F, 3) ``(x, y, radius)``, ``trees`` (B, M, 3) ``(x, y, radius)``,
+    ``startup_targets`` (B, N, 2).
+    """
+
+    positions: np.ndarray
+    headings: np.ndarray
+    battery: np.ndarray
+    intensity: np.ndarray
+    assign: np.ndarray
+    params: np.ndarray
+    rep: np.ndarray
+    fires: np.ndarray
+    trees: np.ndarray
+    startup_targets: np.ndarray
+
+
+def _params_row(s: Scenario) -> np.ndarray:
+    pot, rob, en, fr, sim, ch = s.potential, s.robots, s.energy, s.fire, s.sim, s.checks
+    row = np.zeros(len(P))
+    row[P.K_ATT], row[P.K_REP] = pot.k_att, pot.k_rep
+    row[P.PAIR_RHO0] = pot.rho0
+    row[P.PAIR_OFFSET] = 2 * rob.radius if pot.distance == "surface" else 0.0
+    row[P.ROBOTS_REPEL] = float(pot.robots_repel)
+    row[P.MAX_SPEED], row[P.DT] = rob.max_speed, sim.dt
+    row[P.DECAY], row[P.LOW], row[P.RECHARGE_TO] = (en.decay_per_step, en.low_threshold,
+                                                    en.recharge_to)
+    row[P.DIST_COST], row[P.OBS_COST], row[P.EXT_COST] = (en.distance_cost, en.obstacle_cost,
+                                                          en.extinguish_cost)
+    row[P.REDUCTION], row[P.FIRE_THRESHOLD] = fr.reduction_rate, fr.threshold
+    row[P.PAUSE_WHEN_LOW] = float(fr.pause_when_any_low)
+    row[P.UNICYCLE] = float(rob.dynamics == "unicycle")
+    row[P.PROJECTION], row[P.MAX_W] = rob.projection_distance, rob.max_angular_speed
+    row[P.MAX_WHEEL], row[P.WHEEL_RADIUS], row[P.BASE_LENGTH] = (
+        rob.max_wheel_speed, rob.wheel_radius, rob.base_length)
+    row[P.COLLISION_DISTANCE], row[P.COLLISION_OFFSET] = (ch.collision_distance,
+                                                          ch.collision_point_offset)
+    row[P.CHECK_XMIN:P.CHECK_YMAX + 1] = ch.bounds
+    row[P.ROBOT_RADIUS] = rob.radius
+    row[P.DOCK_X], row[P.DOCK_Y] = s.dock.center
+    row[P.DOCK_R] = s.dock.radius
+    row[P.ARENA_XMIN:P.ARENA_YMAX + 1] = s.arena.bounds
+    row[P.OBS_RHO0] = pot.rho0
+    row[P.FIXED_ORDER] = float(sim.allocation == "fixed-order")
+    row[P.STARTUP_STEPS], row[P.STOP_WHEN_OUT] = sim.startup_steps, float(sim.stop_when_fires_out)
+    row[P.STEPS] = sim.steps
+    return row
+
+
+def _signature(s: Scenario) -> tuple:
+    # What must agree for scenarios to share one batch (array shapes and the loop's control).
+    return (s.robots.count, len(s.fires), len(s.trees), len(static_repellers(s)),
+            s.sim.allocation, s.sim.filter, s.sim.steps, s.sim.startup_steps,
+            s.sim.stop_when_fires_out)
+
+
+def random_draws(s: Scenario) -> tuple[np.ndarray, np.ndarray]:
+    """Initial headings (N,) and start-up targets (N, 2), drawn from ``sim.seed``.
+
+    A second stream of the scenario's seed (``default_rng([seed, 1])``) is used, so adding a
+    start-up phase never changes the sampled start positions.
+
+    Examples
+    --------
+    >>> from apfcheck.scenario import load_scenario
+    >>> h, t = random_draws(load_scenario("paper-code"))
+    >>> h.shape, t.shape
+    ((5,), (5, 2))
+    """
+    rng = np.random.default_rng([s.sim.seed, 1])
+    n = s.robots.count
+    headings = rng.uniform(-np.pi, np.pi, n) if s.robots.dynamics == "unicycle" else np.zeros(n)
+    xmin, xmax, ymin, ymax = STARTUP_TARGET_BOUNDS
+    targets = rng.uniform([xmin, ymin], [xmax, ymax], (n, 2))
+    return headings, targets
+
+
+def build_batch(scenarios: Sequence[Scenario]) -> BatchState:
+    """Initial :class:`BatchState` of a batch of structurally equal scenarios.
+
+    Raises
+    ------
+    InvalidArgument
+        If ``scenarios`` is empty, holds something other than a Scenario, or mixes scenarios
+        whose robot, fire, tree or repeller counts, allocation, filter or step budget differ.
+
+    Examples
+    --------
+    >>> from apfcheck.scenario import load_scenario
+    >>> st = build_batch([load_scenario("paper")] * 3)
+    >>> st.positions.shape, st.rep.shape
+    ((3, 5, 2), (3, 2, 4))
+    """
+    if not isinstance(scenarios, Sequence) or isinstance(scenarios, str) or not scenarios:
+        raise InvalidArgument(f"scenarios must be a non-empty sequence of Scenario, "
+                              f"got scenarios={scenarios!r:.80}")
+    for i, s in enumerate(scenarios):
+        if not isinstance(s, Scenario):
+            raise InvalidArgument(f"scenarios[{i}] must be a Scenario, got {type(s).__name__}")
+    sig = _signature(scenarios[0])
+    for i, s in enumerate(scenarios[1:], start=1):
+        if _signature(s) != sig:
+            raise InvalidArgument(
+                f"scenarios[{i}] cannot share a batch with scenarios[0]: (robots, fires, trees, "
+                f"repellers, allocation, filter, steps, startup, stop) = {_signature(s)} vs {sig}")
+    b = len(scenarios)
+    n, f, m, r = sig[0], sig[1], sig[2], sig[3]
+    st = BatchState(
+        positions=np.zeros((b, n, 2)), headings=np.zeros((b, n)), battery=np.zeros((b, n)),
+        intensity=np.zeros((b, f)), assign=np.full((b, n), -1, dtype=np.int64),
+        params=np.zeros((b, len(P))), rep=np.zeros((b, r, 4)), fires=np.zeros((b, f, 3)),
+        trees=np.zeros((b, m, 3)), startup_targets=np.zeros((b, n, 2)))
+    for k, s in enumerate(scenarios):
+        st.positions[k] = initial_positions(s)
+        st.headings[k], st.startup_targets[k] = random_draws(s)
+        st.battery[k] = s.robots.battery
+        st.intensity[k] = [fi.intensity for fi in s.fires]
+        st.params[k] = _params_row(s)
+        for j, rep in enumerate(static_repellers(s)):
+            st.rep[k, j] = (rep.center[0], rep.center[1], rep.offset, rep.rho0)
+        for j, fi in enumerate(s.fires):
+            st.fires[k, j] = (fi.center[0], fi.center[1], fi.radius)
+        for j, t in enumerate(s.trees):
+            st.trees[k, j] = (t.center[0], t.center[1], t.radius)
+    return st

@@ -1,0 +1,212 @@
+"""Benchmark of apfcheck.sim against baselines timed in the same run.
+
+1. Throughput: B = 1000 scenarios x N = 5 robots, single integrator, no filter (the ``paper``
+   preset with 1000 seeds), against a plain vectorised numpy step over the same arrays using
+   the compiled SymPy joint gradient (``JointPotentialModel.numpy``).
+2. One ``paper-code`` episode (unfiltered on both sides: the QP is the CBF subsystem's and
+   would be identical in both) against a straightforward per-robot-loop implementation of the
+   same step written below, which also serves as an independent cross-check of the outcome.
+
+Run: ``.venv/bin/python benchmarks/bench_sim.py``.  The last line is one JSON object with
+``batch_robot_steps_per_s`` and ``episode_speedup_vs_loop``.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import math
+import statistics
+import subprocess
+import sys
+import time
+
+import numpy as np
+
+from apfcheck.potential import JointPotentialModel
+from apfcheck.scenario import initial_positions, load_scenario
+from apfcheck.sim import simulate, simulate_batch, with_overrides
+from apfcheck.sim.state import random_draws
+
+B, N = 1000, 5
+BATCH_STEPS = 1000
+NUMPY_STEPS = 100
+REPEATS = 3
+
+
+def _median_time(fn, repeats=REPEATS):
+    times = []
+    out = None
+    for _ in range(repeats):
+        t = time.perf_counter()
+        out = fn()
+        times.append(time.perf_counter() - t)
+    return statistics.median(times), out
+
+
+def numpy_baseline(scenarios, steps):
+    """Plain numpy: one vectorised step over (B, N, 2) with the compiled SymPy gradient."""
+    s0 = scenarios[0]
+    grad = JointPotentialModel.from_scenario(s0).numpy.gradient
+    pos = np.stack([initial_positions(s) for s in scenarios])
+    batt = np.array([s.robots.battery for s in scenarios], dtype=float)
+    fires = np.array([f.center for f in s0.fires])
+    vmax, dt = s0.robots.max_speed, s0.sim.dt
+    for _ in range(steps):
+        d = np.linalg.norm(pos[:, :, None, :] - fires[None, None], axis=-1)
+        goals = np.where((batt < s0.energy.low_threshold)[..., None],
+                         np.asarray(s0.dock.center), fires[d.argmin(axis=-1)])
+        u = -grad(pos, goals)
+        norm = np.linalg.norm(u, axis=-1, keepdims=True)
+        u = np.where(norm > vmax, u * vmax / np.maximum(norm, 1e-300), u)
+        pos = pos + dt * u
+        batt = batt - s0.energy.decay_per_step
+    return pos
+
+
+def loop_episode(s):
+    """A straightforward per-robot-loop paper-code episode, in the style of the script."""
+    n = s.robots.count
+    rob, pot = s.robots, s.potential
+    x = initial_positions(s).copy()
+    th, targets = random_draws(s)
+    th = th.copy()
+    batt = np.array(s.robots.battery, dtype=float)
+    inten = np.array([f.intensity for f in s.fires], dtype=float)
+    reps = [np.asarray(t.center) for t in s.trees]
+    rho0s = [pot.rho0] * len(s.trees)
+    if pot.fires_repel:
+        for r0 in pot.fire_rho0:
+            for f in s.fires:
+                reps.append(np.asarray(f.center))
+                rho0s.append(r0)
+    dock = np.asarray(s.dock.center)
+    lp = rob.projection_distance
+    out_steps = [None] * len(s.fires)
+    total = s.sim.startup_steps + s.sim.steps
+    t = 0
+    while t < total:
+        startup = t < s.sim.startup_steps
+        current = next((k for k in range(len(inten)) if inten[k] > s.fire.threshold), None)
+        cps = [x[i] + lp * np.array([math.cos(th[i]), math.sin(th[i])]) for i in range(n)]
+        for i in range(n):
+            p = cps[i]
+            if startup:
+                goal = targets[i]
+            elif batt[i] < s.energy.low_threshold:
+                goal = dock
+            elif current is None:
+                continue
+            else:
+                goal = np.asarray(s.fires[current].center)
+            force = -pot.k_att * (p - goal)
+            for c, r0 in zip(reps, rho0s, strict=True):
+                diff = p - c
+                rho = np.linalg.norm(diff)
+                if rho <= r0:
+                    force = force + pot.k_rep * (1 / rho - 1 / r0) / rho**2 * diff / rho
+            norm = np.linalg.norm(force)
+            if norm > rob.max_speed:
+                force = force / norm * rob.max_speed
+            c, sn = math.cos(th[i]), math.sin(th[i])
+            v = c * force[0] + sn * force[1]
+            w = (-sn * force[0] + c * force[1]) / lp
+            w = max(-rob.max_angular_speed, min(rob.max_angular_speed, w))
+            left = (2 * v - rob.base_length * w) / (2 * rob.wheel_radius)
+            right = (2 * v + rob.base_length * w) / (2 * rob.wheel_radius)
+            if abs(left) > rob.max_wheel_speed or abs(right) > rob.max_wheel_speed:
+                left = max(-rob.max_wheel_speed, min(rob.max_wheel_speed, left))
+                right = max(-rob.max_wheel_speed, min(rob.max_wheel_speed, right))
+                v = rob.wheel_radius / 2 * (left + right)
+                w = rob.wheel_radius / rob.base_length * (right - left)
+            x[i] = x[i] + s.sim.dt * v * np.array([c, sn])
+            th[i] = math.atan2(math.sin(th[i] + s.sim.dt * w), math.cos(th[i] + s.sim.dt * w))
+        if not startup:
+            for i in range(n):
+                batt[i] = max(batt[i] - s.energy.decay_per_step, 0.0)
+                p = x[i] + lp * np.array([math.cos(th[i]), math.sin(th[i])])
+                if batt[i] < s.energy.low_threshold and np.linalg.norm(p - dock) <= s.dock.radius:
+                    batt[i] = s.energy.recharge_to
+            if not (s.fire.pause_when_any_low and any(b < s.energy.low_threshold for b in batt)):
+                for k, f in enumerate(s.fires):
+                    if inten[k] <= s.fire.threshold:
+                        continue
+                    for i in range(n):
+                        p = x[i] + lp * np.array([math.cos(th[i]), math.sin(th[i])])
+                        if np.linalg.norm(p - np.asarray(f.center)) <= f.radius:
+                            inten[k] = max(inten[k] - s.fire.reduction_rate, 0.0)
+                    if inten[k] <= s.fire.threshold:
+                        out_steps[k] = t + 1
+        # The Robotarium checks, pair by pair.
+        for i in range(n):
+            for j in range(i + 1, n):
+                qi = x[i] + s.checks.collision_point_offset * np.array([math.cos(th[i]),
+                                                                         math.sin(th[i])])
+                qj = x[j] + s.checks.collision_point_offset * np.array([math.cos(th[j]),
+                                                                         math.sin(th[j])])
+                np.linalg.norm(qi - qj)
+        t += 1
+        if s.sim.stop_when_fires_out and not startup and all(o is not None for o in out_steps):
+            break
+    return t, out_steps, x, th, batt
+
+
+def main() -> None:
+    paper = load_scenario("paper")
+    batch = [with_overrides(paper, seed=k) for k in range(B)]
+    simulate_batch(batch[:2], steps=5)  # compile outside the timings
+
+    t_fast, results = _median_time(lambda: simulate_batch(batch, steps=BATCH_STEPS))
+    robot_steps = sum(r.steps_run for r in results) * N
+    fast_rate = robot_steps / t_fast
+    # Steady state: the cost of the extra steps alone, without per-scenario setup.
+    t_short, _ = _median_time(lambda: simulate_batch(batch, steps=BATCH_STEPS // 10))
+    steady_rate = B * N * (BATCH_STEPS - BATCH_STEPS // 10) / max(t_fast - t_short, 1e-9)
+    t_np, _ = _median_time(lambda: numpy_baseline(batch, NUMPY_STEPS))
+    np_rate = B * N * NUMPY_STEPS / t_np
+    print(f"throughput B={B} N={N} single integrator, no filter ({BATCH_STEPS} steps, "
+          f"end to end incl. setup):")
+    print(f"  apfcheck.sim  median {t_fast:8.3f} s  {fast_rate / 1e6:8.2f} M robot-steps/s")
+    print(f"  plain numpy   median {t_np:8.3f} s  {np_rate / 1e6:8.2f} M robot-steps/s "
+          f"({NUMPY_STEPS} steps)")
+    print(f"  apfcheck.sim steady state (marginal steps, no setup) "
+          f"{steady_rate / 1e6:8.2f} M robot-steps/s")
+    print(f"  ratio end to end {fast_rate / np_rate:.1f}x, steady state "
+          f"{steady_rate / np_rate:.1f}x")
+
+    code = load_scenario("paper-code")
+    code_nf = dataclasses.replace(code, sim=dataclasses.replace(code.sim, filter="none"))
+    simulate(code_nf, steps=5)
+    t_ep, ep = _median_time(lambda: simulate(code_nf, record=False), repeats=5)
+    t_loop, (loop_steps, loop_out, *_) = _median_time(lambda: loop_episode(code_nf), repeats=1)
+    speedup = (t_loop / loop_steps) / (t_ep / ep.steps_run)
+    print(f"paper-code episode, no filter ({ep.steps_run} steps):")
+    print(f"  apfcheck.sim      median {t_ep * 1e3:9.2f} ms   fires out {list(ep.fires_out_step)}")
+    print(f"  per-robot loop           {t_loop * 1e3:9.2f} ms   fires out {loop_out} "
+          f"({loop_steps} steps)")
+    print(f"  speedup per step {speedup:.1f}x")
+    t_filt, ep_f = _median_time(lambda: simulate(code, record=False), repeats=1)
+    print(f"paper-code episode with the robotarium filter: {t_filt:.2f} s "
+          f"({ep_f.steps_run} steps, one QP per step)")
+
+    # Memory in a fresh process, so earlier measurements do not count towards its peak.
+    probe = ("import resource, time; from apfcheck.scenario import load_scenario; "
+             "from apfcheck.sim import simulate_batch, with_overrides; "
+             "p = load_scenario('paper'); t = time.perf_counter(); "
+             f"simulate_batch([with_overrides(p, seed=k) for k in range({B})], record=False); "
+             "print(time.perf_counter() - t, "
+             "resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024)")
+    t_mem, rss = map(float, subprocess.run([sys.executable, "-c", probe], capture_output=True,
+                                           text=True, check=True).stdout.split())
+    print(f"B={B} x 3000 steps without traces (fresh process): {t_mem:.2f} s, "
+          f"peak RSS {rss:.0f} MiB")
+    print(json.dumps({"batch_robot_steps_per_s": round(fast_rate),
+                      "steady_state_robot_steps_per_s": round(steady_rate),
+                      "numpy_baseline_robot_steps_per_s": round(np_rate),
+                      "episode_speedup_vs_loop": round(speedup, 1),
+                      "episode_ms": round(t_ep * 1e3, 2), "loop_episode_ms": round(t_loop * 1e3, 1),
+                      "filtered_episode_s": round(t_filt, 2), "peak_rss_mib": round(rss)}))
+
+
+if __name__ == "__main__":
+    main()
