@@ -1,12 +1,12 @@
-"""Reports: render an :class:`~apfcheck.claims.AuditResult` as Markdown and JSON, and write
-them atomically.
+"""Reports: render an :class:`~apfcheck.claims.AuditResult` as self-contained HTML, Markdown
+with figure files, and JSON, and write them atomically.
 
-Renderers register under a format name; an HTML renderer plugs in with
-:func:`register_renderer` under ``"html"``.
+Renderers register under a format name (``html``, ``md``, ``json``); figures are drawn once
+per run by :mod:`apfcheck.report.figures` and shared by the renderers that show them.
 
 >>> from apfcheck.report import RENDERERS
->>> {"md", "json"} <= set(RENDERERS)
-True
+>>> list(RENDERERS)
+['md', 'html', 'json']
 """
 
 from apfcheck.report.base import (
@@ -17,11 +17,12 @@ from apfcheck.report.base import (
     parse_formats,
     register_renderer,
 )
+from apfcheck.report.html import HtmlRenderer
 from apfcheck.report.jsonreport import JsonRenderer
 from apfcheck.report.markdown import MarkdownRenderer
 from apfcheck.report.write import FIGURES_DIR, write_reports
 
-for _renderer in (MarkdownRenderer(), JsonRenderer()):
+for _renderer in (MarkdownRenderer(), HtmlRenderer(), JsonRenderer()):
     if _renderer.name not in RENDERERS:
         register_renderer(_renderer)
 del _renderer
@@ -30,6 +31,7 @@ __all__ = [
     "FIGURES_DIR",
     "PLANNED_FORMATS",
     "RENDERERS",
+    "HtmlRenderer",
     "JsonRenderer",
     "MarkdownRenderer",
     "Renderer",

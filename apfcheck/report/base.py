@@ -1,6 +1,6 @@
 """The renderer interface and the registry of report formats.
 
-This module owns how a format name (``md``, ``json``, later ``html``) maps to the object that
+This module owns how a format name (``md``, ``html``, ``json``) maps to the object that
 renders it.  Renderers turn an :class:`~apfcheck.claims.AuditResult` into text and nothing
 else: they never run claims and never touch the file system (``write.py`` does).
 """

@@ -1,7 +1,9 @@
-"""The Markdown report: summary table, one section per claim, scenario assumptions.
+"""The Markdown report: summary table, one section per claim, paper vs code, figures,
+scenario assumptions; it mirrors ``report.html``.
 
 This module turns an :class:`~apfcheck.claims.AuditResult` into GitHub-flavoured Markdown
-text.  It must not compute anything about a claim: everything it shows is in the audit.
+text, with the figures as files under ``figures/``.  It must not compute anything about a
+claim (everything it shows is in the audit) and must not draw figures.
 """
 
 from __future__ import annotations
@@ -9,21 +11,31 @@ from __future__ import annotations
 import html
 import json
 import re
-import shlex
 from collections.abc import Mapping, Sequence
 from typing import TYPE_CHECKING, Any
 
 from apfcheck.claims.witness import to_jsonable
+from apfcheck.report.common import (
+    INLINE_MAX,
+    anchor_id,
+    compact,
+    flatten,
+    is_long,
+    is_row_list,
+    paper_vs_code_rows,
+    reproduce_command,
+)
 
 if TYPE_CHECKING:
     from apfcheck.claims import AuditResult, ClaimOutcome, ClaimResult, Witness
     from apfcheck.claims.runner import CorrectedResult
     from apfcheck.claims.witness import RecheckResult
+    from apfcheck.report.figures import FigureSet
 
 __all__ = ["MarkdownRenderer", "code_span", "escape_cell", "escape_text"]
 
 #: Longest value shown inline; longer ones go into a code block under the table.
-_INLINE_MAX = 80
+_INLINE_MAX = INLINE_MAX
 _NOT_APPLICABLE = "—"
 
 
@@ -79,16 +91,9 @@ def _code_block(text: str, lang: str = "") -> str:
     return f"{fence}{lang}\n{text.rstrip()}\n{fence}"
 
 
-def _compact(value: Any) -> str:
-    """One-line text of a JSON-able value: strings as they are, the rest as compact JSON."""
-    value = to_jsonable(value)
-    if isinstance(value, str):
-        return value
-    return json.dumps(value, ensure_ascii=False, separators=(", ", ": "))
-
-
-def _is_long(text: str) -> bool:
-    return len(text) > _INLINE_MAX or "\n" in text
+# Shared with the HTML report, so both say the same thing (see apfcheck.report.common).
+_compact = compact
+_is_long = is_long
 
 
 def _status(status: Any) -> str:
@@ -108,8 +113,11 @@ class MarkdownRenderer:
 
     name = "md"
     filename = "report.md"
+    #: Tells :func:`~apfcheck.report.write_reports` to pass ``figures=``.
+    uses_figures = True
 
-    def render(self, audit: AuditResult, *, figures_dir: str = "figures") -> str:
+    def render(self, audit: AuditResult, *, figures_dir: str = "figures",
+               figures: FigureSet | None = None) -> str:
         """Return the Markdown text of ``audit``.
 
         Parameters
@@ -117,8 +125,11 @@ class MarkdownRenderer:
         audit
             The run to report.
         figures_dir
-            Folder of figures relative to the report; an ``evidence["figures"]`` list of file
-            names is shown as images from there.
+            Folder of figures relative to the report; drawn figures and an
+            ``evidence["figures"]`` list of file names are shown as images from there.
+        figures
+            The figures drawn for this audit (written to ``figures_dir`` by
+            :func:`~apfcheck.report.write_reports`), or None.
         """
         parts = [
             "# apfcheck audit",
@@ -130,7 +141,11 @@ class MarkdownRenderer:
         if not audit.claims:
             parts.append("No claims were collected.")
         for outcome in audit.claims:
-            parts.append(self._claim_section(audit, outcome, figures_dir))
+            parts.append(self._claim_section(audit, outcome, figures_dir, figures))
+        parts.append("## Paper vs code")
+        parts.append(self._paper_vs_code(audit))
+        parts.append("## Figures")
+        parts.append(self._figures_section(audit, figures, figures_dir))
         parts.append("## Scenario assumptions")
         parts.append(self._assumptions(audit))
         return "\n\n".join(p for p in parts if p) + "\n"
@@ -170,7 +185,8 @@ class MarkdownRenderer:
 
     # -- one claim --------------------------------------------------------------------------
 
-    def _claim_section(self, audit: AuditResult, outcome: ClaimOutcome, figures_dir: str) -> str:
+    def _claim_section(self, audit: AuditResult, outcome: ClaimOutcome, figures_dir: str,
+                       figures: FigureSet | None = None) -> str:
         spec = outcome.spec
         parts = [
             f'<a id="{html.escape(spec.id)}"></a>\n\n### {escape_text(spec.id)}',
@@ -182,11 +198,12 @@ class MarkdownRenderer:
         if not outcome.results:
             parts.append("This claim applies to none of the scenarios of this run.")
         for result in outcome.results:
-            parts.append(self._result(audit, outcome, result, figures_dir))
+            parts.append(self._result(audit, outcome, result, figures_dir, figures))
         return "\n\n".join(parts)
 
     def _result(
-        self, audit: AuditResult, outcome: ClaimOutcome, result: ClaimResult, figures_dir: str
+        self, audit: AuditResult, outcome: ClaimOutcome, result: ClaimResult, figures_dir: str,
+        figures: FigureSet | None = None,
     ) -> str:
         parts = [
             f"#### {escape_text(result.scenario)}: {_status(result.status)}",
@@ -200,6 +217,11 @@ class MarkdownRenderer:
             parts.append(self._corrected(result.corrected, figures_dir))
         if result.evidence:
             parts.append(_evidence(result.evidence, figures_dir))
+        if figures is not None:
+            links = [f"[{escape_text(f.title)}](#{anchor_id('fig', f.key)})"
+                     for f in figures.for_claim(outcome.spec.id, result.scenario)]
+            if links:
+                parts.append("**Counterexample figures:** " + ", ".join(links))
         parts.append(f"Duration: {result.duration_s:.2f} s")
         parts.append("Reproduce:\n\n" + _code_block(_reproduce(audit, outcome, result), "sh"))
         return "\n\n".join(parts)
@@ -218,6 +240,49 @@ class MarkdownRenderer:
         # A block quote, so it reads as one unit that belongs to the result above it.
         text = "\n\n".join(parts)
         return "\n".join(f"> {line}" if line else ">" for line in text.splitlines())
+
+    # -- paper vs code and figures --------------------------------------------------------
+
+    def _paper_vs_code(self, audit: AuditResult) -> str:
+        found = paper_vs_code_rows(audit)
+        if found is None:
+            return ("Not available: the `paper-vs-code` claim did not run in this audit or "
+                    "found no difference.")
+        scenario, rows = found
+        intro = (f"Where the paper's text and the authors' published script disagree, from the "
+                 f"witness of [`paper-vs-code`](#paper-vs-code) on {escape_text(scenario)}.")
+        body = _table(
+            ("aspect", "paper (text)", "paper-code (script)"),
+            [(escape_cell(_compact(r.get("aspect", ""))),
+              code_span(_compact(r.get("paper", "")), in_table=True),
+              code_span(_compact(r.get("paper_code", "")), in_table=True)) for r in rows],
+        )
+        return f"{intro}\n\n{body}"
+
+    def _figures_section(self, audit: AuditResult, figures: FigureSet | None,
+                         figures_dir: str) -> str:
+        if figures is None:
+            return ("Figures were not drawn for this rendering (the report was rendered "
+                    "without write_reports).")
+        parts = []
+        for name in audit.scenarios:
+            members = figures.for_scenario(name)
+            section = [f"### Figures: {escape_text(name)}"]
+            missing = [f for f in members if f.svg is None]
+            if missing:
+                section.append("Not available in this run:\n\n" + "\n".join(
+                    f'- <a id="{anchor_id("fig", f.key)}"></a>{escape_text(f.title)}: '
+                    f"{escape_text(f.unavailable or '')}" for f in missing))
+            for f in members:
+                if f.svg is None:
+                    continue
+                section.append(
+                    f'<a id="{anchor_id("fig", f.key)}"></a>\n\n'
+                    f"![{escape_text(f.title)}]({figures_dir}/{f.filename})\n\n"
+                    f"*{escape_text(f.title)}.* {escape_text(f.caption)}"
+                )
+            parts.append("\n\n".join(section))
+        return "\n\n".join(parts) if parts else "No scenarios in this run."
 
     # -- scenarios ----------------------------------------------------------------------------
 
@@ -269,16 +334,7 @@ def _fields_table(fields: Mapping[str, Any]) -> str:
     return "\n\n".join([_table(("field", "value"), rows), *blocks])
 
 
-def _flatten(fields: Mapping[str, Any], prefix: str = "") -> list[tuple[str, Any]]:
-    """Nested mappings become dotted rows (``variables.rho``), which read better than JSON."""
-    out: list[tuple[str, Any]] = []
-    for key, value in fields.items():
-        name = f"{prefix}{key}"
-        if isinstance(value, Mapping) and value:
-            out.extend(_flatten(value, f"{name}."))
-        else:
-            out.append((name, value))
-    return out
+_flatten = flatten
 
 
 def _witness(witness: Witness) -> str:
@@ -296,10 +352,7 @@ def _witness(witness: Witness) -> str:
     return "\n\n".join([head, _fields_table(data)])
 
 
-def _is_row_list(rows: object) -> bool:
-    return isinstance(rows, list | tuple) and bool(rows) and all(
-        isinstance(r, Mapping) for r in rows
-    )
+_is_row_list = is_row_list
 
 
 def _revalidation(check: RecheckResult) -> str:
@@ -338,33 +391,4 @@ def _evidence(evidence: Mapping[str, Any], figures_dir: str) -> str:
     return "\n\n".join(["\n".join(lines).rstrip(), *extra])
 
 
-def _reproduce(audit: AuditResult, outcome: ClaimOutcome, result: ClaimResult) -> str:
-    presets = _presets()
-    scenario = result.scenario if result.scenario in presets else f"{result.scenario}.toml"
-    args = ["apfcheck", "verify", "--scenario", scenario, "--claims-id", outcome.spec.id]
-    if outcome.claims_path is not None:
-        args += ["--claims", outcome.claims_path]
-    args += ["--profile", audit.profile]
-    if audit.seed != _profile_seed(audit.profile):
-        args += ["--seed", str(audit.seed)]
-    command = shlex.join(args)
-    if scenario != result.scenario:
-        command += (
-            f"\n# {scenario}: the scenario TOML under 'Scenario assumptions' below"
-        )
-    return command
-
-
-def _presets() -> tuple[str, ...]:
-    try:
-        from apfcheck.scenario import PRESETS
-    except ImportError:
-        return ("paper", "paper-code")
-    return tuple(PRESETS)
-
-
-def _profile_seed(profile: str) -> int | None:
-    from apfcheck.settings import PROFILES
-
-    settings = PROFILES.get(profile)
-    return None if settings is None else settings.seed
+_reproduce = reproduce_command

@@ -1,8 +1,10 @@
-"""Writing reports to disk: render every format first, then replace each file atomically.
+"""Writing reports to disk: draw the figures and render every format first, then replace
+each file atomically.
 
-This module owns the file system side of reporting.  Nothing is written unless every format
-rendered, and each file appears whole or not at all (temp file in the same folder +
-``os.replace``), so a crash never leaves a half-written report.
+This module owns the file system side of reporting.  Nothing is written unless every figure
+was drawn and every format rendered, and each file appears whole or not at all (temp file in
+the same folder + ``os.replace``), so a crash never leaves a half-written report.  Figures are
+drawn once per run and shared by every renderer that shows them.
 """
 
 from __future__ import annotations
@@ -19,6 +21,7 @@ from apfcheck.report.base import get_renderer
 
 if TYPE_CHECKING:
     from apfcheck.claims import AuditResult
+    from apfcheck.report.figures import FigureSet
 
 __all__ = ["FIGURES_DIR", "write_reports"]
 
@@ -26,10 +29,19 @@ __all__ = ["FIGURES_DIR", "write_reports"]
 FIGURES_DIR = "figures"
 
 
-def write_reports(audit: AuditResult, out_dir: Path | str, formats: Sequence[str]) -> list[Path]:
+def write_reports(
+    audit: AuditResult,
+    out_dir: Path | str,
+    formats: Sequence[str],
+    *,
+    figures: bool | FigureSet = True,
+) -> list[Path]:
     """Render ``audit`` in each of ``formats`` and write the files into ``out_dir``.
 
-    ``out_dir`` and ``out_dir/figures`` are created if needed.
+    ``out_dir`` and ``out_dir/figures`` are created if needed.  When a format shows figures
+    (``md``, ``html``), they are drawn once, written as ``figures/*.svg`` before the reports
+    that reference them, and ``*.svg`` files left in ``figures/`` by an earlier run are
+    removed, so a regenerated report never shows a stale figure.
 
     Parameters
     ----------
@@ -39,11 +51,15 @@ def write_reports(audit: AuditResult, out_dir: Path | str, formats: Sequence[str
         Report folder.
     formats
         Format names such as ``("md", "json")``.
+    figures
+        True to draw the figures (:func:`~apfcheck.report.figures.build_figures`), False to
+        skip them (the reports then say so), or an already drawn
+        :class:`~apfcheck.report.figures.FigureSet`.
 
     Returns
     -------
     list of Path
-        The files written, in the order of ``formats``.
+        The report files written, in the order of ``formats`` (figure files not included).
 
     Raises
     ------
@@ -57,15 +73,46 @@ def write_reports(audit: AuditResult, out_dir: Path | str, formats: Sequence[str
     if out_dir.exists() and not out_dir.is_dir():
         raise InvalidArgument(f"out: not a directory: {str(out_dir)!r}")
     renderers = [get_renderer(name) for name in dict.fromkeys(formats)]
-    rendered = [(r.filename, r.render(audit, figures_dir=FIGURES_DIR)) for r in renderers]
+    if not isinstance(figures, bool):
+        from apfcheck.report.figures import FigureSet
 
-    (out_dir / FIGURES_DIR).mkdir(parents=True, exist_ok=True)
+        if not isinstance(figures, FigureSet):
+            raise InvalidArgument(f"figures must be a bool or a FigureSet, got {figures!r}")
+    figure_set = None
+    if figures is not False and any(_uses_figures(r) for r in renderers):
+        if figures is True:
+            from apfcheck.report.figures import build_figures
+
+            figure_set = build_figures(audit)
+        else:
+            figure_set = figures
+    rendered = [
+        (r.filename, r.render(audit, figures_dir=FIGURES_DIR, figures=figure_set)
+         if _uses_figures(r) else r.render(audit, figures_dir=FIGURES_DIR))
+        for r in renderers
+    ]
+
+    figures_path = out_dir / FIGURES_DIR
+    figures_path.mkdir(parents=True, exist_ok=True)
+    if figure_set is not None:
+        files = figure_set.files()
+        for filename, svg in files.items():
+            _atomic_write(figures_path / filename, svg)
+        for stale in figures_path.glob("*.svg"):
+            if stale.name not in files:
+                stale.unlink()
     written = []
     for filename, text in rendered:
         target = out_dir / filename
         _atomic_write(target, text)
         written.append(target)
     return written
+
+
+def _uses_figures(renderer: object) -> bool:
+    # Renderers registered by others keep the plain Renderer signature; only those that say
+    # so receive the figures.
+    return getattr(renderer, "uses_figures", False) is True
 
 
 def _atomic_write(target: Path, text: str) -> None:

@@ -177,16 +177,12 @@ def test_every_option_is_validated_before_running(claims_dir, tmp_path, capsys, 
     assert not out.exists()
 
 
-def test_html_is_not_available_yet(claims_dir, tmp_path, capsys):
-    from apfcheck.report import RENDERERS
-
-    if "html" in RENDERERS:
-        pytest.skip("an HTML renderer is registered")
-    assert run(["verify", "--claims", str(claims_dir), "--format", "html",
+def test_unknown_format_is_refused(claims_dir, tmp_path, capsys):
+    assert run(["verify", "--claims", str(claims_dir), "--format", "pdf",
                 "--out", str(tmp_path / "o")]) == 4
-    assert one_error_line(capsys.readouterr().err) == (
-        "apfcheck: error: format: 'html' is not available yet"
-    )
+    line = one_error_line(capsys.readouterr().err)
+    assert "format" in line and "pdf" in line
+    assert not (tmp_path / "o").exists()
 
 
 def test_out_that_is_a_file_is_refused(claims_dir, tmp_path, capsys):

@@ -116,7 +116,7 @@ def test_output_is_strict_json(audit):
 
 def test_write_reports_writes_every_format_and_the_figures_folder(audit, tmp_path):
     out = tmp_path / "reports" / "audit"
-    paths = write_reports(audit, out, ["md", "json"])
+    paths = write_reports(audit, out, ["md", "json"], figures=False)
     assert paths == [out / "report.md", out / "report.json"]
     assert (out / "figures").is_dir()
     assert json.loads((out / "report.json").read_text())["profile"] == "ci"
