@@ -9,8 +9,6 @@ verdict may not.  When this fails, regenerate and commit the report:
 """
 
 import json
-import subprocess
-import sys
 from pathlib import Path
 
 import pytest
@@ -18,23 +16,6 @@ import pytest
 ROOT = Path(__file__).resolve().parents[2]
 COMMITTED = ROOT / "reports" / "paper"
 REGENERATE = "apfcheck verify --profile quick --out reports/paper"
-
-
-def fresh_quick_audit(tmp_path_factory) -> Path:
-    """One ``apfcheck verify --profile quick`` (HTML and JSON) per test session.
-
-    tests/cli/test_report_browser.py and tests/cli/test_committed_report.py both read it, so
-    the expensive run happens once; the folder name is the contract between the two.  It runs
-    as a subprocess, as a user runs it, which also keeps codac (imported by the shipped claims
-    and known to change the FPU rounding mode) out of the test process.
-    """
-    out = tmp_path_factory.getbasetemp() / "fresh-quick-audit"
-    if not (out / "report.json").is_file():
-        proc = subprocess.run([sys.executable, "-m", "apfcheck.cli", "verify", "--profile",
-                               "quick", "--out", str(out), "--format", "html,json"],
-                              capture_output=True, text=True, timeout=900, cwd=ROOT)
-        assert proc.returncode == 0, proc.stderr
-    return out
 
 
 def verdicts(report: dict) -> dict[tuple[str, str], tuple[str, str | None]]:
@@ -83,8 +64,8 @@ def load_committed(folder: Path) -> dict:
 
 
 @pytest.fixture(scope="module")
-def fresh(tmp_path_factory):
-    report = fresh_quick_audit(tmp_path_factory) / "report.json"
+def fresh(fresh_quick_audit):
+    report = fresh_quick_audit / "report.json"
     return json.loads(report.read_text(encoding="utf-8"))
 
 

@@ -239,23 +239,6 @@ def requests(events: list[dict]) -> list[str]:
 # -- the tests ------------------------------------------------------------------------
 
 
-def fresh_quick_audit(tmp_path_factory) -> Path:
-    """One ``apfcheck verify --profile quick`` (HTML and JSON) per test session.
-
-    tests/cli/test_report_browser.py and tests/cli/test_committed_report.py both read it, so
-    the expensive run happens once; the folder name is the contract between the two.  It runs
-    as a subprocess, as a user runs it, which also keeps codac (imported by the shipped claims
-    and known to change the FPU rounding mode) out of the test process.
-    """
-    out = tmp_path_factory.getbasetemp() / "fresh-quick-audit"
-    if not (out / "report.json").is_file():
-        proc = subprocess.run([sys.executable, "-m", "apfcheck.cli", "verify", "--profile",
-                               "quick", "--out", str(out), "--format", "html,json"],
-                              capture_output=True, text=True, timeout=900, cwd=ROOT)
-        assert proc.returncode == 0, proc.stderr
-    return out
-
-
 
 @pytest.fixture(scope="module")
 def chromium():
@@ -263,8 +246,8 @@ def chromium():
 
 
 @pytest.fixture(scope="module")
-def report(tmp_path_factory, chromium):
-    page = fresh_quick_audit(tmp_path_factory) / "report.html"
+def report(fresh_quick_audit, tmp_path_factory, chromium):
+    page = fresh_quick_audit / "report.html"
     assert page.is_file()
     seen = browse(chromium, page, tmp_path_factory.mktemp("chromium-profile"))
     return page, seen
