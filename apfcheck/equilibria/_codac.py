@@ -70,10 +70,18 @@ def interval_rounding() -> Iterator[None]:
 def with_interval_rounding(func: F) -> F:
     """Decorate a function whose body calls codac."""
 
+    # The same steps as :func:`interval_rounding`, inlined: this wrapper runs on every call of
+    # every interval method, and a generator-based context manager costs more than the call.
     @functools.wraps(func)
     def wrapper(*args: Any, **kwargs: Any) -> Any:
-        with interval_rounding():
+        previous = _fegetround()
+        if previous != INTERVAL_MODE:
+            _fesetround(INTERVAL_MODE)
+        try:
             return func(*args, **kwargs)
+        finally:
+            if _fegetround() != previous:
+                _fesetround(previous)
 
     return wrapper  # type: ignore[return-value]
 

@@ -17,6 +17,7 @@ It does not plot, and it does not decide claims.
 
 from __future__ import annotations
 
+import itertools
 import math
 import time
 from collections.abc import Mapping, Sequence
@@ -408,12 +409,24 @@ def _box_dist_range(bounds: Box, center) -> tuple[float, float]:
     return math.hypot(dx, dy), math.hypot(far_x, far_y)
 
 
+def _inside_disc(bounds: Box, center, radius: float) -> bool:
+    """``_box_dist_range(bounds, center)[1] < radius``, with an early exit per axis (the far
+    distance is at least its x and its y part)."""
+    (xlo, xhi), (ylo, yhi) = bounds
+    far_x = max(abs(xlo - center[0]), abs(xhi - center[0]))
+    if far_x >= radius:
+        return False
+    far_y = max(abs(ylo - center[1]), abs(yhi - center[1]))
+    return far_y < radius and math.hypot(far_x, far_y) < radius
+
+
 def _excluded(im: IntervalModel, bounds: Box, goal) -> bool:
     """Whether the box provably holds no zero of grad U (in the domain).
 
     Cheapest and tightest first: the polar enclosure (exact phi' ranges), then ``d . grad U``
     for the gradient direction at the centre and the tangential directions of nearby
-    repellers, then the radial pole bound, and last codac's Cartesian enclosure.
+    repellers, then the radial pole bound. codac's Cartesian enclosure is kept for the last
+    resort (:func:`_excluded_cartesian`).
     """
     terms = im.polar_terms(bounds, goal)
     px, py = im.polar_gradient(bounds, goal, terms=terms)
@@ -423,13 +436,16 @@ def _excluded(im: IntervalModel, bounds: Box, goal) -> bool:
     mx, my = (xlo + xhi) / 2, (ylo + yhi) / 2
     near = []
     for k, g in enumerate(im.groups):
-        lo, hi = _box_dist_range(bounds, g.center)
-        if lo - g.offset <= max(g.rho0) and hi - g.offset >= 0.0:
+        cx, cy = g.center
+        lo = math.hypot(max(xlo - cx, 0.0, cx - xhi), max(ylo - cy, 0.0, cy - yhi))
+        if lo - g.offset > max(g.rho0):
+            continue
+        hi = math.hypot(max(abs(xlo - cx), abs(xhi - cx)), max(abs(ylo - cy), abs(yhi - cy)))
+        if hi - g.offset >= 0.0:
             near.append((k, g, lo - g.offset, hi - g.offset))
     bounded = not (px.is_unbounded() or py.is_unbounded())
     if bounded:
-        cx, cy = im.polar_gradient(((mx, mx), (my, my)), goal)
-        v = np.array([cx.mid(), cy.mid()])
+        v = np.array(im.direction_hint((mx, my), goal))
         norm = float(np.hypot(*v))
         directions = [v / norm] if math.isfinite(norm) and norm > 0 else []
         # Across a switching circle grad U changes fast only along e_r, so the tangential
@@ -446,11 +462,20 @@ def _excluded(im: IntervalModel, bounds: Box, goal) -> bool:
     for k, g, rho_lo, _ in near:
         if rho_lo < 0.5 * min(g.rho0) and im.radial_bound(k, bounds, goal) < 0:
             return True
-    if bounded:
-        gx, gy = im.near_gradient(bounds, goal)
-        if not gx.contains(0.0) or not gy.contains(0.0):
-            return True
     return False
+
+
+def _excluded_cartesian(im: IntervalModel, bounds: Box, goal) -> bool:
+    """Whether codac's Cartesian enclosure of grad U over the box misses 0.
+
+    Sound but almost never sharper than the polar enclosure of :func:`_excluded` (it settled
+    no box of the presets), so it is only tried before a box is given up as undecided.
+    """
+    px, py = im.polar_gradient(bounds, goal)
+    if px.is_unbounded() or py.is_unbounded():
+        return False  # the box reaches a pole, where the Cartesian formula is not used
+    gx, gy = im.near_gradient(bounds, goal)
+    return not gx.contains(0.0) or not gy.contains(0.0)
 
 
 def _excluded_near_zero(im: IntervalModel, bounds: Box, goal, small: Box, Y: np.ndarray
@@ -463,6 +488,14 @@ def _excluded_near_zero(im: IntervalModel, bounds: Box, goal, small: Box, Y: np.
     Hessian is ill-conditioned. The box must not meet ``small``.
     """
     if _overlaps(bounds, small):
+        return False
+    # Budget, not soundness: the test is sharp only for boxes about one width from the zero
+    # (farther out the ordinary tests of _excluded are the ones that work, and the hull
+    # Jacobian only widens); in the presets it settled nothing beyond 1.5 widths.
+    w = max(bounds[0][1] - bounds[0][0], bounds[1][1] - bounds[1][0])
+    gap = max(bounds[0][0] - small[0][1], small[0][0] - bounds[0][1],
+              bounds[1][0] - small[1][1], small[1][0] - bounds[1][1])
+    if gap > 1.5 * w:
         return False
     hull = ((min(bounds[0][0], small[0][0]), max(bounds[0][1], small[0][1])),
             (min(bounds[1][0], small[1][0]), max(bounds[1][1], small[1][1])))
@@ -596,8 +629,12 @@ def find_critical_points(scenario, goal, *, parked: Sequence[Sequence[float]] = 
     n_grid = int(min(80, max(10, math.sqrt(settings.search_samples) / 5)))
     f = im.model.numpy
     starts = start_points(bounds, im.groups, n_grid=n_grid)
-    cands = newton_candidates(f, starts, goal, bounds)
+    # Only a budget for proposals: 15 damped steps of at most 0.05 reach every zero from the
+    # multistart grid's nearby starts, and the paving below finds (Krawczyk) or leaves
+    # undecided anything they miss.
+    cands = newton_candidates(f, starts, goal, bounds, iterations=15)
     certified_boxes: list[Box] = []
+    zero_boxes: list[Box] = []  # Krawczyk boxes, each proved to hold one zero
     anchors: list[tuple[np.ndarray, Box, np.ndarray]] = []
     failed_candidates = 0
 
@@ -630,6 +667,7 @@ def find_critical_points(scenario, goal, *, parked: Sequence[Sequence[float]] = 
             (float(eig[0]), float(eig[1])), kind in ("minimum", "saddle", "maximum"), small,
             index=index, on_switching_circle=_on_circle(im, small)))
         certified_boxes.append(big)
+        zero_boxes.append(small)
         try:
             anchors.append((p.copy(), small, np.linalg.inv(h)))
         except np.linalg.LinAlgError:
@@ -653,21 +691,40 @@ def find_critical_points(scenario, goal, *, parked: Sequence[Sequence[float]] = 
             break
         if any(_inside_box(b, cb) for cb in certified_boxes) or in_ring(b):
             continue
-        if holes_valid and any(_box_dist_range(b, c)[1] < r for c, r in holes):
+        if holes_valid and any(_inside_disc(b, c, r) for c, r in holes):
             continue
-        if any(_box_dist_range(b, c)[1] < off for c, off in bodies):
+        if any(_inside_disc(b, c, off) for c, off in bodies):
             continue  # inside a body (surface distance): not part of the domain
-        if _excluded(im, b, goal):
+        # A box around a certified enclosure holds a zero, so no exclusion test can settle
+        # it: split it without trying.
+        holder = next((k for k, z in enumerate(zero_boxes) if _inside_box(z, b)), None)
+        holds_zero = holder is not None
+        if holds_zero:
+            big = certified_boxes[holder]
+            w = max(b[0][1] - b[0][0], b[1][1] - b[1][0])
+            if w <= 4 * (big[0][1] - big[0][0]):
+                # Cut along the edges of the zero's uniqueness box: the piece inside it is
+                # settled, and the others keep their distance from the zero, so the
+                # exclusion tests can reach them without halving down to its size.
+                xs = sorted({b[0][0], b[0][1], *(v for v in big[0] if b[0][0] < v < b[0][1])})
+                ys = sorted({b[1][0], b[1][1], *(v for v in big[1] if b[1][0] < v < b[1][1])})
+                if len(xs) > 2 or len(ys) > 2:
+                    stack += [((x0, x1), (y0, y1)) for x0, x1 in itertools.pairwise(xs)
+                              for y0, y1 in itertools.pairwise(ys)]
+                    continue
+        if not holds_zero and _excluded(im, b, goal):
             n_excluded += 1
             continue
         w = max(b[0][1] - b[0][0], b[1][1] - b[1][0])
         mid = ((b[0][0] + b[0][1]) / 2, (b[1][0] + b[1][1]) / 2)
-        if any(math.dist(mid, a[0]) < 0.05 and w < 0.05
-               and _excluded_near_zero(im, b, goal, a[1], a[2]) for a in anchors):
+        if not holds_zero and any(math.dist(mid, a[0]) < 0.05 and w < 0.05
+                                  and _excluded_near_zero(im, b, goal, a[1], a[2])
+                                  for a in anchors):
             n_excluded += 1
             continue
         # Next to a known zero Krawczyk fails anyway (the box would hold it or nearly so).
-        if w < 0.01 and not any(math.dist(mid, a[0]) < 4 * w for a in anchors):
+        if (not holds_zero and w < 0.01
+                and not any(math.dist(mid, a[0]) < 4 * w for a in anchors)):
             # A small box the exclusion tests cannot settle: either it holds a zero the
             # multistart missed, or Krawczyk proves it holds none.
             newton_tries += 1
@@ -681,6 +738,9 @@ def find_critical_points(scenario, goal, *, parked: Sequence[Sequence[float]] = 
                 if add_candidate(p):
                     stack.append(b)
                     continue
+        if w < min_width and not holds_zero and _excluded_cartesian(im, b, goal):
+            n_excluded += 1  # the last resort, before giving the box up as undecided
+            continue
         if w < min_width:
             undecided.append(b)
             if len(undecided) > 500:

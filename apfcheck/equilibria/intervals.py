@@ -263,6 +263,65 @@ class IntervalModel:
             out[r.rho0] = codac.AnalyticFunction([rho], sympy_to_codac(e, {p.rho: rho[0]}))
         return out
 
+    @cached_property
+    def _group_endpoint_functions(self) -> tuple[codac.AnalyticFunction, ...]:
+        # Per group, ``(a, b) -> (phi_i'(a), phi_i'(b), phi_i''(a), phi_i''(b)) for each member
+        # i``: one codac call gives every endpoint value the monotone ranges below need,
+        # instead of one call per member and endpoint.
+        p = radial_profile()
+        ab = codac.VectorVar(2)
+        out = []
+        for group in self.groups:
+            comps = []
+            for i in group.members:
+                r0 = exact(self.model.repellers[i].rho0)
+                for e in (p.dphi, p.d2phi):
+                    e = e.subs({p.k_rep: self.model.k_rep, p.rho0: r0})
+                    comps += [sympy_to_codac(e, {p.rho: ab[0]}),
+                              sympy_to_codac(e, {p.rho: ab[1]})]
+            out.append(codac.AnalyticFunction([ab], codac.vec(*comps)))
+        return tuple(out)
+
+    def _group_ranges(self, k: int, rho: codac.Interval, *, second: bool = False):
+        """Enclosures of the group's summed phi' (and phi'' when ``second``) over ``rho``.
+
+        Same clipping as :meth:`_dphi_range` and :meth:`_d2phi_range`, member by member, but
+        with endpoint values from one call. phi' increases and phi'' decreases on (0, rho0]
+        (:func:`apfcheck.analysis.radial.monotonicity_certificate`), so each range is spanned
+        by its end values. The members' ranges are added in interval arithmetic.
+        """
+        group = self.groups[k]
+        a, b = rho.lb(), rho.ub()
+        if a <= 0:
+            d1 = codac.Interval(0.0)
+            d2 = codac.Interval(0.0)
+            for i in group.members:
+                r0 = self.model.repellers[i].rho0
+                lo, hi = self._dphi_range(r0, rho)
+                d1 = d1 + codac.Interval(lo, hi)
+                if second:
+                    d2 = d2 + self._d2phi_range(r0, rho)
+            return d1, d2
+        v = self._group_endpoint_functions[k].eval(
+            _NATURAL, codac.IntervalVector([[a, a], [b, b]]))
+        if v.is_unbounded() or v.is_empty():
+            return self._group_ranges(k, codac.Interval(-1.0, b), second=second)
+        d1 = codac.Interval(0.0)
+        d2 = codac.Interval(0.0)
+        for n, i in enumerate(group.members):
+            r0 = self.model.repellers[i].rho0
+            if a >= r0:
+                continue
+            if b >= r0:
+                d1 = d1 + codac.Interval(v[4 * n].lb(), 0.0)
+                if second:
+                    d2 = d2 + (codac.Interval(0.0, v[4 * n + 2].ub()))
+            else:
+                d1 = d1 + codac.Interval(v[4 * n].lb(), min(v[4 * n + 1].ub(), 0.0))
+                if second:
+                    d2 = d2 + codac.Interval(v[4 * n + 3].lb(), v[4 * n + 2].ub())
+        return d1, d2
+
     def _d2phi_range(self, rho0: float, rho: codac.Interval) -> codac.Interval:
         """Enclosure of phi'' over ``rho`` within the domain; the hull with 0 (the outer
         branch) when ``rho`` reaches past rho0, unbounded when it reaches the pole."""
@@ -369,37 +428,35 @@ class IntervalModel:
         taken over ``rho`` *clipped to (0, rho0]*, so a box that straddles a switching circle
         gets the true hull of both branches instead of the inner formula continued outside.
         """
-        X = self.box(bounds)
+        # Two Intervals, not an IntervalVector: building one costs more than this whole
+        # attraction term, and only its components are used.
+        X = (codac.Interval(*bounds[0]), codac.Interval(*bounds[1]))
         k = codac.Interval(self.k_att)
         ax = k * (X[0] - codac.Interval(goal[0]))
         ay = k * (X[1] - codac.Interval(goal[1]))
         terms = []
         unit = codac.Interval(-1.0, 1.0)
         (xlo, xhi), (ylo, yhi) = bounds
-        for group in self.groups:
+        exact_groups = self._exact_groups
+        for n, group in enumerate(self.groups):
             # Cheap float pre-check (with a wide margin for rounding) before interval work.
             gx_, gy_ = group.center
             near_x = max(xlo - gx_, 0.0, gx_ - xhi)
             near_y = max(ylo - gy_, 0.0, gy_ - yhi)
             if math.hypot(near_x, near_y) - group.offset > max(group.rho0) * (1 + 1e-9) + 1e-12:
                 continue
-            cx, cy, off = self._exact_group(group)
+            cx, cy, off = exact_groups[group.members]
             dx, dy = X[0] - cx, X[1] - cy
             dist = codac.sqrt(codac.sqr(dx) + codac.sqr(dy))
             rho = dist - off
             if rho.lb() >= max(group.rho0):
                 continue
-            lo = hi = 0.0
-            for i in group.members:
-                a, b = self._dphi_range(self.model.repellers[i].rho0, rho)
-                lo += a
-                hi += b
+            dphi, _ = self._group_ranges(n, rho)
             if dist.lb() > 0:
                 ex, ey = (dx / dist) & unit, (dy / dist) & unit
             else:
                 ex = ey = unit
-            terms.append((codac.Interval(lo, hi) if lo <= hi else codac.Interval(hi, lo),
-                          ex, ey))
+            terms.append((dphi, ex, ey))
         return ax, ay, terms
 
     def polar_gradient(self, bounds, goal, *, terms=None
@@ -428,12 +485,20 @@ class IntervalModel:
         box's rho range (the hull with the outer branch 0 across a switching circle). This is
         much tighter than the Cartesian natural extension near repellers.
         """
-        X = self.box(bounds)
+        X = (codac.Interval(*bounds[0]), codac.Interval(*bounds[1]))
         k = codac.Interval(self.k_att)
         hxx, hxy, hyy = k, codac.Interval(0.0), k
         unit = codac.Interval(-1.0, 1.0)
-        for group in self.groups:
-            cx, cy, off = self._exact_group(group)
+        exact_groups = self._exact_groups
+        (xlo, xhi), (ylo, yhi) = bounds
+        for n, group in enumerate(self.groups):
+            # The float pre-check of polar_terms: such a group is exactly 0 on the box.
+            gx_, gy_ = group.center
+            near_x = max(xlo - gx_, 0.0, gx_ - xhi)
+            near_y = max(ylo - gy_, 0.0, gy_ - yhi)
+            if math.hypot(near_x, near_y) - group.offset > max(group.rho0) * (1 + 1e-9) + 1e-12:
+                continue
+            cx, cy, off = exact_groups[group.members]
             dx, dy = X[0] - cx, X[1] - cy
             dist = codac.sqrt(codac.sqr(dx) + codac.sqr(dy))
             rho = dist - off
@@ -442,15 +507,8 @@ class IntervalModel:
             if dist.lb() <= 0:
                 inf = codac.Interval(-_INF, _INF)
                 return [[inf, inf], [inf, inf]]
-            d2 = codac.Interval(0.0)
-            lo = hi = 0.0
-            for i in group.members:
-                r0 = self.model.repellers[i].rho0
-                d2 = d2 + self._d2phi_range(r0, rho)
-                a, b = self._dphi_range(r0, rho)
-                lo += a
-                hi += b
-            d1 = codac.Interval(lo, hi) / dist
+            dphi, d2 = self._group_ranges(n, rho, second=True)
+            d1 = dphi / dist
             ex, ey = (dx / dist) & unit, (dy / dist) & unit
             exx, eyy = codac.sqr(ex), codac.sqr(ey)
             exy = ex * ey
@@ -458,6 +516,36 @@ class IntervalModel:
             hyy = hyy + d2 * eyy + d1 * (codac.Interval(1.0) - eyy)
             hxy = hxy + (d2 - d1) * exy
         return [[hxx, hxy], [hxy, hyy]]
+
+    @cached_property
+    def _float_dphi(self) -> dict:
+        # phi' as a plain float function per influence radius, for :meth:`direction_hint`.
+        p = radial_profile()
+        return {r.rho0: sp.lambdify(p.rho, p.dphi.subs({p.k_rep: self.model.k_rep,
+                                                        p.rho0: exact(r.rho0)}), "math")
+                for r in self.model.repellers}
+
+    def direction_hint(self, q, goal) -> tuple[float, float]:
+        """Float grad U at one point from the polar form, with no interval work.
+
+        Only for choosing test directions: nothing is proved from it, so its rounding does
+        not matter. Returns non-finite values at a pole.
+        """
+        x, y = float(q[0]), float(q[1])
+        vx, vy = self.k_att * (x - goal[0]), self.k_att * (y - goal[1])
+        dphi = self._float_dphi
+        for group in self.groups:
+            ex, ey = x - group.center[0], y - group.center[1]
+            dist = math.hypot(ex, ey)
+            rho = dist - group.offset
+            if rho >= max(group.rho0):
+                continue
+            if rho <= 0 or dist == 0:
+                return math.nan, math.nan
+            s = sum(dphi[r0](rho) for r0 in group.rho0 if rho <= r0)
+            vx += s * ex / dist
+            vy += s * ey / dist
+        return vx, vy
 
     def point_gradient(self, q, goal) -> np.ndarray:
         """Float grad U at one point (numpy back end), for choosing test directions."""
