@@ -443,15 +443,26 @@ def initial_positions(scenario: Scenario, *, max_tries: int = 100_000) -> np.nda
     trees = np.array([t.center for t in scenario.trees], dtype=float).reshape(-1, 2)
     tree_r = np.array([t.radius for t in scenario.trees], dtype=float)
     chosen: list[np.ndarray] = []
-    for _ in range(max_tries):
-        if len(chosen) == scenario.robots.count:
-            break
-        p = rng.uniform([xmin + r, ymin + r], [xmax - r, ymax - r])
-        if trees.size and np.any(np.linalg.norm(trees - p, axis=1) < tree_r + r):
-            continue
-        if chosen and np.any(np.linalg.norm(np.array(chosen) - p, axis=1) < 2 * r):
-            continue
-        chosen.append(p)
+    tries, block = 0, 64
+    # Candidates are drawn in blocks: the generator yields the same stream as one draw per
+    # try, so the starts are unchanged, but the tree test runs once per block.
+    while len(chosen) < scenario.robots.count and tries < max_tries:
+        k = min(block, max_tries - tries)
+        candidates = rng.uniform([xmin + r, ymin + r], [xmax - r, ymax - r], size=(k, 2))
+        tries += k
+        if trees.size:
+            gaps = np.linalg.norm(trees[None, :, :] - candidates[:, None, :], axis=2)
+            clear = ~np.any(gaps < tree_r + r, axis=1)
+        else:
+            clear = np.ones(k, dtype=bool)
+        for p, ok in zip(candidates, clear, strict=True):
+            if not ok:
+                continue
+            if chosen and np.any(np.linalg.norm(np.array(chosen) - p, axis=1) < 2 * r):
+                continue
+            chosen.append(p)
+            if len(chosen) == scenario.robots.count:
+                break
     if len(chosen) < scenario.robots.count:
         raise InvalidScenario("robots.positions",
                               f"could not sample {scenario.robots.count} free starts "
