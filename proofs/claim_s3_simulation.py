@@ -19,7 +19,6 @@ import numpy as np
 from apfcheck.claims import Corrected, RecheckResult, Verdict, Witness, claim
 from apfcheck.scenario import dumps_scenario, loads_scenario
 from apfcheck.sim import SimResult, simulate, simulate_batch, with_overrides
-from apfcheck.sim.fpenv import round_to_nearest
 from apfcheck.sim.monitors import (
     battery_never_zero,
     default_dock_window,
@@ -35,18 +34,6 @@ PRESETS = ("paper", "paper-code")
 MAX_SWEEP = 24
 #: The small-dt limit of Theorem 2 divides the preset's step by this factor (same duration).
 SMALL_DT_FACTOR = 10
-
-
-def _nearest(fn):
-    """Run ``fn`` under round-to-nearest: TOML float text and replays depend on it (codac
-    leaves the process rounding upward; see apfcheck.sim.fpenv)."""
-
-    @functools.wraps(fn)
-    def wrapper(*args, **kwargs):
-        with round_to_nearest():
-            return fn(*args, **kwargs)
-
-    return wrapper
 
 
 def _sweep_size(settings) -> int:
@@ -128,7 +115,6 @@ def _small_dt(s, *, keep_filter: bool = False):
 # Theorem 2
 
 
-@_nearest
 def _recheck_overlap(w: Witness) -> RecheckResult:
     r = _replay(w)
     t, (i, j) = w.data["step"], w.data["robots"]
@@ -165,7 +151,6 @@ def _overlap_verdict(runs, budget, what: str) -> Verdict:
                "robot-robot repulsion never collide."),
     scenarios=PRESETS,
 )
-@_nearest
 def check_collision_avoidance(ctx):
     s = ctx.scenario
     runs, budget = _runs(ctx)
@@ -196,7 +181,6 @@ def check_collision_avoidance(ctx):
 # Energy
 
 
-@_nearest
 def _recheck_depleted(w: Witness) -> RecheckResult:
     r = _replay(w)
     s = loads_scenario(w.data["scenario_toml"])
@@ -224,7 +208,6 @@ def _recheck_depleted(w: Witness) -> RecheckResult:
                "recharged there, so no battery is ever depleted."),
     scenarios=PRESETS,
 )
-@_nearest
 def check_never_depleted(ctx):
     runs, budget = _runs(ctx)
     worst = min(((toml, battery_never_zero(r)) for toml, r in runs), key=lambda x: x[1].margin)
@@ -279,7 +262,6 @@ def _depletion_window(ctx, runs, budget) -> Corrected:
 # Section 3 outcomes
 
 
-@_nearest
 def _recheck_burning(w: Witness) -> RecheckResult:
     r = _replay(w)
     s = loads_scenario(w.data["scenario_toml"])
@@ -300,7 +282,6 @@ def _recheck_burning(w: Witness) -> RecheckResult:
     statement="Fires were extinguished sequentially within the simulation's step budget.",
     scenarios=PRESETS,
 )
-@_nearest
 def check_fires_extinguished(ctx):
     runs, budget = _runs(ctx)
     worst = min(((toml, fires_out_within(r)) for toml, r in runs), key=lambda x: x[1].margin)
@@ -320,7 +301,6 @@ def check_fires_extinguished(ctx):
                   "order": [k + 1 for k in order], "steps_to_spare": m.margin})
 
 
-@_nearest
 def _recheck_tree(w: Witness) -> RecheckResult:
     r = _replay(w)
     s = loads_scenario(w.data["scenario_toml"])
@@ -339,7 +319,6 @@ def _recheck_tree(w: Witness) -> RecheckResult:
     statement="The robots avoided collisions with trees.",
     scenarios=PRESETS,
 )
-@_nearest
 def check_no_tree_collisions(ctx):
     runs, budget = _runs(ctx)
     toml, m = min(((toml, no_tree_entry(r)) for toml, r in runs), key=lambda x: x[1].margin)
@@ -354,7 +333,6 @@ def check_no_tree_collisions(ctx):
                                evidence={"min_gap": m.margin if math.isfinite(m.margin) else None})
 
 
-@_nearest
 def _tree_small_dt(ctx) -> Corrected:
     small = _small_dt(ctx.scenario)
     toml = _fixed_toml(dumps_scenario(small))
@@ -397,7 +375,6 @@ def _recheck_no_return(w: Witness) -> RecheckResult:
                "dropped below 25%."),
     scenarios=PRESETS,
 )
-@_nearest
 def check_return_to_charge(ctx):
     runs, budget = _runs(ctx)
     k = default_dock_window(runs[0][1])
@@ -419,7 +396,6 @@ def check_return_to_charge(ctx):
                                f"steps (worst margin {m.margin:g} steps)", budget=budget)
 
 
-@_nearest
 def _return_small_dt(ctx) -> Corrected:
     small = _small_dt(ctx.scenario)
     toml = _fixed_toml(dumps_scenario(small))
@@ -492,7 +468,6 @@ def _recheck_nearest(w: Witness) -> RecheckResult:
     statement="The robots, starting from random positions, reached the nearest fires.",
     scenarios=PRESETS,
 )
-@_nearest
 def check_nearest_fire(ctx):
     s = ctx.scenario
     toml = _fixed_toml(dumps_scenario(s))

@@ -49,10 +49,8 @@ def register(app: typer.Typer) -> None:
             raise InvalidArgument(f"--examples: expected a positive integer, got {examples}")
         if out.exists() and not out.is_dir():
             raise InvalidArgument(f"--out: not a folder, got {str(out)!r}")
-        from apfcheck.sim.fpenv import round_to_nearest
 
-        with round_to_nearest():  # exact TOML floats (see apfcheck.sim.fpenv)
-            base = load_scenario(scenario)
+        base = load_scenario(scenario)
         result = falsify(property, base, max_examples=examples, seed=seed, steps=steps,
                          vary=parts)
         if not result.found:

@@ -18,7 +18,6 @@ from apfcheck.errors import InvalidArgument
 from apfcheck.falsify.strategies import scenarios as scenario_strategy
 from apfcheck.scenario import Scenario, dumps_scenario
 from apfcheck.sim import simulate
-from apfcheck.sim.fpenv import round_to_nearest
 from apfcheck.sim.monitors import MONITORS, MonitorResult
 
 __all__ = ["PROPERTIES", "Counterexample", "FalsifyResult", "falsify", "write_counterexample"]
@@ -113,16 +112,15 @@ def falsify(property: str, base: Scenario, *, max_examples: int = 50, seed: int 
     config = settings(max_examples=max_examples, database=None, deadline=None,
                       phases=(Phase.generate, Phase.shrink),
                       suppress_health_check=list(HealthCheck))
-    with round_to_nearest():
-        try:
-            found = find(strategy, violated, settings=config, random=random.Random(seed))
-        except NoSuchExample:
-            return FalsifyResult(property, base.name, max_examples, seed, vary, None)
-        found = dataclasses.replace(found, name=f"{base.name}-counterexample-{property}",
-                                    description=f"Shrunk counterexample to {property!r} found "
-                                    f"by apfcheck falsify from {base.name!r} (seed {seed}).")
-        toml = dumps_scenario(found)
-        result = monitor(simulate(found, record=False))
+    try:
+        found = find(strategy, violated, settings=config, random=random.Random(seed))
+    except NoSuchExample:
+        return FalsifyResult(property, base.name, max_examples, seed, vary, None)
+    found = dataclasses.replace(found, name=f"{base.name}-counterexample-{property}",
+                                description=f"Shrunk counterexample to {property!r} found "
+                                f"by apfcheck falsify from {base.name!r} (seed {seed}).")
+    toml = dumps_scenario(found)
+    result = monitor(simulate(found, record=False))
     return FalsifyResult(property, base.name, max_examples, seed, vary,
                          Counterexample(found, toml, result))
 

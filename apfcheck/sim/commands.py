@@ -68,19 +68,16 @@ def register(app: typer.Typer) -> None:
         """Simulate a scenario and summarise fires, batteries, distances and violations."""
         from apfcheck.scenario import dumps_scenario, load_scenario
         from apfcheck.sim import simulate
-        from apfcheck.sim.fpenv import round_to_nearest
         from apfcheck.sim.loop import with_overrides
         from apfcheck.sim.monitors import run_monitors
 
         _check_out(json_out, "--json")
         _check_out(plot, "--plot", (".png", ".svg", ".pdf"))
-        # TOML floats parse and print exactly only under round-to-nearest (see sim.fpenv).
-        with round_to_nearest():
-            s = with_overrides(load_scenario(scenario), steps=steps, seed=seed, filter=filter)
-            result = simulate(s, record=plot is not None)
-            summary = result.summary()
-            summary["monitors"] = {k: m.to_json() for k, m in run_monitors(result).items()}
-            summary["scenario_toml"] = dumps_scenario(s)
+        s = with_overrides(load_scenario(scenario), steps=steps, seed=seed, filter=filter)
+        result = simulate(s, record=plot is not None)
+        summary = result.summary()
+        summary["monitors"] = {k: m.to_json() for k, m in run_monitors(result).items()}
+        summary["scenario_toml"] = dumps_scenario(s)
         if json_out is not None:
             write_atomic(json_out, (json.dumps(summary, indent=2, allow_nan=False) + "\n")
                          .encode("utf-8"))

@@ -20,7 +20,6 @@ from apfcheck.scenario.model import FILTERS
 from apfcheck.sim import kernels as K
 from apfcheck.sim.allocation import nearest_energy_assignment
 from apfcheck.sim.controller import apply_filter
-from apfcheck.sim.fpenv import round_to_nearest
 from apfcheck.sim.result import Event, Extremum, SimResult
 from apfcheck.sim.state import MAX_EVENTS, P, build_batch
 
@@ -120,10 +119,8 @@ def simulate_batch(scenarios: Sequence[Scenario], *, steps: int | None = None,
         raise InvalidArgument(f"scenarios must be a sequence of Scenario, got "
                               f"{type(scenarios).__name__}")
     scenarios = [with_overrides(s, steps=steps, seed=seed, filter=filter) for s in scenarios]
-    # Bit-identical replays need the default rounding mode (see apfcheck.sim.fpenv).
-    with round_to_nearest():
-        st = build_batch(scenarios)
-        return _run(scenarios, st, record)
+    st = build_batch(scenarios)
+    return _run(scenarios, st, record)
 
 
 def _run(scenarios: list[Scenario], st, record: bool) -> tuple[SimResult, ...]:

@@ -7,7 +7,6 @@ import numpy as np
 from apfcheck.falsify import falsify, write_counterexample
 from apfcheck.scenario import load_scenario, loads_scenario
 from apfcheck.sim import simulate
-from apfcheck.sim.fpenv import round_to_nearest
 from apfcheck.sim.monitors import no_tree_entry
 
 PAPER = load_scenario("paper")
@@ -24,8 +23,7 @@ def test_large_step_jumps_into_trees_and_replays(tmp_path):
     cx = res.counterexample
     assert cx.monitor.margin < 0
     path = write_counterexample(res, tmp_path)
-    with round_to_nearest():  # another test may have imported codac, which rounds upward
-        replay = simulate(loads_scenario(path.read_text()), record=True)
+    replay = simulate(loads_scenario(path.read_text()), record=True)
     again = no_tree_entry(replay)
     assert again.margin == cx.monitor.margin and again.step == cx.monitor.step
     # Independent re-measurement on the replayed trace with plain numpy.

@@ -11,7 +11,6 @@ import pytest
 from apfcheck.errors import InvalidArgument, SolverFailure
 from apfcheck.scenario import load_scenario
 from apfcheck.sim import Mode, nearest_energy_assignment, simulate, simulate_batch, with_overrides
-from apfcheck.sim.fpenv import current_rounding, round_to_nearest
 from apfcheck.sim.monitors import (
     MONITORS,
     battery_never_zero,
@@ -120,13 +119,6 @@ def test_cbf_filter_keeps_bodies_apart(paper):
     r = simulate(paper, steps=60, filter="cbf", record=False)
     assert r.filter == "cbf"
     assert r.min_robot_distance.value > 2 * paper.robots.radius - 1e-6
-
-
-def test_round_to_nearest_is_restored():
-    before = current_rounding()
-    with round_to_nearest():
-        assert current_rounding() in (0, None)
-    assert current_rounding() == before
 
 
 def test_seed_override_changes_starts(paper):
