@@ -235,33 +235,29 @@ class IntervalModel:
         return tuple(RepellerGroup(c, off, tuple(self.model.repellers[i].rho0 for i in idx),
                                    tuple(idx)) for (c, off), idx in found.items())
 
-    @cached_property
-    def _dphi(self):
-        # phi'(rho) of eq. (2)'s inner branch, from the SymPy profile, one codac function per
-        # influence radius; phi' is increasing on (0, rho0] (apfcheck.analysis.radial proves
-        # it), so its range over [a, b] is [phi'(a), phi'(b)].
+    def _per_radius(self, expr: sp.Expr) -> dict:
+        """One codac function of rho per influence radius for a radial-profile expression."""
         p = radial_profile()
         rho = codac.VectorVar(1)
         out = {}
         for r in self.model.repellers:
             if r.rho0 in out:
                 continue
-            e = p.dphi.subs({p.k_rep: self.model.k_rep, p.rho0: exact(r.rho0)})
+            e = expr.subs({p.k_rep: self.model.k_rep, p.rho0: exact(r.rho0)})
             out[r.rho0] = codac.AnalyticFunction([rho], sympy_to_codac(e, {p.rho: rho[0]}))
         return out
 
     @cached_property
+    def _dphi(self):
+        # phi'(rho) of eq. (2)'s inner branch, from the SymPy profile; phi' is increasing on
+        # (0, rho0] (apfcheck.analysis.radial proves it), so its range over [a, b] is
+        # [phi'(a), phi'(b)].
+        return self._per_radius(radial_profile().dphi)
+
+    @cached_property
     def _d2phi(self):
-        # phi''(rho) of eq. (2)'s inner branch, one codac function per influence radius.
-        p = radial_profile()
-        rho = codac.VectorVar(1)
-        out = {}
-        for r in self.model.repellers:
-            if r.rho0 in out:
-                continue
-            e = p.d2phi.subs({p.k_rep: self.model.k_rep, p.rho0: exact(r.rho0)})
-            out[r.rho0] = codac.AnalyticFunction([rho], sympy_to_codac(e, {p.rho: rho[0]}))
-        return out
+        # phi''(rho) of eq. (2)'s inner branch.
+        return self._per_radius(radial_profile().d2phi)
 
     @cached_property
     def _group_endpoint_functions(self) -> tuple[codac.AnalyticFunction, ...]:
