@@ -414,6 +414,31 @@ class IntervalModel:
         # Floating sums of upper bounds: widen by a relative ulp-scale margin.
         return total + 1e-12 * abs(total) if math.isfinite(total) else total
 
+    def _groups_in_reach(self, X, bounds) -> list:
+        """``(n, dx, dy, dist, rho)`` for every group whose influence may reach the box.
+
+        A group is skipped when a cheap float test (with a wide margin for rounding) or the
+        interval lower bound of its rho shows it is beyond every member's rho0, where its
+        terms are exactly 0 on the box.
+        """
+        (xlo, xhi), (ylo, yhi) = bounds
+        exact_groups = self._exact_groups
+        out = []
+        for n, group in enumerate(self.groups):
+            gx_, gy_ = group.center
+            near_x = max(xlo - gx_, 0.0, gx_ - xhi)
+            near_y = max(ylo - gy_, 0.0, gy_ - yhi)
+            if math.hypot(near_x, near_y) - group.offset > max(group.rho0) * (1 + 1e-9) + 1e-12:
+                continue
+            cx, cy, off = exact_groups[group.members]
+            dx, dy = X[0] - cx, X[1] - cy
+            dist = codac.sqrt(codac.sqr(dx) + codac.sqr(dy))
+            rho = dist - off
+            if rho.lb() >= max(group.rho0):
+                continue
+            out.append((n, dx, dy, dist, rho))
+        return out
+
     def polar_terms(self, bounds, goal):
         """Per-term pieces of grad U over the box in polar form.
 
@@ -432,21 +457,7 @@ class IntervalModel:
         ay = k * (X[1] - codac.Interval(goal[1]))
         terms = []
         unit = codac.Interval(-1.0, 1.0)
-        (xlo, xhi), (ylo, yhi) = bounds
-        exact_groups = self._exact_groups
-        for n, group in enumerate(self.groups):
-            # Cheap float pre-check (with a wide margin for rounding) before interval work.
-            gx_, gy_ = group.center
-            near_x = max(xlo - gx_, 0.0, gx_ - xhi)
-            near_y = max(ylo - gy_, 0.0, gy_ - yhi)
-            if math.hypot(near_x, near_y) - group.offset > max(group.rho0) * (1 + 1e-9) + 1e-12:
-                continue
-            cx, cy, off = exact_groups[group.members]
-            dx, dy = X[0] - cx, X[1] - cy
-            dist = codac.sqrt(codac.sqr(dx) + codac.sqr(dy))
-            rho = dist - off
-            if rho.lb() >= max(group.rho0):
-                continue
+        for n, dx, dy, dist, rho in self._groups_in_reach(X, bounds):
             dphi, _ = self._group_ranges(n, rho)
             if dist.lb() > 0:
                 ex, ey = (dx / dist) & unit, (dy / dist) & unit
@@ -485,21 +496,7 @@ class IntervalModel:
         k = codac.Interval(self.k_att)
         hxx, hxy, hyy = k, codac.Interval(0.0), k
         unit = codac.Interval(-1.0, 1.0)
-        exact_groups = self._exact_groups
-        (xlo, xhi), (ylo, yhi) = bounds
-        for n, group in enumerate(self.groups):
-            # The float pre-check of polar_terms: such a group is exactly 0 on the box.
-            gx_, gy_ = group.center
-            near_x = max(xlo - gx_, 0.0, gx_ - xhi)
-            near_y = max(ylo - gy_, 0.0, gy_ - yhi)
-            if math.hypot(near_x, near_y) - group.offset > max(group.rho0) * (1 + 1e-9) + 1e-12:
-                continue
-            cx, cy, off = exact_groups[group.members]
-            dx, dy = X[0] - cx, X[1] - cy
-            dist = codac.sqrt(codac.sqr(dx) + codac.sqr(dy))
-            rho = dist - off
-            if rho.lb() >= max(group.rho0):
-                continue
+        for n, dx, dy, dist, rho in self._groups_in_reach(X, bounds):
             if dist.lb() <= 0:
                 inf = codac.Interval(-_INF, _INF)
                 return [[inf, inf], [inf, inf]]
