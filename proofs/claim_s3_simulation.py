@@ -71,6 +71,11 @@ def _runs(ctx) -> tuple[list[tuple[str, SimResult]], dict]:
     return runs, budget
 
 
+def _worst(runs, monitor):
+    """``(toml, result)`` of the run whose monitor margin is smallest."""
+    return min(((toml, monitor(r)) for toml, r in runs), key=lambda x: x[1].margin)
+
+
 def _replay(w: Witness) -> SimResult:
     return simulate(loads_scenario(w.data["scenario_toml"]), record=True)
 
@@ -127,12 +132,7 @@ def _recheck_overlap(w: Witness) -> RecheckResult:
 
 
 def _overlap_verdict(runs, budget, what: str) -> Verdict:
-    worst = None
-    for toml, r in runs:
-        m = no_robot_overlap(r)
-        if worst is None or m.margin < worst[1].margin:
-            worst = (toml, m)
-    toml, m = worst
+    toml, m = _worst(runs, no_robot_overlap)
     if not m.holds:
         return Verdict.refuted(
             f"{what}: robot bodies overlap (centre distance {m.detail['min_distance']:.4g} < "
@@ -210,8 +210,7 @@ def _recheck_depleted(w: Witness) -> RecheckResult:
 )
 def check_never_depleted(ctx):
     runs, budget = _runs(ctx)
-    worst = min(((toml, battery_never_zero(r)) for toml, r in runs), key=lambda x: x[1].margin)
-    toml, m = worst
+    toml, m = _worst(runs, battery_never_zero)
     if not m.holds:
         return Verdict.refuted(
             f"robot {m.robots[0] + 1} runs flat (battery 0) at step {m.step}: it went low but "
@@ -284,8 +283,7 @@ def _recheck_burning(w: Witness) -> RecheckResult:
 )
 def check_fires_extinguished(ctx):
     runs, budget = _runs(ctx)
-    worst = min(((toml, fires_out_within(r)) for toml, r in runs), key=lambda x: x[1].margin)
-    toml, m = worst
+    toml, m = _worst(runs, fires_out_within)
     if not m.holds:
         return Verdict.refuted(
             f"fires {[k + 1 for k in m.detail['burning']]} still burn after the "
@@ -321,7 +319,7 @@ def _recheck_tree(w: Witness) -> RecheckResult:
 )
 def check_no_tree_collisions(ctx):
     runs, budget = _runs(ctx)
-    toml, m = min(((toml, no_tree_entry(r)) for toml, r in runs), key=lambda x: x[1].margin)
+    toml, m = _worst(runs, no_tree_entry)
     if not m.holds:
         return Verdict.refuted(
             f"robot {m.robots[0] + 1}'s body enters tree {m.detail['tree'] + 1} (gap "
@@ -378,8 +376,7 @@ def _recheck_no_return(w: Witness) -> RecheckResult:
 def check_return_to_charge(ctx):
     runs, budget = _runs(ctx)
     k = default_dock_window(runs[0][1])
-    pairs = [(toml, low_battery_reaches_dock(r, within=k)) for toml, r in runs]
-    toml, m = min(pairs, key=lambda x: x[1].margin)
+    toml, m = _worst(runs, lambda r: low_battery_reaches_dock(r, within=k))
     budget = {**budget, "within_steps": k}
     lows = sum(len(r.events_of("low_battery")) for _, r in runs)
     if not m.holds:
