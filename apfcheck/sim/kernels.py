@@ -46,14 +46,33 @@ try:  # numba is optional: it only makes the same code fast.
     import numba
 
     HAVE_NUMBA = True
+    _OPTIONS = {"cache": True, "nogil": True, "error_model": "numpy"}
+    try:
+        from numba.core.options import DefaultOptions
+
+        # The kernels never allocate, so they need no reference-counting runtime.  With it,
+        # each array handed to a helper costs an atomic incref/decref pair per call: perf put
+        # 58 % of a batch run in NRT_incref/NRT_decref.  `_nrt` is numba's (long-standing but
+        # private) switch; a numba without it just runs slower.
+        if hasattr(DefaultOptions, "_nrt"):
+            _OPTIONS["_nrt"] = False
+        _INLINE = {"forceinline": True} if hasattr(DefaultOptions, "forceinline") else {}
+    except ImportError:  # pragma: no cover - depends on numba's internals
+        _INLINE = {}
 
     def _jit(fn):
-        return numba.njit(cache=True, nogil=True, error_model="numpy")(fn)
+        return numba.njit(**_OPTIONS)(fn)
+
+    def _jit_inline(fn):
+        # LLVM-level inlining of the per-step phases into their loops: same code, no call.
+        return numba.njit(**_INLINE, **_OPTIONS)(fn)
 except ImportError:  # pragma: no cover - exercised only where numba is absent
     HAVE_NUMBA = False
 
     def _jit(fn):
         return fn
+
+    _jit_inline = _jit
 
 
 _grad_att = _jit(_gen.grad_att)
@@ -75,6 +94,9 @@ _EV_OVL = int(EventKind.BODY_OVERLAP)
 _MAXE = MAX_EVENTS
 _WINDOW = STUCK_WINDOW_STEPS
 _PROGRESS = STUCK_PROGRESS
+# Relative slack of the square-root-free distance prefilter: far above rounding (1e-16),
+# far below any geometry of interest.
+_SLACK = 1.0 + 1e-9
 
 # Columns of the accumulator array acc (B, N_ACC).
 A_PAIR, A_PAIR_T, A_PAIR_I, A_PAIR_J = 0, 1, 2, 3
@@ -117,6 +139,14 @@ def _control_point(pos, head, par, b, i):
 
 
 @_jit
+def _outside(d2, reach):
+    # True when sqrt(d2) > reach beyond any rounding doubt; callers then skip the square root
+    # and decide as the exact comparison would.  Undecided cases take the exact path.
+    lim = reach * _SLACK
+    return reach >= 0.0 and d2 > lim * lim
+
+
+@_jit_inline
 def _nominal_one(b, par, rep, fires, stargets, pos, head, batt, inten, assign, step,
                  prev_avail, prev_burn, mode_now, target_now, u_out, cps_all):
     """Phase A for scenario b. Returns True when nearest-energy needs a new assignment."""
@@ -125,21 +155,23 @@ def _nominal_one(b, par, rep, fires, stargets, pos, head, batt, inten, assign, s
     t = step[b]
     startup = t < par[b, _STARTUP]
     low = par[b, _LOW]
-    if not startup and par[b, _FIXED] < 0.5:
+    thr = par[b, _FTHR]
+    fixed = par[b, _FIXED] > 0.5
+    if not startup and not fixed:
         changed = False
         for i in range(n):
             a = 1 if (batt[b, i] >= low and batt[b, i] > 0.0) else 0
             if a != prev_avail[b, i]:
                 changed = True
         for f in range(nf):
-            a = 1 if inten[b, f] > par[b, _FTHR] else 0
+            a = 1 if inten[b, f] > thr else 0
             if a != prev_burn[b, f]:
                 changed = True
         if changed:
             return True
     first = -1
     for f in range(nf):
-        if inten[b, f] > par[b, _FTHR]:
+        if inten[b, f] > thr:
             first = f
             break
     cps = cps_all[b]
@@ -152,9 +184,8 @@ def _nominal_one(b, par, rep, fires, stargets, pos, head, batt, inten, assign, s
     repel = par[b, _REPEL] > 0.5
     pair_off = par[b, _PAIR_OFF]
     pair_rho0 = par[b, _PAIR_RHO0]
+    pair_reach = pair_rho0 + pair_off if (pair_off >= 0.0 and pair_rho0 >= 0.0) else -1.0
     vmax = par[b, _VMAX]
-    fixed = par[b, _FIXED] > 0.5
-    thr = par[b, _FTHR]
     n_rep = rep.shape[1]
     for i in range(n):
         x = cps[i, 0]
@@ -188,6 +219,11 @@ def _nominal_one(b, par, rep, fires, stargets, pos, head, batt, inten, assign, s
         pole = False
         for r in range(n_rep):
             cx, cy, off, r0 = rep[b, r, 0], rep[b, r, 1], rep[b, r, 2], rep[b, r, 3]
+            dx = x - cx
+            dy = y - cy
+            # Far from the repeller (rho > rho0, no pole): its term is exactly zero.
+            if off >= 0.0 and r0 >= 0.0 and _outside(dx * dx + dy * dy, r0 + off):
+                continue
             rho = _rep_rho(x, y, cx, cy, off)
             if rho == 0.0 or rho == -off:
                 pole = True
@@ -200,6 +236,10 @@ def _nominal_one(b, par, rep, fires, stargets, pos, head, batt, inten, assign, s
                 if j == i:
                     continue
                 cx, cy = cps[j, 0], cps[j, 1]
+                dx = x - cx
+                dy = y - cy
+                if _outside(dx * dx + dy * dy, pair_reach):
+                    continue
                 rho = _rep_rho(x, y, cx, cy, pair_off)
                 if rho == 0.0 or rho == -pair_off:
                     pole = True
@@ -222,14 +262,26 @@ def _nominal_one(b, par, rep, fires, stargets, pos, head, batt, inten, assign, s
     return False
 
 
-@_jit
+@_jit_inline
 def _check_one(b, t, par, trees, pos, head, flags_pair, flags_tree, flags_robot, acc,
                events, ev_val, ev_count, min_barrier):
     n = pos.shape[1]
+    nm = trees.shape[1]
     rr = par[b, _RR]
     uni = par[b, _UNI] > 0.5
     coff = par[b, _COFF]
-    contact2 = (2.0 * rr) ** 2
+    cdist = par[b, _CDIST]
+    contact = 2.0 * rr
+    contact2 = contact ** 2
+    cx0, cx1, cy0, cy1 = par[b, _CX0], par[b, _CX1], par[b, _CY0], par[b, _CY1]
+    ax0, ax1, ay0, ay1 = par[b, _AX0], par[b, _AX1], par[b, _AY0], par[b, _AY1]
+    # Running minima live in locals and are written back once: same strict "<", same order,
+    # so the same step and robots win as with updates in place.
+    a_pair, a_pair_i, a_pair_j = acc[b, A_PAIR], -1, -1
+    a_coll, a_coll_i, a_coll_j = acc[b, A_COLL], -1, -1
+    a_tree, a_tree_i, a_tree_m = acc[b, A_TREE], -1, -1
+    a_gap, a_gap_i, a_gap_m = acc[b, A_GAP], -1, -1
+    a_arena, a_arena_i = acc[b, A_ARENA], -1
     hmin = np.inf
     for i in range(n):
         xi, yi = pos[b, i, 0], pos[b, i, 1]
@@ -241,64 +293,90 @@ def _check_one(b, t, par, trees, pos, head, flags_pair, flags_tree, flags_robot,
             dx = xi - pos[b, j, 0]
             dy = yi - pos[b, j, 1]
             d2 = dx * dx + dy * dy
-            d = math.sqrt(d2)
             h = d2 - contact2
             if h < hmin:
                 hmin = h
-            if d < acc[b, A_PAIR]:
-                acc[b, A_PAIR] = d
-                acc[b, A_PAIR_T] = t
-                acc[b, A_PAIR_I] = i
-                acc[b, A_PAIR_J] = j
-            over = d < 2.0 * rr
-            if over and flags_pair[b, i, j, 1] == 0:
-                _event(b, t, _EV_OVL, i, j, d, events, ev_val, ev_count)
-            flags_pair[b, i, j, 1] = 1 if over else 0
-            dc = d
-            if uni:
-                # Robotarium checks the points ahead of the robots, not their centres.
-                ex = qix - pos[b, j, 0] - coff * math.cos(head[b, j])
-                ey = qiy - pos[b, j, 1] - coff * math.sin(head[b, j])
-                dc = math.sqrt(ex * ex + ey * ey)
-            gap = dc - par[b, _CDIST]
-            if gap < acc[b, A_COLL]:
-                acc[b, A_COLL] = gap
-                acc[b, A_COLL_T] = t
-                acc[b, A_COLL_I] = i
-                acc[b, A_COLL_J] = j
+            # The centre distance matters only below the running minimum or the contact
+            # distance (and, without projection points, the collision distance).
+            reach = max(a_pair, contact)
+            if not uni:
+                reach = max(reach, cdist + max(a_coll, 0.0))
+            if _outside(d2, reach):
+                flags_pair[b, i, j, 1] = 0
+                if not uni:
+                    flags_pair[b, i, j, 0] = 0
+                    continue
+            else:
+                d = math.sqrt(d2)
+                if d < a_pair:
+                    a_pair, a_pair_i, a_pair_j = d, i, j
+                over = d < contact
+                if over and flags_pair[b, i, j, 1] == 0:
+                    _event(b, t, _EV_OVL, i, j, d, events, ev_val, ev_count)
+                flags_pair[b, i, j, 1] = 1 if over else 0
+                if not uni:
+                    gap = d - cdist
+                    if gap < a_coll:
+                        a_coll, a_coll_i, a_coll_j = gap, i, j
+                    coll = gap < 0.0
+                    if coll and flags_pair[b, i, j, 0] == 0:
+                        _event(b, t, _EV_COLL, i, j, d, events, ev_val, ev_count)
+                    flags_pair[b, i, j, 0] = 1 if coll else 0
+                    continue
+            # Robotarium checks the points ahead of the robots, not their centres.
+            ex = qix - pos[b, j, 0] - coff * math.cos(head[b, j])
+            ey = qiy - pos[b, j, 1] - coff * math.sin(head[b, j])
+            e2 = ex * ex + ey * ey
+            if _outside(e2, cdist + max(a_coll, 0.0)):
+                flags_pair[b, i, j, 0] = 0
+                continue
+            dc = math.sqrt(e2)
+            gap = dc - cdist
+            if gap < a_coll:
+                a_coll, a_coll_i, a_coll_j = gap, i, j
             coll = gap < 0.0
             if coll and flags_pair[b, i, j, 0] == 0:
                 _event(b, t, _EV_COLL, i, j, dc, events, ev_val, ev_count)
             flags_pair[b, i, j, 0] = 1 if coll else 0
-        for m in range(trees.shape[1]):
+        for m in range(nm):
             ex = xi - trees[b, m, 0]
             ey = yi - trees[b, m, 1]
-            d = math.sqrt(ex * ex + ey * ey)
-            if d < acc[b, A_TREE]:
-                acc[b, A_TREE] = d
-                acc[b, A_TREE_T] = t
-                acc[b, A_TREE_I] = i
-                acc[b, A_TREE_M] = m
-            gap = d - trees[b, m, 2] - rr
-            if gap < acc[b, A_GAP]:
-                acc[b, A_GAP] = gap
-                acc[b, A_GAP_T] = t
-                acc[b, A_GAP_I] = i
-                acc[b, A_GAP_M] = m
+            e2 = ex * ex + ey * ey
+            tr = trees[b, m, 2]
+            if _outside(e2, max(a_tree, tr + rr + max(a_gap, 0.0))):
+                flags_tree[b, i, m] = 0
+                continue
+            d = math.sqrt(e2)
+            if d < a_tree:
+                a_tree, a_tree_i, a_tree_m = d, i, m
+            gap = d - tr - rr
+            if gap < a_gap:
+                a_gap, a_gap_i, a_gap_m = gap, i, m
             hit = gap < 0.0
             if hit and flags_tree[b, i, m] == 0:
                 _event(b, t, _EV_TREE, i, m, gap, events, ev_val, ev_count)
             flags_tree[b, i, m] = 1 if hit else 0
-        out = (xi < par[b, _CX0] or xi > par[b, _CX1] or yi < par[b, _CY0]
-               or yi > par[b, _CY1])
+        out = xi < cx0 or xi > cx1 or yi < cy0 or yi > cy1
         if out and flags_robot[b, i, 0] == 0:
             _event(b, t, _EV_BOUND, i, -1, 0.0, events, ev_val, ev_count)
         flags_robot[b, i, 0] = 1 if out else 0
-        margin = min(xi - par[b, _AX0], par[b, _AX1] - xi, yi - par[b, _AY0], par[b, _AY1] - yi)
-        if margin < acc[b, A_ARENA]:
-            acc[b, A_ARENA] = margin
-            acc[b, A_ARENA_T] = t
-            acc[b, A_ARENA_I] = i
+        margin = min(xi - ax0, ax1 - xi, yi - ay0, ay1 - yi)
+        if margin < a_arena:
+            a_arena, a_arena_i = margin, i
+    if a_pair_i >= 0:
+        acc[b, A_PAIR], acc[b, A_PAIR_T], acc[b, A_PAIR_I], acc[b, A_PAIR_J] = (
+            a_pair, t, a_pair_i, a_pair_j)
+    if a_coll_i >= 0:
+        acc[b, A_COLL], acc[b, A_COLL_T], acc[b, A_COLL_I], acc[b, A_COLL_J] = (
+            a_coll, t, a_coll_i, a_coll_j)
+    if a_tree_i >= 0:
+        acc[b, A_TREE], acc[b, A_TREE_T], acc[b, A_TREE_I], acc[b, A_TREE_M] = (
+            a_tree, t, a_tree_i, a_tree_m)
+    if a_gap_i >= 0:
+        acc[b, A_GAP], acc[b, A_GAP_T], acc[b, A_GAP_I], acc[b, A_GAP_M] = (
+            a_gap, t, a_gap_i, a_gap_m)
+    if a_arena_i >= 0:
+        acc[b, A_ARENA], acc[b, A_ARENA_T], acc[b, A_ARENA_I] = a_arena, t, a_arena_i
     min_barrier[b, t] = hmin
 
 
@@ -321,7 +399,7 @@ def _record_one(b, t, par, pos, head, batt, inten, mode_now, target_now, tr_pos,
         tr_int[b, t, f] = inten[b, f]
 
 
-@_jit
+@_jit_inline
 def _apply_one(b, u, par, fires, trees, pos, head, batt, inten, step, done, mode_now,
                target_now, flags_robot, stuck_i, stuck_f, minbatt, fire_out, events, ev_val,
                ev_count, cps_all):
@@ -334,6 +412,10 @@ def _apply_one(b, u, par, fires, trees, pos, head, batt, inten, step, done, mode
     startup = t < par[b, _STARTUP]
     uni = par[b, _UNI] > 0.5
     low = par[b, _LOW]
+    decay = par[b, _DECAY]
+    dcost = par[b, _DCOST]
+    ocost = par[b, _OCOST]
+    fthr = par[b, _FTHR]
     for i in range(n):
         ux = u[b, i, 0]
         uy = u[b, i, 1]
@@ -373,13 +455,14 @@ def _apply_one(b, u, par, fires, trees, pos, head, batt, inten, step, done, mode
         cps_all[b, i, 0] = cx
         cps_all[b, i, 1] = cy
         if not startup:
-            cost = par[b, _DECAY] + par[b, _DCOST] * _norm(pos[b, i, 0] - x0,
-                                                               pos[b, i, 1] - y0)
-            if par[b, _OCOST] > 0.0:
+            cost = decay
+            if dcost != 0.0:
+                cost += dcost * _norm(pos[b, i, 0] - x0, pos[b, i, 1] - y0)
+            if ocost > 0.0:
                 for m in range(trees.shape[1]):
                     if _norm(pos[b, i, 0] - trees[b, m, 0],
-                                  pos[b, i, 1] - trees[b, m, 1]) < par[b, _ORHO]:
-                        cost += par[b, _OCOST]
+                             pos[b, i, 1] - trees[b, m, 1]) < par[b, _ORHO]:
+                        cost += ocost
                         break
             before = batt[b, i]
             after = max(before - cost, 0.0)
@@ -400,21 +483,26 @@ def _apply_one(b, u, par, fires, trees, pos, head, batt, inten, step, done, mode
                 if batt[b, i] < low:
                     frozen = True
         if not frozen:
+            ecost = par[b, _ECOST]
             for f in range(nf):
-                if inten[b, f] <= par[b, _FTHR]:
+                if inten[b, f] <= fthr:
                     continue
+                fx, fy, fr = fires[b, f, 0], fires[b, f, 1], fires[b, f, 2]
                 count = 0
                 for i in range(n):
                     if batt[b, i] <= 0.0:
                         continue
-                    if _norm(cps_all[b, i, 0] - fires[b, f, 0],
-                             cps_all[b, i, 1] - fires[b, f, 1]) <= fires[b, f, 2]:
-                        count += 1
-                        if par[b, _ECOST] > 0.0:
-                            batt[b, i] = max(batt[b, i] - par[b, _ECOST], 0.0)
+                    ex = cps_all[b, i, 0] - fx
+                    ey = cps_all[b, i, 1] - fy
+                    e2 = ex * ex + ey * ey
+                    if _outside(e2, fr) or math.sqrt(e2) > fr:
+                        continue
+                    count += 1
+                    if ecost > 0.0:
+                        batt[b, i] = max(batt[b, i] - ecost, 0.0)
                 if count > 0:
                     inten[b, f] = max(inten[b, f] - par[b, _RED] * count, 0.0)
-                    if inten[b, f] <= par[b, _FTHR]:
+                    if inten[b, f] <= fthr:
                         fire_out[b, f] = t1
                         _event(b, t1, _EV_OUT, f, count, inten[b, f], events, ev_val,
                                ev_count)
@@ -423,19 +511,20 @@ def _apply_one(b, u, par, fires, trees, pos, head, batt, inten, step, done, mode
             minbatt[b, i, 0] = batt[b, i]
             minbatt[b, i, 1] = t1
         mode = mode_now[b, i]
-        dist = _norm(cps_all[b, i, 0] - target_now[b, i, 0],
-                     cps_all[b, i, 1] - target_now[b, i, 1])
         seeking = mode == _SEEK or mode == _RET
-        same_goal = (stuck_f[b, i, 1] == target_now[b, i, 0]
-                     and stuck_f[b, i, 2] == target_now[b, i, 1])
         if not seeking:
             stuck_i[b, i] = -1
-        elif stuck_i[b, i] < 0 or not same_goal:
+            continue
+        tx, ty = target_now[b, i, 0], target_now[b, i, 1]
+        same_goal = stuck_f[b, i, 1] == tx and stuck_f[b, i, 2] == ty
+        # The distance to the goal is needed only when a progress window opens or closes.
+        if stuck_i[b, i] < 0 or not same_goal:
             stuck_i[b, i] = t1
-            stuck_f[b, i, 0] = dist
-            stuck_f[b, i, 1] = target_now[b, i, 0]
-            stuck_f[b, i, 2] = target_now[b, i, 1]
+            stuck_f[b, i, 0] = _norm(cps_all[b, i, 0] - tx, cps_all[b, i, 1] - ty)
+            stuck_f[b, i, 1] = tx
+            stuck_f[b, i, 2] = ty
         elif t1 - stuck_i[b, i] >= _WINDOW:
+            dist = _norm(cps_all[b, i, 0] - tx, cps_all[b, i, 1] - ty)
             progress = stuck_f[b, i, 0] - dist
             if progress < _PROGRESS:
                 _event(b, t1, _EV_STUCK, i, -1, progress, events, ev_val, ev_count)
@@ -448,7 +537,7 @@ def _apply_one(b, u, par, fires, trees, pos, head, batt, inten, step, done, mode
     elif par[b, _STOP] > 0.5 and t1 > par[b, _STARTUP]:
         out = True
         for f in range(nf):
-            if inten[b, f] > par[b, _FTHR]:
+            if inten[b, f] > fthr:
                 out = False
         if out:
             done[b] = True
