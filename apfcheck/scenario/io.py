@@ -419,6 +419,10 @@ def _check_starts(s: Scenario, starts: np.ndarray, key: str) -> None:
                                       f"got {p.tolist()}")
 
 
+def _hypot(dx: float, dy: float) -> float:
+    return math.sqrt(dx * dx + dy * dy)
+
+
 def initial_positions(scenario: Scenario, *, max_tries: int = 100_000) -> np.ndarray:
     """Start positions, shape ``(n_robots, 2)``: the listed ones, or a seeded draw.
 
@@ -440,28 +444,25 @@ def initial_positions(scenario: Scenario, *, max_tries: int = 100_000) -> np.nda
     rng = np.random.default_rng(scenario.sim.seed)
     xmin, xmax, ymin, ymax = scenario.arena.bounds
     r = scenario.robots.radius
-    trees = np.array([t.center for t in scenario.trees], dtype=float).reshape(-1, 2)
-    tree_r = np.array([t.radius for t in scenario.trees], dtype=float)
-    chosen: list[np.ndarray] = []
+    count = scenario.robots.count
+    # Clearances in plain floats: a handful of robots and trees is far cheaper in scalar
+    # Python than in small numpy calls (sqrt(dx*dx + dy*dy) is what numpy's norm computes).
+    trees = [(t.center[0], t.center[1], t.radius + r) for t in scenario.trees]
+    chosen: list[tuple[float, float]] = []
     tries, block = 0, 64
     # Candidates are drawn in blocks: the generator yields the same stream as one draw per
-    # try, so the starts are unchanged, but the tree test runs once per block.
-    while len(chosen) < scenario.robots.count and tries < max_tries:
+    # try, so the starts are unchanged.
+    while len(chosen) < count and tries < max_tries:
         k = min(block, max_tries - tries)
         candidates = rng.uniform([xmin + r, ymin + r], [xmax - r, ymax - r], size=(k, 2))
         tries += k
-        if trees.size:
-            gaps = np.linalg.norm(trees[None, :, :] - candidates[:, None, :], axis=2)
-            clear = ~np.any(gaps < tree_r + r, axis=1)
-        else:
-            clear = np.ones(k, dtype=bool)
-        for p, ok in zip(candidates, clear, strict=True):
-            if not ok:
+        for x, y in candidates.tolist():
+            if any(_hypot(tx - x, ty - y) < reach for tx, ty, reach in trees):
                 continue
-            if chosen and np.any(np.linalg.norm(np.array(chosen) - p, axis=1) < 2 * r):
+            if any(_hypot(cx - x, cy - y) < 2 * r for cx, cy in chosen):
                 continue
-            chosen.append(p)
-            if len(chosen) == scenario.robots.count:
+            chosen.append((x, y))
+            if len(chosen) == count:
                 break
     if len(chosen) < scenario.robots.count:
         raise InvalidScenario("robots.positions",

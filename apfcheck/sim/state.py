@@ -182,11 +182,19 @@ def _params_row(s: Scenario) -> np.ndarray:
     return row
 
 
-def _signature(s: Scenario) -> tuple:
+def _signature(s: Scenario, reps: tuple) -> tuple:
     # What must agree for scenarios to share one batch (array shapes and the loop's control).
-    return (s.robots.count, len(s.fires), len(s.trees), len(static_repellers(s)),
-            s.sim.allocation, s.sim.filter, s.sim.steps, s.sim.startup_steps,
-            s.sim.stop_when_fires_out)
+    return (s.robots.count, len(s.fires), len(s.trees), len(reps), s.sim.allocation,
+            s.sim.filter, s.sim.steps, s.sim.startup_steps, s.sim.stop_when_fires_out)
+
+
+def _static_tables(s: Scenario) -> tuple:
+    reps = static_repellers(s)
+    return (reps,
+            [(rep.center[0], rep.center[1], rep.offset, rep.rho0) for rep in reps],
+            [(fi.center[0], fi.center[1], fi.radius) for fi in s.fires],
+            [(t.center[0], t.center[1], t.radius) for t in s.trees],
+            [fi.intensity for fi in s.fires])
 
 
 def random_draws(s: Scenario) -> tuple[np.ndarray, np.ndarray]:
@@ -232,29 +240,40 @@ def build_batch(scenarios: Sequence[Scenario]) -> BatchState:
     for i, s in enumerate(scenarios):
         if not isinstance(s, Scenario):
             raise InvalidArgument(f"scenarios[{i}] must be a Scenario, got {type(s).__name__}")
-    sig = _signature(scenarios[0])
-    for i, s in enumerate(scenarios[1:], start=1):
-        if _signature(s) != sig:
+    # Scenarios of one batch usually share their tables (``with_overrides`` replaces only
+    # ``sim``), so each distinct set of objects is converted once; ids are stable here
+    # because ``scenarios`` holds every object for the whole call.
+    memo: dict[tuple, tuple] = {}
+    tables, rows = [], []
+    for s in scenarios:
+        key = (id(s.potential), id(s.robots), id(s.fires), id(s.trees))
+        if key not in memo:
+            memo[key] = _static_tables(s)
+        tables.append(memo[key])
+        rows.append(_params_row(s))
+    sig = _signature(scenarios[0], tables[0][0])
+    for i, (s, tab) in enumerate(zip(scenarios, tables, strict=True)):
+        if _signature(s, tab[0]) != sig:
             raise InvalidArgument(
                 f"scenarios[{i}] cannot share a batch with scenarios[0]: (robots, fires, trees, "
-                f"repellers, allocation, filter, steps, startup, stop) = {_signature(s)} vs {sig}")
+                f"repellers, allocation, filter, steps, startup, stop) = "
+                f"{_signature(s, tab[0])} vs {sig}")
     b = len(scenarios)
     n, f, m, r = sig[0], sig[1], sig[2], sig[3]
-    st = BatchState(
-        positions=np.zeros((b, n, 2)), headings=np.zeros((b, n)), battery=np.zeros((b, n)),
-        intensity=np.zeros((b, f)), assign=np.full((b, n), -1, dtype=np.int64),
-        params=np.zeros((b, len(P))), rep=np.zeros((b, r, 4)), fires=np.zeros((b, f, 3)),
-        trees=np.zeros((b, m, 3)), startup_targets=np.zeros((b, n, 2)))
+    headings, targets = np.zeros((b, n)), np.zeros((b, n, 2))
     for k, s in enumerate(scenarios):
-        st.positions[k] = initial_positions(s)
-        st.headings[k], st.startup_targets[k] = random_draws(s)
-        st.battery[k] = s.robots.battery
-        st.intensity[k] = [fi.intensity for fi in s.fires]
-        st.params[k] = _params_row(s)
-        for j, rep in enumerate(static_repellers(s)):
-            st.rep[k, j] = (rep.center[0], rep.center[1], rep.offset, rep.rho0)
-        for j, fi in enumerate(s.fires):
-            st.fires[k, j] = (fi.center[0], fi.center[1], fi.radius)
-        for j, t in enumerate(s.trees):
-            st.trees[k, j] = (t.center[0], t.center[1], t.radius)
-    return st
+        # Headings matter only to unicycles and targets only to a start-up phase; the draw
+        # is skipped otherwise (it would not change the run, only cost time).
+        if s.robots.dynamics == "unicycle" or s.sim.startup_steps > 0:
+            headings[k], targets[k] = random_draws(s)
+    return BatchState(
+        positions=np.array([initial_positions(s) for s in scenarios], dtype=float),
+        headings=headings,
+        battery=np.array([s.robots.battery for s in scenarios], dtype=float),
+        intensity=np.array([t[4] for t in tables], dtype=float).reshape(b, f),
+        assign=np.full((b, n), -1, dtype=np.int64),
+        params=np.array(rows),
+        rep=np.array([t[1] for t in tables], dtype=float).reshape(b, r, 4),
+        fires=np.array([t[2] for t in tables], dtype=float).reshape(b, f, 3),
+        trees=np.array([t[3] for t in tables], dtype=float).reshape(b, m, 3),
+        startup_targets=targets)
