@@ -26,7 +26,7 @@ from scipy.optimize import linear_sum_assignment
 
 from apfcheck.errors import InvalidArgument
 
-__all__ = ["nearest_energy_assignment"]
+__all__ = ["assign_rows", "nearest_energy_assignment"]
 
 
 def nearest_energy_assignment(points, battery, fire_centers, burning, *, low_threshold: float,
@@ -64,15 +64,37 @@ def nearest_energy_assignment(points, battery, fire_centers, burning, *, low_thr
     if p.ndim != 2 or p.shape[1] != 2 or e.shape != (p.shape[0],) or burn.shape != (len(c),):
         raise InvalidArgument(f"expected points (N, 2), battery (N,), burning (F,), got "
                               f"{p.shape}, {e.shape}, {burn.shape} for F={len(c)}")
-    out = np.full(p.shape[0], -1, dtype=np.int64)
-    avail = np.flatnonzero((e >= low_threshold) & (e > 0))
-    fires = np.flatnonzero(burn)
-    if avail.size == 0 or fires.size == 0:
+    return np.array(assign_rows(p.tolist(), e.tolist(), c.tolist(), burn.tolist(),
+                                low_threshold, recharge_to), dtype=np.int64)
+
+
+def assign_rows(points: list, battery: list, fire_centers: list, burning: list,
+                low_threshold: float, recharge_to: float) -> list[int]:
+    """:func:`nearest_energy_assignment` on plain lists, unchecked (the simulator's hot path).
+
+    A handful of robots and fires is far cheaper in scalar Python than in small numpy calls;
+    the cost is computed exactly as written above (``sqrt(dx*dx + dy*dy) * recharge_to / e``).
+
+    Examples
+    --------
+    >>> assign_rows([[0, 0], [1, 0]], [90, 90], [[0.9, 0], [0.1, 0]], [True, True], 25, 100)
+    [1, 0]
+    """
+    out = [-1] * len(points)
+    avail = [i for i, e in enumerate(battery) if e >= low_threshold and e > 0]
+    fires = [f for f, b in enumerate(burning) if b]
+    if not avail or not fires:
         return out
-    copies = math.ceil(avail.size / fires.size)
-    cols = np.repeat(fires, copies)
-    dist = np.linalg.norm(p[avail, None, :] - c[None, cols, :], axis=-1)
-    cost = dist * (recharge_to / e[avail])[:, None]
-    rows, picked = linear_sum_assignment(cost)
-    out[avail[rows]] = cols[picked]
+    copies = math.ceil(len(avail) / len(fires))
+    cols = [f for f in fires for _ in range(copies)]
+    centers = [fire_centers[f] for f in cols]
+    cost = []
+    for i in avail:
+        x, y = points[i]
+        w = recharge_to / battery[i]
+        cost.append([math.sqrt((x - fx) * (x - fx) + (y - fy) * (y - fy)) * w
+                     for fx, fy in centers])
+    rows, picked = linear_sum_assignment(np.array(cost))
+    for r, c in zip(rows.tolist(), picked.tolist(), strict=True):
+        out[avail[r]] = cols[c]
     return out

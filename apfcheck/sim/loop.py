@@ -18,7 +18,7 @@ from apfcheck.errors import InvalidArgument
 from apfcheck.scenario import Scenario
 from apfcheck.scenario.model import FILTERS
 from apfcheck.sim import kernels as K
-from apfcheck.sim.allocation import nearest_energy_assignment
+from apfcheck.sim.allocation import assign_rows
 from apfcheck.sim.controller import apply_filter
 from apfcheck.sim.result import Event, Extremum, SimResult
 from apfcheck.sim.state import MAX_EVENTS, P, build_batch
@@ -166,16 +166,19 @@ def _run(scenarios: list[Scenario], st, record: bool) -> tuple[SimResult, ...]:
     filter_events: list[list[Event]] = [[] for _ in range(b)]
 
     def reassign(which: np.ndarray) -> None:
-        for k in np.flatnonzero(which):
-            s = scenarios[k]
-            pts = _control_points(pos[k], head[k], st.params[k])
-            burning = inten[k] > st.params[k, P.FIRE_THRESHOLD]
-            st.assign[k] = nearest_energy_assignment(
-                pts, batt[k], st.fires[k, :, :2], burning, low_threshold=s.energy.low_threshold,
-                recharge_to=s.energy.recharge_to)
-            avail = (batt[k] >= s.energy.low_threshold) & (batt[k] > 0)
-            prev_avail[k] = avail.astype(np.int8)
-            prev_burn[k] = burning.astype(np.int8)
+        ks = np.flatnonzero(which)
+        par = st.params[ks]
+        low, rech = par[:, P.LOW], par[:, P.RECHARGE_TO]
+        burning = inten[ks] > par[:, P.FIRE_THRESHOLD, None]
+        bat = batt[ks]
+        # One conversion to plain lists for the whole set: per scenario, the assignment is a
+        # few scalar operations and one small linear_sum_assignment.
+        rows = zip(_control_points(pos[ks], head[ks], par).tolist(), bat.tolist(),
+                   st.fires[ks, :, :2].tolist(), burning.tolist(), low.tolist(), rech.tolist(),
+                   strict=True)
+        st.assign[ks] = [assign_rows(*row) for row in rows]
+        prev_avail[ks] = ((bat >= low[:, None]) & (bat > 0)).astype(np.int8)
+        prev_burn[ks] = burning.astype(np.int8)
 
     if filt == "none":
         while True:
@@ -249,7 +252,10 @@ def _one(a: np.ndarray, col: int) -> tuple[int, ...]:
 
 
 def _control_points(pos: np.ndarray, head: np.ndarray, par: np.ndarray) -> np.ndarray:
-    if par[P.UNICYCLE] > 0.5:
-        lp = par[P.PROJECTION]
-        return pos + lp * np.stack([np.cos(head), np.sin(head)], axis=-1)
-    return pos.copy()
+    """Control points of (..., N, 2) positions under (..., len(P)) parameters."""
+    uni = (par[..., P.UNICYCLE] > 0.5)[..., None, None]
+    if not uni.any():
+        return pos.copy()
+    lp = par[..., P.PROJECTION, None, None]
+    ahead = pos + lp * np.stack([np.cos(head), np.sin(head)], axis=-1)
+    return np.where(uni, ahead, pos)
