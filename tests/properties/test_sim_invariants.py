@@ -1,6 +1,7 @@
 """Hypothesis suite of the simulator's own invariants (profiles from tests/conftest.py)."""
 
 import dataclasses
+import math
 
 import numpy as np
 from hypothesis import given, settings
@@ -10,6 +11,7 @@ from apfcheck.falsify import scenarios
 from apfcheck.scenario import load_scenario
 from apfcheck.sim import Mode, simulate, simulate_batch
 from apfcheck.sim.dynamics import control_points, si_to_unicycle, unicycle_point_velocity
+from apfcheck.sim.kernels import _outside
 
 PAPER = load_scenario("paper")
 CODE = load_scenario("paper-code")
@@ -98,3 +100,22 @@ def test_unicycle_kernel_is_consistent(s):
     wheels = np.abs(np.stack([2 * v - rob.base_length * w, 2 * v + rob.base_length * w])
                     / (2 * rob.wheel_radius))
     assert wheels.max() <= rob.max_wheel_speed + 1e-6
+
+
+_length = st.floats(0, 10, allow_nan=False)
+
+
+@given(_length, _length, st.integers(-64, 64), st.floats(0, 1e-8))
+def test_distance_prefilter_never_changes_a_decision(rho0, off, ulps, rel):
+    # The kernels skip a square root, and a repeller term, when _outside(d2, rho0 + off)
+    # holds.  d2 is drawn within a few ulps (or a tiny relative step) of the threshold,
+    # where rounding bites: the skipped exact test must have said "outside" too.
+    reach = rho0 + off
+    d2 = reach * reach
+    for _ in range(abs(ulps)):
+        d2 = float(np.nextafter(d2, np.inf if ulps > 0 else 0.0))
+    for x in (d2, d2 * (1 + rel), d2 * (1 - rel)):
+        if _outside(x, reach):
+            assert math.sqrt(x) > reach
+            rho = -off + math.sqrt(x)
+            assert rho > rho0 and rho != 0.0 and rho != -off
