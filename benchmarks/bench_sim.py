@@ -1,8 +1,9 @@
 """Benchmark of apfcheck.sim against baselines timed in the same run.
 
 1. Throughput: B = 1000 scenarios x N = 5 robots, single integrator, no filter (the ``paper``
-   preset with 1000 seeds), against a plain vectorised numpy step over the same arrays using
-   the compiled SymPy joint gradient (``JointPotentialModel.numpy``).
+   preset with 1000 seeds), against two plain vectorised numpy steps over the same (B, N, 2)
+   arrays: one hand-written with the paper's formulas (the faster, and the ratio reported),
+   and one using the compiled SymPy joint gradient (``JointPotentialModel.numpy``).
 2. One ``paper-code`` episode (unfiltered on both sides: the QP is the CBF subsystem's and
    would be identical in both) against a straightforward per-robot-loop implementation of the
    same step written below, which also serves as an independent cross-check of the outcome.
@@ -57,6 +58,42 @@ def numpy_baseline(scenarios, steps):
         goals = np.where((batt < s0.energy.low_threshold)[..., None],
                          np.asarray(s0.dock.center), fires[d.argmin(axis=-1)])
         u = -grad(pos, goals)
+        norm = np.linalg.norm(u, axis=-1, keepdims=True)
+        u = np.where(norm > vmax, u * vmax / np.maximum(norm, 1e-300), u)
+        pos = pos + dt * u
+        batt = batt - s0.energy.decay_per_step
+    return pos
+
+
+def numpy_step_baseline(scenarios, steps):
+    """Plain numpy, hand-written: attraction, tree and robot-pair repulsion (eq. 6-7, centre
+    distances), saturation and battery decay, vectorised over (B, N) with no Python loop."""
+    s0 = scenarios[0]
+    pot = s0.potential
+    pos = np.stack([initial_positions(s) for s in scenarios])
+    batt = np.array([s.robots.battery for s in scenarios], dtype=float)
+    fires = np.array([f.center for f in s0.fires])
+    trees = np.array([t.center for t in s0.trees]).reshape(-1, 2)
+    dock = np.asarray(s0.dock.center)
+    vmax, dt, rho0, k_rep = s0.robots.max_speed, s0.sim.dt, pot.rho0, pot.k_rep
+    self_pair = np.eye(pos.shape[1], dtype=bool)
+
+    def repulsion(diff, rho):
+        with np.errstate(divide="ignore", invalid="ignore"):
+            mag = np.where(rho <= rho0, k_rep * (1 / rho - 1 / rho0) / rho**3, 0.0)
+        return (mag[..., None] * diff).sum(axis=2)
+
+    for _ in range(steps):
+        d = np.linalg.norm(pos[:, :, None, :] - fires, axis=-1)
+        goals = np.where((batt < s0.energy.low_threshold)[..., None], dock, fires[d.argmin(-1)])
+        u = -pot.k_att * (pos - goals)
+        diff = pos[:, :, None, :] - trees
+        u += repulsion(diff, np.linalg.norm(diff, axis=-1))
+        if pot.robots_repel:
+            diff = pos[:, :, None, :] - pos[:, None, :, :]
+            rho = np.linalg.norm(diff, axis=-1)
+            rho[:, self_pair] = np.inf
+            u += repulsion(diff, rho)
         norm = np.linalg.norm(u, axis=-1, keepdims=True)
         u = np.where(norm > vmax, u * vmax / np.maximum(norm, 1e-300), u)
         pos = pos + dt * u
@@ -162,17 +199,23 @@ def main() -> None:
     # Steady state: the cost of the extra steps alone, without per-scenario setup.
     t_short, _ = _median_time(lambda: simulate_batch(batch, steps=BATCH_STEPS // 10))
     steady_rate = B * N * (BATCH_STEPS - BATCH_STEPS // 10) / max(t_fast - t_short, 1e-9)
+    t_hand, _ = _median_time(lambda: numpy_step_baseline(batch, NUMPY_STEPS))
+    hand_rate = B * N * NUMPY_STEPS / t_hand
     t_np, _ = _median_time(lambda: numpy_baseline(batch, NUMPY_STEPS))
     np_rate = B * N * NUMPY_STEPS / t_np
     print(f"throughput B={B} N={N} single integrator, no filter ({BATCH_STEPS} steps, "
           f"end to end incl. setup):")
-    print(f"  apfcheck.sim  median {t_fast:8.3f} s  {fast_rate / 1e6:8.2f} M robot-steps/s")
-    print(f"  plain numpy   median {t_np:8.3f} s  {np_rate / 1e6:8.2f} M robot-steps/s "
+    print(f"  apfcheck.sim          median {t_fast:8.3f} s  {fast_rate / 1e6:8.2f} M robot-steps/s"
+          f"  (target >= 5 M: {'met' if fast_rate >= 5e6 else 'MISSED'})")
+    print(f"  numpy, hand-written   median {t_hand:8.3f} s  {hand_rate / 1e6:8.2f} M robot-steps/s "
+          f"({NUMPY_STEPS} steps)")
+    print(f"  numpy, SymPy gradient median {t_np:8.3f} s  {np_rate / 1e6:8.2f} M robot-steps/s "
           f"({NUMPY_STEPS} steps)")
     print(f"  apfcheck.sim steady state (marginal steps, no setup) "
           f"{steady_rate / 1e6:8.2f} M robot-steps/s")
-    print(f"  ratio end to end {fast_rate / np_rate:.1f}x, steady state "
-          f"{steady_rate / np_rate:.1f}x")
+    print(f"  ratio to hand-written numpy: end to end {fast_rate / hand_rate:.1f}x, steady "
+          f"state {steady_rate / hand_rate:.1f}x (to the SymPy-gradient numpy: "
+          f"{fast_rate / np_rate:.1f}x)")
 
     code = load_scenario("paper-code")
     code_nf = dataclasses.replace(code, sim=dataclasses.replace(code.sim, filter="none"))
@@ -184,7 +227,8 @@ def main() -> None:
     print(f"  apfcheck.sim      median {t_ep * 1e3:9.2f} ms   fires out {list(ep.fires_out_step)}")
     print(f"  per-robot loop           {t_loop * 1e3:9.2f} ms   fires out {loop_out} "
           f"({loop_steps} steps)")
-    print(f"  speedup per step {speedup:.1f}x")
+    print(f"  speedup per step {speedup:.1f}x  (target >= 30x: "
+          f"{'met' if speedup >= 30 else 'MISSED'})")
     t_filt, ep_f = _median_time(lambda: simulate(code, record=False), repeats=1)
     print(f"paper-code episode with the robotarium filter: {t_filt:.2f} s "
           f"({ep_f.steps_run} steps, one QP per step)")
@@ -202,7 +246,9 @@ def main() -> None:
           f"peak RSS {rss:.0f} MiB")
     print(json.dumps({"batch_robot_steps_per_s": round(fast_rate),
                       "steady_state_robot_steps_per_s": round(steady_rate),
-                      "numpy_baseline_robot_steps_per_s": round(np_rate),
+                      "numpy_handwritten_robot_steps_per_s": round(hand_rate),
+                      "numpy_sympy_gradient_robot_steps_per_s": round(np_rate),
+                      "speedup_vs_handwritten_numpy": round(fast_rate / hand_rate, 1),
                       "episode_speedup_vs_loop": round(speedup, 1),
                       "episode_ms": round(t_ep * 1e3, 2), "loop_episode_ms": round(t_loop * 1e3, 1),
                       "filtered_episode_s": round(t_filt, 2), "peak_rss_mib": round(rss)}))
