@@ -61,5 +61,6 @@ def register(app: typer.Typer) -> None:
         path = write_counterexample(result, out)
         m = result.counterexample.monitor
         typer.echo(f"counterexample to {property!r}: margin {m.margin:.6g} at step {m.step}, "
-                   f"robots {[r + 1 for r in m.robots]}")
+                   f"robots {[r + 1 for r in m.robots]} (numbered from 1; "
+                   "`apfcheck simulate --json` numbers from 0)")
         typer.echo(f"wrote {path} (replay: apfcheck simulate --scenario {path})")

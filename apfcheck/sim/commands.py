@@ -89,7 +89,8 @@ def register(app: typer.Typer) -> None:
             write_atomic(plot, buf.getvalue())
         out = summary["fires_out_step"]
         typer.echo(f"{s.name}: {summary['steps_run']} steps "
-                   f"(start-up {summary['startup_steps']}), filter {summary['filter']}")
+                   f"(start-up {summary['startup_steps']}), filter {summary['filter']}; "
+                   "robots and fires are numbered from 1 here, from 0 in the JSON")
         order = [k + 1 for k in summary["fires_out_order"]]
         typer.echo(f"  fires out at steps: {out} (order {order})")
         for i, r in enumerate(summary["robots"]):
