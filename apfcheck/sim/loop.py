@@ -209,10 +209,13 @@ def _run(scenarios: list[Scenario], st, record: bool) -> tuple[SimResult, ...]:
                         mode_now, target_now, flags_pair, flags_tree, flags_robot, stuck_i,
                         stuck_f, acc, minbatt, fire_out, events, ev_val, ev_count, min_barrier,
                         cp_work, record, *tr)
+    # One conversion of the small per-scenario tables to Python numbers for the whole batch.
+    steps_l, count_l, acc_l = step.tolist(), ev_count.tolist(), acc.tolist()
+    minbatt_l, out_l = minbatt.tolist(), fire_out.tolist()
     results = []
     for k, s in enumerate(scenarios):
-        t_end = int(step[k])
-        kept = int(min(ev_count[k], MAX_EVENTS))
+        t_end = steps_l[k]
+        kept = min(count_l[k], MAX_EVENTS)
         table = (events[k, :kept, :4].copy(), ev_val[k, :kept].copy(), tuple(filter_events[k]))
         traces = {}
         if record:
@@ -223,7 +226,7 @@ def _run(scenarios: list[Scenario], st, record: bool) -> tuple[SimResult, ...]:
             if t_end >= 1:
                 traces["mode"][0] = traces["mode"][1]
                 traces["targets"][0] = traces["targets"][1]
-        a = acc[k]
+        a = acc_l[k]
         results.append(SimResult(
             scenario=s, steps_run=t_end, dt=s.sim.dt, startup_steps=s.sim.startup_steps,
             filter=s.sim.filter, event_table=table,
@@ -235,19 +238,18 @@ def _run(scenarios: list[Scenario], st, record: bool) -> tuple[SimResult, ...]:
                                   int(a[K.A_GAP_M]) if a[K.A_GAP_T] >= 0 else -1),
             min_arena_margin=Extremum(a[K.A_ARENA], int(a[K.A_ARENA_T]), _one(a, K.A_ARENA_I)),
             min_collision_gap=Extremum(a[K.A_COLL], int(a[K.A_COLL_T]), _pair(a, K.A_COLL_I)),
-            min_battery=tuple(Extremum(float(minbatt[k, i, 0]), int(minbatt[k, i, 1]), (i,))
-                              for i in range(n)),
-            fires_out_step=tuple(int(x) if x >= 0 else None for x in fire_out[k]),
+            min_battery=tuple(Extremum(v, int(t), (i,)) for i, (v, t) in enumerate(minbatt_l[k])),
+            fires_out_step=tuple(x if x >= 0 else None for x in out_l[k]),
             final_battery=batt[k].copy(), final_intensity=inten[k].copy(),
-            events_dropped=int(max(ev_count[k] - MAX_EVENTS, 0)), **traces))
+            events_dropped=max(count_l[k] - MAX_EVENTS, 0), **traces))
     return tuple(results)
 
 
-def _pair(a: np.ndarray, col: int) -> tuple[int, ...]:
+def _pair(a: list[float], col: int) -> tuple[int, ...]:
     return (int(a[col]), int(a[col + 1])) if a[col - 1] >= 0 else ()
 
 
-def _one(a: np.ndarray, col: int) -> tuple[int, ...]:
+def _one(a: list[float], col: int) -> tuple[int, ...]:
     return (int(a[col]),) if a[col - 1] >= 0 else ()
 
 
