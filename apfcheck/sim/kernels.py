@@ -146,6 +146,13 @@ def _outside(d2, reach):
     return reach >= 0.0 and d2 > lim * lim
 
 
+@_jit
+def _rep_reach(rho0, off):
+    # Distance beyond which a repeller's term is exactly zero and has no pole, for the
+    # prefilter; -1 (never "outside") where that shortcut does not hold.
+    return rho0 + off if (rho0 >= 0.0 and off >= 0.0) else -1.0
+
+
 @_jit_inline
 def _nominal_one(b, par, rep, fires, stargets, pos, head, batt, inten, assign, step,
                  prev_avail, prev_burn, mode_now, target_now, u_out, cps_all):
@@ -184,7 +191,7 @@ def _nominal_one(b, par, rep, fires, stargets, pos, head, batt, inten, assign, s
     repel = par[b, _REPEL] > 0.5
     pair_off = par[b, _PAIR_OFF]
     pair_rho0 = par[b, _PAIR_RHO0]
-    pair_reach = pair_rho0 + pair_off if (pair_off >= 0.0 and pair_rho0 >= 0.0) else -1.0
+    pair_reach = _rep_reach(pair_rho0, pair_off)
     vmax = par[b, _VMAX]
     n_rep = rep.shape[1]
     for i in range(n):
@@ -222,7 +229,7 @@ def _nominal_one(b, par, rep, fires, stargets, pos, head, batt, inten, assign, s
             dx = x - cx
             dy = y - cy
             # Far from the repeller (rho > rho0, no pole): its term is exactly zero.
-            if off >= 0.0 and r0 >= 0.0 and _outside(dx * dx + dy * dy, r0 + off):
+            if _outside(dx * dx + dy * dy, _rep_reach(r0, off)):
                 continue
             rho = _rep_rho(x, y, cx, cy, off)
             if rho == 0.0 or rho == -off:
@@ -297,15 +304,9 @@ def _check_one(b, t, par, trees, pos, head, flags_pair, flags_tree, flags_robot,
             if h < hmin:
                 hmin = h
             # The centre distance matters only below the running minimum or the contact
-            # distance (and, without projection points, the collision distance).
-            reach = max(a_pair, contact)
-            if not uni:
-                reach = max(reach, cdist + max(a_coll, 0.0))
-            if _outside(d2, reach):
+            # distance.
+            if _outside(d2, max(a_pair, contact)):
                 flags_pair[b, i, j, 1] = 0
-                if not uni:
-                    flags_pair[b, i, j, 0] = 0
-                    continue
             else:
                 d = math.sqrt(d2)
                 if d < a_pair:
@@ -314,23 +315,16 @@ def _check_one(b, t, par, trees, pos, head, flags_pair, flags_tree, flags_robot,
                 if over and flags_pair[b, i, j, 1] == 0:
                     _event(b, t, _EV_OVL, i, j, d, events, ev_val, ev_count)
                 flags_pair[b, i, j, 1] = 1 if over else 0
-                if not uni:
-                    gap = d - cdist
-                    if gap < a_coll:
-                        a_coll, a_coll_i, a_coll_j = gap, i, j
-                    coll = gap < 0.0
-                    if coll and flags_pair[b, i, j, 0] == 0:
-                        _event(b, t, _EV_COLL, i, j, d, events, ev_val, ev_count)
-                    flags_pair[b, i, j, 0] = 1 if coll else 0
-                    continue
-            # Robotarium checks the points ahead of the robots, not their centres.
-            ex = qix - pos[b, j, 0] - coff * math.cos(head[b, j])
-            ey = qiy - pos[b, j, 1] - coff * math.sin(head[b, j])
-            e2 = ex * ex + ey * ey
-            if _outside(e2, cdist + max(a_coll, 0.0)):
+            c2 = d2
+            if uni:
+                # Robotarium checks the points ahead of the robots, not their centres.
+                ex = qix - pos[b, j, 0] - coff * math.cos(head[b, j])
+                ey = qiy - pos[b, j, 1] - coff * math.sin(head[b, j])
+                c2 = ex * ex + ey * ey
+            if _outside(c2, cdist + max(a_coll, 0.0)):
                 flags_pair[b, i, j, 0] = 0
                 continue
-            dc = math.sqrt(e2)
+            dc = math.sqrt(c2)
             gap = dc - cdist
             if gap < a_coll:
                 a_coll, a_coll_i, a_coll_j = gap, i, j

@@ -11,7 +11,7 @@ from apfcheck.falsify import scenarios
 from apfcheck.scenario import load_scenario
 from apfcheck.sim import Mode, simulate, simulate_batch
 from apfcheck.sim.dynamics import control_points, si_to_unicycle, unicycle_point_velocity
-from apfcheck.sim.kernels import _outside
+from apfcheck.sim.kernels import _outside, _rep_reach
 
 PAPER = load_scenario("paper")
 CODE = load_scenario("paper-code")
@@ -107,10 +107,11 @@ _length = st.floats(0, 10, allow_nan=False)
 
 @given(_length, _length, st.integers(-64, 64), st.floats(0, 1e-8))
 def test_distance_prefilter_never_changes_a_decision(rho0, off, ulps, rel):
-    # The kernels skip a square root, and a repeller term, when _outside(d2, rho0 + off)
-    # holds.  d2 is drawn within a few ulps (or a tiny relative step) of the threshold,
-    # where rounding bites: the skipped exact test must have said "outside" too.
-    reach = rho0 + off
+    # The kernels skip a square root, and a repeller term, when
+    # _outside(d2, _rep_reach(rho0, off)) holds.  d2 is drawn within a few ulps (or a tiny
+    # relative step) of the threshold, where rounding bites: the skipped exact test must have
+    # said "outside" too.
+    reach = _rep_reach(rho0, off)
     d2 = reach * reach
     for _ in range(abs(ulps)):
         d2 = float(np.nextafter(d2, np.inf if ulps > 0 else 0.0))
