@@ -45,19 +45,19 @@ def _median_time(fn, repeats=REPEATS):
     return statistics.median(times), out
 
 
-def numpy_baseline(scenarios, steps):
-    """Plain numpy: one vectorised step over (B, N, 2) with the compiled SymPy gradient."""
+def _numpy_run(scenarios, steps, force):
+    """Plain numpy over (B, N, 2): nearest-fire goals (dock when low), ``u = force(pos,
+    goals)``, saturation, motion and battery decay, with no Python loop over robots."""
     s0 = scenarios[0]
-    grad = JointPotentialModel.from_scenario(s0).numpy.gradient
     pos = np.stack([initial_positions(s) for s in scenarios])
     batt = np.array([s.robots.battery for s in scenarios], dtype=float)
     fires = np.array([f.center for f in s0.fires])
+    dock = np.asarray(s0.dock.center)
     vmax, dt = s0.robots.max_speed, s0.sim.dt
     for _ in range(steps):
-        d = np.linalg.norm(pos[:, :, None, :] - fires[None, None], axis=-1)
-        goals = np.where((batt < s0.energy.low_threshold)[..., None],
-                         np.asarray(s0.dock.center), fires[d.argmin(axis=-1)])
-        u = -grad(pos, goals)
+        d = np.linalg.norm(pos[:, :, None, :] - fires, axis=-1)
+        goals = np.where((batt < s0.energy.low_threshold)[..., None], dock, fires[d.argmin(-1)])
+        u = force(pos, goals)
         norm = np.linalg.norm(u, axis=-1, keepdims=True)
         u = np.where(norm > vmax, u * vmax / np.maximum(norm, 1e-300), u)
         pos = pos + dt * u
@@ -65,27 +65,27 @@ def numpy_baseline(scenarios, steps):
     return pos
 
 
+def numpy_baseline(scenarios, steps):
+    """The numpy step with the compiled SymPy joint gradient as the force."""
+    grad = JointPotentialModel.from_scenario(scenarios[0]).numpy.gradient
+    return _numpy_run(scenarios, steps, lambda pos, goals: -grad(pos, goals))
+
+
 def numpy_step_baseline(scenarios, steps):
-    """Plain numpy, hand-written: attraction, tree and robot-pair repulsion (eq. 6-7, centre
-    distances), saturation and battery decay, vectorised over (B, N) with no Python loop."""
+    """The numpy step with a hand-written force: attraction, tree and robot-pair repulsion
+    (eq. 6-7, centre distances)."""
     s0 = scenarios[0]
     pot = s0.potential
-    pos = np.stack([initial_positions(s) for s in scenarios])
-    batt = np.array([s.robots.battery for s in scenarios], dtype=float)
-    fires = np.array([f.center for f in s0.fires])
     trees = np.array([t.center for t in s0.trees]).reshape(-1, 2)
-    dock = np.asarray(s0.dock.center)
-    vmax, dt, rho0, k_rep = s0.robots.max_speed, s0.sim.dt, pot.rho0, pot.k_rep
-    self_pair = np.eye(pos.shape[1], dtype=bool)
+    rho0, k_rep = pot.rho0, pot.k_rep
+    self_pair = np.eye(s0.robots.count, dtype=bool)
 
     def repulsion(diff, rho):
         with np.errstate(divide="ignore", invalid="ignore"):
             mag = np.where(rho <= rho0, k_rep * (1 / rho - 1 / rho0) / rho**3, 0.0)
         return (mag[..., None] * diff).sum(axis=2)
 
-    for _ in range(steps):
-        d = np.linalg.norm(pos[:, :, None, :] - fires, axis=-1)
-        goals = np.where((batt < s0.energy.low_threshold)[..., None], dock, fires[d.argmin(-1)])
+    def force(pos, goals):
         u = -pot.k_att * (pos - goals)
         diff = pos[:, :, None, :] - trees
         u += repulsion(diff, np.linalg.norm(diff, axis=-1))
@@ -94,11 +94,9 @@ def numpy_step_baseline(scenarios, steps):
             rho = np.linalg.norm(diff, axis=-1)
             rho[:, self_pair] = np.inf
             u += repulsion(diff, rho)
-        norm = np.linalg.norm(u, axis=-1, keepdims=True)
-        u = np.where(norm > vmax, u * vmax / np.maximum(norm, 1e-300), u)
-        pos = pos + dt * u
-        batt = batt - s0.energy.decay_per_step
-    return pos
+        return u
+
+    return _numpy_run(scenarios, steps, force)
 
 
 def loop_episode(s):
