@@ -42,6 +42,9 @@ __all__ = ["TYPES", "CriticalPoint", "EquilibriumReport", "Ring", "find_critical
            "interval_model", "krawczyk"]
 
 TYPES = ("minimum", "saddle", "maximum", "degenerate", "undecided")
+#: Boxes narrower than this on an arc of zeros of grad U (see ``_Arc``) are left undecided
+#: as they are: the arc is a continuum, so no box on it can ever be settled.
+ARC_WIDTH = 0.01
 _NATURAL = codac.EvalMode.NATURAL
 Box = tuple[tuple[float, float], tuple[float, float]]
 
@@ -320,6 +323,33 @@ class _RingRegion:
     center: tuple[float, float]
     r_in: float
     r_out: float
+
+
+@dataclass(frozen=True)
+class _Arc:
+    """Where U is radial around the pole at the goal: outside its proved hole and out of
+    every other repeller's reach, U depends on the distance r to the goal only, so grad U
+    vanishes exactly where U'(r) does, on arcs of circles (a continuum of degenerate critical
+    points) wherever a circle U'(r) = 0 is only partly free of the other repellers (a whole
+    free circle is a ring, settled before the branch and prune)."""
+
+    center: tuple[float, float]
+    r_in: float
+    others: tuple[tuple[tuple[float, float], float], ...]  # (centre, reach) of other groups
+    f1: Any
+
+    def holds_zeros(self, b: Box) -> tuple[float, float] | None:
+        """The box's distance range to the pole if U'(r) may vanish on it and the box lies
+        in the radial region, else None."""
+        lo, hi = _box_dist_range(b, self.center)
+        if lo <= self.r_in:
+            return None
+        for c, reach in self.others:
+            if _box_dist_range(b, c)[0] <= reach:
+                return None
+        if not self.f1.eval(_NATURAL, codac.IntervalVector([[lo, hi]])).contains(0.0):
+            return None
+        return lo, hi
 
 
 @lru_cache(maxsize=64)
@@ -642,12 +672,16 @@ def find_critical_points(scenario, goal, *, parked: Sequence[Sequence[float]] = 
     points: list[CriticalPoint] = []
     rings: list[_RingRegion] = []
     undecided: list[Box] = []
+    arc: _Arc | None = None
     for k, g in enumerate(im.groups):
         if math.dist(g.center, goal) > 0 or g.offset > 0:
             continue
         hole = next((r for c, r in holes if c == g.center), None)
         if hole is None:
             continue
+        arc = _Arc(g.center, hole, tuple((o.center, o.offset + max(o.rho0))
+                                         for j, o in enumerate(im.groups) if j != k),
+                   _radial_functions(im, k)[0])
         reach = min((math.dist(g.center, o.center) - o.offset - max(o.rho0)
                      for j, o in enumerate(im.groups) if j != k), default=math.inf)
         r_out = min(reach, math.hypot(xmax - xmin, ymax - ymin)) * (1 - 1e-9)
@@ -725,7 +759,8 @@ def find_critical_points(scenario, goal, *, parked: Sequence[Sequence[float]] = 
 
     # Branch and prune over the arena.
     stack: list[Box] = [((xmin, xmax), (ymin, ymax))]
-    n_boxes = n_excluded = 0
+    n_boxes = n_excluded = arc_boxes = 0
+    arc_span = (math.inf, -math.inf)
     newton_tries = 0
     area = (xmax - xmin) * (ymax - ymin)
     while stack:
@@ -774,6 +809,17 @@ def find_critical_points(scenario, goal, *, parked: Sequence[Sequence[float]] = 
                                   for a in anchors):
             n_excluded += 1
             continue
+        if arc is not None and not holds_zero and w < ARC_WIDTH:
+            span = arc.holds_zeros(b)
+            if span is not None:
+                undecided.append(b)
+                arc_boxes += 1
+                arc_span = (min(arc_span[0], span[0]), max(arc_span[1], span[1]))
+                if len(undecided) > 500:
+                    notes.append("more than 500 undecided boxes: stopped")
+                    undecided.extend(stack)
+                    break
+                continue
         # Next to a known zero Krawczyk fails anyway (the box would hold it or nearly so).
         if (not holds_zero and w < 0.01
                 and not any(math.dist(mid, a[0]) < 4 * w for a in anchors)):
@@ -807,6 +853,12 @@ def find_critical_points(scenario, goal, *, parked: Sequence[Sequence[float]] = 
             m = (b[1][0] + b[1][1]) / 2
             stack += [(b[0], (m, b[1][1])), (b[0], (b[1][0], m))]
 
+    if arc_boxes:
+        notes.append(
+            f"U is radial around the pole at the goal {list(arc.center)} where no other "
+            f"repeller reaches, and U'(r) may vanish there at r in [{arc_span[0]:.6g}, "
+            f"{arc_span[1]:.6g}]: an arc of degenerate critical points (a continuum), "
+            f"{arc_boxes} box(es) on it left undecided")
     if progress is not None:
         progress(n_boxes, 1.0)
     points.sort(key=lambda cp: (cp.point[0], cp.point[1]))
@@ -840,7 +892,8 @@ def find_critical_points(scenario, goal, *, parked: Sequence[Sequence[float]] = 
                      "(near-duplicates or ring points); the paving settled their boxes")
     stats = {"boxes": n_boxes, "excluded": n_excluded, "newton_starts": len(starts),
              "multistart_grid": n_grid, "candidates": len(cands),
-             "newton_in_boxes": newton_tries, "min_width": min_width, "max_boxes": max_boxes,
+             "newton_in_boxes": newton_tries, "arc_boxes": arc_boxes,
+             "min_width": min_width, "max_boxes": max_boxes,
              "seconds": round(time.perf_counter() - t0, 4)}
     report = EquilibriumReport(scenario.name, goal, tuple(points), index_sum, boundary,
                                complete, tuple(undecided), outer, tuple(holes), tuple(notes),

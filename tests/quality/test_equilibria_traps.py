@@ -89,3 +89,31 @@ def test_repelling_goal_fire_has_a_ring_of_minima_not_a_point():
     r = brentq(radial, 0.05, 0.21 - 1e-12)
     assert rings[0].ring.radius == pytest.approx(r, abs=1e-9)
     assert rings[0].ring.radial_type == "minimum" and rings[0].revalidated
+
+
+def test_goal_ring_cut_by_a_tree_is_an_arc_of_zeros_left_undecided():
+    # A repelling goal fire (rings of minima around it, see above) with one tree whose reach
+    # cuts the ring over |angle| < ~42 degrees: on the rest of the circle U is still radial,
+    # so grad U vanishes on an arc (a continuum). No box on it can be settled; the enumeration
+    # must say so and stay incomplete instead of halving the arc down to the width limit.
+    doc = tomllib.loads(dumps_scenario(load_scenario("paper-code")))
+    doc["name"] = "cut-ring"
+    doc["trees"] = [{"center": [0.42, -0.5], "radius": 0.05}]
+    doc["potential"]["rho0"] = 0.3
+    s = parse(doc)
+    rep = find_critical_points(s, (0.0, -0.5))
+    assert not rep.complete
+    assert not any(cp.ring is not None for cp in rep.critical_points)  # not a whole ring
+    note = next(n for n in rep.notes if "arc of degenerate critical points" in n)
+    assert rep.stats["arc_boxes"] > 0
+    # The arc lies on the free part of the ring's circle: its radius is U'(r) = 0 for the
+    # fire's own two terms, and the undecided boxes reach it, away from the tree.
+    def radial(r):
+        return r + sum(-K_REP * (1 / r - 1 / r0) / r**2 for r0 in (0.2, 0.21) if r < r0)
+    r = brentq(radial, 0.05, 0.21 - 1e-12)
+    lo, hi = (float(v) for v in note.split("r in [")[1].split("]")[0].split(", "))
+    assert lo <= r <= hi
+    on_arc = [b for b in rep.undecided
+              if min(abs(np.hypot(x, y + 0.5) - r) for x in b[0] for y in b[1]) < 0.02]
+    assert on_arc and all(np.hypot((b[0][0] + b[0][1]) / 2 - 0.42, (b[1][0] + b[1][1]) / 2 + 0.5)
+                          > 0.3 - 0.02 for b in on_arc)
