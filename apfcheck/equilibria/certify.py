@@ -325,31 +325,66 @@ class _RingRegion:
     r_out: float
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class _Arc:
-    """Where U is radial around the pole at the goal: outside its proved hole and out of
-    every other repeller's reach, U depends on the distance r to the goal only, so grad U
-    vanishes exactly where U'(r) does, on arcs of circles (a continuum of degenerate critical
-    points) wherever a circle U'(r) = 0 is only partly free of the other repellers (a whole
-    free circle is a ring, settled before the branch and prune)."""
+    """Arcs of zeros of grad U around the pole at the goal.
+
+    Outside the pole's proved hole and out of every other repeller's reach, U depends on the
+    distance r to the goal only, so grad U vanishes exactly where U'(r) does. A circle
+    U'(r) = 0 that is partly free of the other repellers (a whole free circle is a ring,
+    settled before the branch and prune) carries an arc of zeros, a continuum: the enumeration
+    is incomplete whatever else happens, and no box holding a point of the arc can be settled.
+    ``free`` samples the arcs (points on the circles, outside every other reach).
+    """
 
     center: tuple[float, float]
     r_in: float
-    others: tuple[tuple[tuple[float, float], float], ...]  # (centre, reach) of other groups
     f1: Any
+    free: np.ndarray
 
     def holds_zeros(self, b: Box) -> tuple[float, float] | None:
-        """The box's distance range to the pole if U'(r) may vanish on it and the box lies
-        in the radial region, else None."""
+        """The box's distance range to the pole if it holds, or is within its own width of, a
+        sampled point of an arc and U'(r) may vanish on it, else None.
+
+        The margin takes in the arc's ends, where it runs into another repeller's reach: the
+        repulsion there starts from zero with zero slope, so grad U stays nearly zero and the
+        boxes are as hopeless as the arc's own, only slower to fail."""
+        px, py = self.free[:, 0], self.free[:, 1]
+        m = max(b[0][1] - b[0][0], b[1][1] - b[1][0])
+        if not np.any((px >= b[0][0] - m) & (px <= b[0][1] + m)
+                      & (py >= b[1][0] - m) & (py <= b[1][1] + m)):
+            return None
         lo, hi = _box_dist_range(b, self.center)
         if lo <= self.r_in:
             return None
-        for c, reach in self.others:
-            if _box_dist_range(b, c)[0] <= reach:
-                return None
         if not self.f1.eval(_NATURAL, codac.IntervalVector([[lo, hi]])).contains(0.0):
             return None
         return lo, hi
+
+
+def _free_arc_points(center, others, radii, *, samples: int = 3600) -> np.ndarray | None:
+    """Points of the circles of radius in ``radii`` around ``center`` that lie outside every
+    disc of ``others`` ((centre, radius) pairs), sampled at ``samples`` angles; None unless
+    some circle is partly (not wholly) covered.
+
+    Examples
+    --------
+    >>> pts = _free_arc_points((0.0, 0.0), [((1.0, 0.0), 1.0)], [1.0], samples=8)
+    >>> (pts.round(3) + 0.0).tolist()  # the unit circle outside the disc: |angle| > 60 degrees
+    [[0.0, 1.0], [-0.707, 0.707], [-1.0, 0.0], [-0.707, -0.707], [0.0, -1.0]]
+    """
+    t = np.linspace(0.0, 2 * np.pi, samples, endpoint=False)
+    out = []
+    partial = False
+    for r in radii:
+        px, py = center[0] + r * np.cos(t), center[1] + r * np.sin(t)
+        covered = np.zeros(t.shape, bool)
+        for c, reach in others:
+            covered |= np.hypot(px - c[0], py - c[1]) <= reach
+        if covered.any() and not covered.all():
+            partial = True
+            out.append(np.stack([px[~covered], py[~covered]], axis=1))
+    return np.concatenate(out) if partial else None
 
 
 @lru_cache(maxsize=64)
@@ -679,9 +714,14 @@ def find_critical_points(scenario, goal, *, parked: Sequence[Sequence[float]] = 
         hole = next((r for c, r in holes if c == g.center), None)
         if hole is None:
             continue
-        arc = _Arc(g.center, hole, tuple((o.center, o.offset + max(o.rho0))
-                                         for j, o in enumerate(im.groups) if j != k),
-                   _radial_functions(im, k)[0])
+        others = tuple((o.center, o.offset + max(o.rho0))
+                       for j, o in enumerate(im.groups) if j != k)
+        f1_, f2_ = _radial_functions(im, k)
+        far = math.hypot(xmax - xmin, ymax - ymin)
+        radii = [(lo + hi) / 2 for lo, hi, _ in _ring_roots(f1_, f2_, hole, far)[0]]
+        free = _free_arc_points(g.center, others, radii)
+        if free is not None:
+            arc = _Arc(g.center, hole, f1_, free)
         reach = min((math.dist(g.center, o.center) - o.offset - max(o.rho0)
                      for j, o in enumerate(im.groups) if j != k), default=math.inf)
         r_out = min(reach, math.hypot(xmax - xmin, ymax - ymin)) * (1 - 1e-9)
@@ -730,6 +770,9 @@ def find_critical_points(scenario, goal, *, parked: Sequence[Sequence[float]] = 
             return False
         if in_ring(((p[0], p[0]), (p[1], p[1]))):
             return False
+        if arc is not None and arc.holds_zeros(((p[0] - 5e-4, p[0] + 5e-4),
+                                                 (p[1] - 5e-4, p[1] + 5e-4))) is not None:
+            return False  # a point of an arc of zeros: no Krawczyk test can isolate it
         # A zero of the formula inside a body (surface distance, rho < 0) is not in the domain.
         if any(math.dist(p, c) <= off for c, off in bodies):
             return False

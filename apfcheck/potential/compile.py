@@ -26,6 +26,18 @@ def _lambdify_components(args: Sequence[sp.Symbol], exprs: Sequence[sp.Expr]) ->
     return sp.lambdify(list(args), list(exprs), modules="numpy", cse=True)
 
 
+#: Compiled (value, gradient, Hessian) per parametric template (``PotentialModel.parametric``).
+_COMPILED: dict[tuple, tuple[Callable, Callable, Callable]] = {}
+_COMPILED_MAX = 32
+
+
+def _bind(fn: Callable, consts: tuple[float, ...]) -> Callable:
+    def bound(*cols):
+        return fn(*cols, *consts)
+
+    return bound
+
+
 def _broadcast_stack(parts: Sequence, shape: tuple[int, ...]) -> np.ndarray:
     return np.stack([np.broadcast_to(np.asarray(p, dtype=float), shape) for p in parts], axis=-1)
 
@@ -54,11 +66,33 @@ class NumpyPotential:
 
     @classmethod
     def from_model(cls, model) -> NumpyPotential:
-        """Compile a :class:`~apfcheck.potential.PotentialModel`."""
+        """Compile a :class:`~apfcheck.potential.PotentialModel`.
+
+        The model's parametric template (:attr:`~apfcheck.potential.PotentialModel.parametric`:
+        gains, centres and radii as arguments) is what gets compiled, once per template, so
+        models that differ only in their numbers (a parameter sweep) reuse one compilation;
+        the gradient and Hessian are differentiated from the template.
+        """
         args = model.symbols
-        return cls(1, sp.lambdify(list(args), model.expr, modules="numpy", cse=True),
-                   _lambdify_components(args, list(model.gradient)),
-                   _lambdify_components(args, list(model.hessian)))
+        par = model.parametric
+        if par is None:
+            return cls(1, sp.lambdify(list(args), model.expr, modules="numpy", cse=True),
+                       _lambdify_components(args, list(model.gradient)),
+                       _lambdify_components(args, list(model.hessian)))
+        template, syms, values = par
+        key = (tuple(args), syms, template)
+        fns = _COMPILED.get(key)
+        if fns is None:
+            grad, hess = model.template_derivatives
+            full = [*args, *syms]
+            fns = (sp.lambdify(full, template, modules="numpy", cse=True),
+                   _lambdify_components(full, list(grad)),
+                   _lambdify_components(full, list(hess)))
+            if len(_COMPILED) >= _COMPILED_MAX:
+                _COMPILED.pop(next(iter(_COMPILED)))  # the oldest template
+            _COMPILED[key] = fns
+        consts = tuple(float(v) for v in values)
+        return cls(1, *(_bind(f, consts) for f in fns))
 
     @classmethod
     def from_joint(cls, joint) -> NumpyPotential:

@@ -17,6 +17,7 @@ import mpmath
 
 from apfcheck.expr import evaluate_mpmath
 from apfcheck.scenario.model import Scenario
+from apfcheck.scenario.tracing import traced_cache
 
 __all__ = ["reference_gradient", "reference_hessian", "reference_value"]
 
@@ -37,6 +38,19 @@ def _mp(value) -> mpmath.mpf:
 
 
 def _terms(scenario: Scenario, parked: Sequence[Sequence[float]]):
+    # The conversions dominate an evaluation, and numerical differentiation evaluates U
+    # dozens of times at one precision: convert once per (scenario, parked, precision).
+    # traced_cache, not lru_cache: a hit must still record the scenario keys read.
+    key = tuple(tuple(float(v) for v in p) for p in parked)
+    return _terms_at(scenario, key, mpmath.mp.prec)
+
+
+@traced_cache(maxsize=64)
+def _terms_at(scenario: Scenario, parked: tuple, prec: int) -> tuple:
+    return tuple(_terms_gen(scenario, parked))
+
+
+def _terms_gen(scenario: Scenario, parked: Sequence[Sequence[float]]):
     pot = scenario.potential
     surface = pot.distance == "surface"
     r = _mp(scenario.robots.radius)

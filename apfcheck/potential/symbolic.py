@@ -157,6 +157,10 @@ def repulsive_term(rho: sp.Expr, *, k_rep: sp.Expr, rho0: sp.Expr) -> sp.Piecewi
     return sp.Piecewise((k_rep / 2 * (1 / rho - 1 / rho0) ** 2, rho <= rho0), (0, True))
 
 
+#: Derivatives per parametric template (see ``PotentialModel.template_derivatives``).
+_TEMPLATE_DERIVATIVES: dict[tuple, tuple[sp.Matrix, sp.Matrix]] = {}
+
+
 def _rho(x: sp.Expr, y: sp.Expr, cx: sp.Expr, cy: sp.Expr, offset: sp.Expr) -> sp.Expr:
     return sp.sqrt((x - cx) ** 2 + (y - cy) ** 2) - offset
 
@@ -252,13 +256,40 @@ class PotentialModel:
     def gradient(self) -> sp.Matrix:
         """``grad U`` with respect to ``(x, y)``, a 2x1 matrix."""
         x, y, _, _ = self.symbols
-        return sp.Matrix([sp.diff(self.expr, x), sp.diff(self.expr, y)])
+        if self.parametric is None:
+            return sp.Matrix([sp.diff(self.expr, x), sp.diff(self.expr, y)])
+        return self.template_derivatives[0].xreplace(self._bindings)
 
     @cached_property
     def hessian(self) -> sp.Matrix:
         """Hessian of ``U`` with respect to ``(x, y)``, wherever U is twice differentiable."""
         x, y, _, _ = self.symbols
-        return sp.hessian(self.expr, (x, y))
+        if self.parametric is None:
+            return sp.hessian(self.expr, (x, y))
+        return self.template_derivatives[1].xreplace(self._bindings)
+
+    @property
+    def _bindings(self) -> dict[sp.Symbol, sp.Expr]:
+        _, syms, vals = self.parametric
+        return dict(zip(syms, vals, strict=True))
+
+    @property
+    def template_derivatives(self) -> tuple[sp.Matrix, sp.Matrix]:
+        """Gradient and Hessian of the :attr:`parametric` template (differentiated once per
+        template, then shared: differentiation is most of the cost of a new model, and
+        binding the numbers afterwards gives the same derivatives as differentiating
+        :attr:`expr`, whose numbers are constants)."""
+        template, syms, _ = self.parametric
+        x, y, _, _ = self.symbols
+        key = (x, y, syms, template)
+        out = _TEMPLATE_DERIVATIVES.get(key)
+        if out is None:
+            out = (sp.Matrix([sp.diff(template, x), sp.diff(template, y)]),
+                   sp.hessian(template, (x, y)))
+            if len(_TEMPLATE_DERIVATIVES) >= 32:
+                _TEMPLATE_DERIVATIVES.pop(next(iter(_TEMPLATE_DERIVATIVES)))  # the oldest
+            _TEMPLATE_DERIVATIVES[key] = out
+        return out
 
     def substitutions(self, point: Sequence, goal: Sequence) -> dict[sp.Symbol, sp.Expr]:
         """Exact substitution map for a point and a goal given as numbers or SymPy values."""
@@ -273,6 +304,51 @@ class PotentialModel:
     def gradient_at(self, point: Sequence, *, goal: Sequence) -> sp.Matrix:
         """Exact ``grad U`` at ``point`` for ``goal``."""
         return self.gradient.subs(self.substitutions(point, goal)).applyfunc(sp.radsimp)
+
+    @cached_property
+    def parametric(self) -> tuple[sp.Expr, tuple[sp.Symbol, ...], tuple[sp.Expr, ...]] | None:
+        """:attr:`expr` with its parameters as symbols: ``(template, symbols, values)``.
+
+        The gains, every repeller's centre and rho0 (and its body offset, in surface mode)
+        become symbols, so the template depends only on the scenario's structure (counts,
+        families, distance mode), and ``template.subs(zip(symbols, values))`` is
+        :attr:`expr`. Scenarios that differ only in those numbers (a parameter sweep) share
+        one template and therefore one compilation. None for the navigation function, whose
+        trees enter through a product that is compiled as it is.
+
+        Examples
+        --------
+        >>> from apfcheck.scenario import load_scenario
+        >>> m = PotentialModel.from_scenario(load_scenario("paper"))
+        >>> tpl, syms, vals = m.parametric
+        >>> sp.simplify(tpl.subs(dict(zip(syms, vals))) - m.expr)
+        0
+        """
+        if self.family.replaces_sum:
+            return None
+        x, y, gx, gy = self.symbols
+        ka, kr = sp.symbols("_k_att _k_rep", real=True)
+        syms: list[sp.Symbol] = [ka, kr]
+        vals: list[sp.Expr] = [self.k_att, self.k_rep]
+        total = attractive_term(self.family, (x - gx) ** 2 + (y - gy) ** 2, k_att=ka)
+        d_goal = sp.sqrt((x - gx) ** 2 + (y - gy) ** 2)
+        for i, r in enumerate(self.repellers):
+            cx, cy, r0 = sp.symbols(f"_cx{i} _cy{i} _rho0_{i}", real=True)
+            syms += [cx, cy, r0]
+            vals += [exact(r.center[0]), exact(r.center[1]), exact(r.rho0)]
+            offset = r.exact_offset
+            if offset != 0:
+                off = sp.Symbol(f"_off{i}", real=True)
+                syms.append(off)
+                vals.append(offset)
+                offset = off
+            rho = _rho(x, y, cx, cy, offset)
+            if self.family.repulsive == "khatib":
+                total += repulsive_term(rho, k_rep=kr, rho0=r0)
+            else:
+                total += repulsive_family_term(self.family, rho, k_rep=kr, rho0=r0,
+                                               d_goal=d_goal)
+        return total, tuple(syms), tuple(vals)
 
     @cached_property
     def numpy(self):
