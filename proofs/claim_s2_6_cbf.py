@@ -197,10 +197,11 @@ def _preset_episode(scenario) -> dict:
 def _cbf_episode(scenario) -> dict:
     """Min of ||p_i - p_j||^2 - (2 r)^2 over one preset episode of apfcheck.sim, filter "cbf"."""
     try:
-        from apfcheck.sim import simulate
+        # The same episode as cbf.sampled-safety's (one cached run serves both claims).
+        from apfcheck.proofs.claim_s3_simulation import filtered_episode
     except ImportError:
         return {"preset_episode": "apfcheck.sim not available"}
-    r = simulate(scenario, filter="cbf", record=False)
+    r = filtered_episode(scenario, "cbf")
     return {"preset_episode_filter": f"cbf (apfcheck.sim: linear form, alpha = "
                                      f"{scenario.cbf.alpha:g}, speed bound, trees)",
             "preset_episode_steps": int(r.steps_run),

@@ -28,6 +28,7 @@ from apfcheck.claims import Corrected, RecheckResult, Verdict, Witness, claim
 from apfcheck.errors import ApfcheckError
 from apfcheck.replay import ReferenceTrace, reference_run
 from apfcheck.scenario import dumps_scenario, loads_scenario
+from apfcheck.scenario.tracing import traced_cache
 from apfcheck.sim import SimResult, simulate, simulate_batch, with_overrides
 from apfcheck.sim.monitors import (
     battery_never_zero,
@@ -502,6 +503,163 @@ def check_collision_avoidance(ctx):
                                        k: v for k, v in kwargs["evidence"].items()
                                        if k != "search_budget"}})
     return Verdict.inconclusive(head.message, reason=head.evidence.get("reason", ""), **kwargs)
+
+
+# --------------------------------------------------------------------------------------------
+# §2.6 in the simulated loop
+
+
+#: A barrier value counts as negative below -H_TOLERANCE (length^2): the filter QP is solved to
+#: about 1e-9, and at alpha dt = 1 a pair brought exactly to d_min ends at h = 0 up to rounding
+#: (e.g. -5e-18), which neither a violation nor a replay can tell from 0.
+H_TOLERANCE = 1e-9
+
+
+def _barrier_of(s, filt: str) -> tuple[str, float, str]:
+    """The barrier of filter ``filt`` on scenario ``s``: the points it constrains
+    (``"positions"`` or ``"control_points"`` of a trace), its distance, and both in words.
+
+    The linear form keeps robot centres ``cbf.d_min`` apart; the Robotarium certificate keeps
+    control points (the projection points of unicycles) its safety radius apart."""
+    if filt == "robotarium":
+        from apfcheck.cbf import ROBOTARIUM_SAFETY_RADIUS
+
+        return ("control_points", ROBOTARIUM_SAFETY_RADIUS,
+                f"control points, Robotarium safety radius {ROBOTARIUM_SAFETY_RADIUS:g}")
+    return "positions", s.cbf_d_min, f"robot centres, d_min = {s.cbf_d_min:g} (cbf.d_min)"
+
+
+def _pair_barriers(points: np.ndarray, d_min: float):
+    """``h[t, k] = ||p_i - p_j||^2 - d_min^2`` at every trace row ``t`` for every pair
+    ``k = (i[k], j[k])``, and the index arrays ``i``, ``j``."""
+    i, j = np.triu_indices(points.shape[1], 1)
+    d = points[:, i] - points[:, j]
+    return (d ** 2).sum(-1) - d_min ** 2, i, j
+
+
+@traced_cache(maxsize=8)  # lru_cache that keeps the scenario keys read (sensitivity pass)
+def filtered_episode(s, filt: str) -> SimResult:
+    """The scenario's own episode with safety filter ``filt`` in the loop, recorded.
+
+    Shared with the episode evidence of ``cbf.forward-invariance``, so the two claims run one
+    filtered episode per scenario (and per reading of the sensitivity pass) between them."""
+    return simulate(s, filter=filt, record=True)
+
+
+def _recheck_sampled_barrier(w: Witness) -> RecheckResult:
+    s = loads_scenario(w.data["scenario_toml"])
+    tr = _replay(w)
+    if s.sim.filter == "none" or w.data.get("filter") != s.sim.filter:
+        return _result(False, f"the witness names filter {w.data.get('filter')!r}, its scenario "
+                       f"runs {s.sim.filter!r}")
+    key, d_min, what = _barrier_of(s, s.sim.filter)
+    if w.data.get("d_min") != d_min or w.data.get("barrier_points") != key:
+        return _result(False, f"the witness names barrier {w.data.get('barrier_points')} with "
+                       f"d_min {w.data.get('d_min')}, the scenario's filter uses {what}")
+    i, j = w.data["robots"]
+    pts = getattr(tr, key)
+    win = _window(w, tr)
+    h = [float(np.sum((pts[t, i] - pts[t, j]) ** 2)) - d_min ** 2 for t in win]
+    k = int(np.argmin(h))
+    return _result(h[k] < -H_TOLERANCE, f"h = ||p_{i} - p_{j}||^2 - d_min^2 = {h[k]:.6g} "
+                   f"(< -{H_TOLERANCE:g} needed) at step {win[k]} "
+                   f"({what}, filter {s.sim.filter}){_drift(w, tr)}")
+
+
+def _sampled_corrected(s, a: float) -> Corrected:
+    """The symbolic sampled-data condition of the linear form (:func:`sampled_condition`)."""
+    from apfcheck.cbf.sampled import sampled_condition
+
+    sc = sampled_condition()
+    side = "holds" if a <= 1 else "fails"
+    statement = (f"For Euler-sampled single integrators and the linear form, h_(k+1) >= 0 for "
+                 f"every input the constraint admits iff alpha * dt <= 1 (here alpha * dt = "
+                 f"{a:g}: the condition {side}); for alpha * dt > 1 states with h / ||d||^2 < "
+                 f"4 (a - 1) / a^2 admit a violating input.")
+    if not (sc.safe_for_a_le_1 and sc.unsafe_for_a_gt_1):
+        return Corrected(statement, Verdict.inconclusive(
+            "a symbolic step of the sampled-data condition did not reduce as expected",
+            reason=f"sampled={sc}"))
+    return Corrected(statement, Verdict.proved(
+        f"SymPy: min h_(k+1) over admissible inputs is {sc.worst_case}, >= 0 for every h >= 0 "
+        f"when a = alpha dt <= 1, < 0 for h / ||d||^2 < {sc.threshold} when a > 1",
+        evidence={"worst_case_h_next": str(sc.worst_case), "threshold": str(sc.threshold),
+                  "alpha_dt": a}))
+
+
+@claim(
+    id="cbf.sampled-safety",
+    source="§2.6 barrier constraint, in the simulated loop (Euler steps of dt)",
+    statement=("With the §2.6 CBF filter in the loop, the simulated system (Euler steps of the "
+               "scenario's dt) keeps every pair's barrier h = ||p_i - p_j||^2 - d_min^2 >= 0 "
+               "at every step."),
+    needs=("robots>=2",),
+)
+def check_sampled_safety(ctx):
+    s = ctx.scenario
+    # An unfiltered scenario gets the paper's §2.6 linear CBF put in the loop (sim.filter =
+    # "cbf", the scenario's cbf.alpha and cbf.d_min); a filtered one runs its own filter.
+    filt = "cbf" if s.sim.filter == "none" else s.sim.filter
+    if s.robots.dynamics == "unicycle" and filt != "robotarium":
+        return Verdict.inconclusive(
+            f"the sampled loop of unicycles is checked with the Robotarium certificate only; "
+            f"this scenario would run filter {filt!r} on unicycles",
+            reason=f"no sampled-data model for unicycles with filter {filt!r} (the linear "
+                   "form constrains single-integrator velocities)")
+    r = filtered_episode(s, filt)
+    key, d_min, what = _barrier_of(s, filt)
+    h, ii, jj = _pair_barriers(getattr(r, key), d_min)
+    dt = s.sim.dt
+    if filt == "robotarium":
+        from apfcheck.cbf import ROBOTARIUM_GAMMA
+
+        gains = {"gamma": ROBOTARIUM_GAMMA, "gamma_dt": ROBOTARIUM_GAMMA * dt}
+        form = f"Robotarium certificate gamma h^3, gamma = {ROBOTARIUM_GAMMA:g}"
+    else:
+        gains = {"alpha": s.cbf.alpha, "alpha_dt": s.cbf.alpha * dt}
+        form = f"linear form alpha h, alpha * dt = {s.cbf.alpha * dt:g}"
+    where = divmod(int(np.argmin(h)), h.shape[1])
+    bad_rows = np.flatnonzero(h.min(axis=1) < -H_TOLERANCE)
+    evidence = {"filter": filt,
+                "filter_origin": ("the scenario's own" if filt == s.sim.filter else
+                                  "added: the scenario runs unfiltered, so §2.6's linear CBF is "
+                                  "put in the loop"),
+                "barrier": f"h = ||p_i - p_j||^2 - d_min^2 on {what}",
+                "dt": dt, **gains, "d_min": d_min, "min_h": float(h.min()),
+                "min_h_step": where[0], "min_h_robots": [int(ii[where[1]]) + 1,
+                                                         int(jj[where[1]]) + 1],
+                "violating_steps": int(bad_rows.size),
+                "filter_events": len(r.events_of("filter"))}
+    budget = {"episodes": 1, "steps": int(r.steps_run), "startup_steps": s.sim.startup_steps,
+              "seed": s.sim.seed, "filter": filt, "dt": dt, **gains, "d_min": d_min,
+              "negative_below": -H_TOLERANCE}
+    if h[0].min() < -H_TOLERANCE:
+        k = int(np.argmin(h[0]))
+        return Verdict.inconclusive(
+            f"the starts already have h < 0 (robots {ii[k] + 1} and {jj[k] + 1}, h = "
+            f"{h[0, k]:.4g}, {what}): there is no safe set to keep the system in",
+            reason="premise h >= 0 at the start does not hold", evidence=evidence)
+    if bad_rows.size:
+        t = int(bad_rows[0])
+        k = int(np.argmin(h[t]))
+        i, j = int(ii[k]), int(jj[k])
+        corrected = _sampled_corrected(s, s.cbf.alpha * dt) if filt == "cbf" else None
+        # The filter written into the file and the starts fixed: the witness replays alone.
+        toml = _fixed_toml(dumps_scenario(with_overrides(s, filter=filt)))
+        return Verdict.refuted(
+            f"with the {filt} filter ({form}, dt = {dt:g}) robots {i + 1} and {j + 1} come "
+            f"closer than allowed at step {t}: h = {h[t, k]:.4g} < 0 ({what}); "
+            f"{bad_rows.size} of {h.shape[0]} steps have some h < 0, the smallest "
+            f"{h.min():.4g}",
+            _witness(toml, t, (i, j), _recheck_sampled_barrier, finder=r, h=float(h[t, k]),
+                     d_min=d_min, barrier_points=key, filter=filt),
+            evidence={**evidence, "first_violation_step": t, "search_budget": budget},
+            corrected=corrected)
+    return Verdict.not_refuted(
+        f"with the {filt} filter ({form}, dt = {dt:g}) every pair kept h >= 0 (to "
+        f"{H_TOLERANCE:g}, the QP accuracy) over "
+        f"{h.shape[0] - 1} steps ({what}); the smallest h was {h.min():.4g} at step {where[0]} "
+        f"(robots {ii[where[1]] + 1} and {jj[where[1]] + 1})", budget=budget, evidence=evidence)
 
 
 # --------------------------------------------------------------------------------------------

@@ -267,10 +267,6 @@ def _robotarium_filter(points: np.ndarray, u_nom: np.ndarray) -> np.ndarray:
     return np.asarray(sol.x, dtype=float).reshape(n, 2)
 
 
-#: Class-K gain of the linear CBF filter (``sim.filter = "cbf"``), apfcheck's documented value.
-_CBF_ALPHA = 1.0
-
-
 def _solve_qp(u0: np.ndarray, rows: list, rhs: list, speed: float | None) -> np.ndarray | None:
     """min ||u - u0||^2 s.t. rows.u <= rhs and ||u_i|| <= speed, one Clarabel solve."""
     import clarabel
@@ -304,9 +300,13 @@ def _solve_qp(u0: np.ndarray, rows: list, rhs: list, speed: float | None) -> np.
 
 def _cbf_filter(s, points: np.ndarray, u_nom: np.ndarray) -> np.ndarray:
     """The linear CBF of §2.6: 2 d.(u_i - u_j) >= -alpha (|d|^2 - d_min^2) per pair, the same
-    against every tree (r_safe = tree + robot radius), and ||u_i|| <= max_speed."""
+    against every tree (r_safe = tree + robot radius), and ||u_i|| <= max_speed.
+
+    ``alpha`` and ``d_min`` are the scenario's ``cbf.alpha`` and ``cbf.d_min`` (two robot radii
+    when unset), read as scenario data like everything else here."""
     n = len(points)
-    d_min = 2 * s.robots.radius
+    alpha = float(s.cbf.alpha)
+    d_min = 2 * s.robots.radius if s.cbf.d_min is None else float(s.cbf.d_min)
     rows, rhs = [], []
     for i in range(n):
         for j in range(i + 1, n):
@@ -315,13 +315,13 @@ def _cbf_filter(s, points: np.ndarray, u_nom: np.ndarray) -> np.ndarray:
             row[2 * i: 2 * i + 2] = -2 * d
             row[2 * j: 2 * j + 2] = 2 * d
             rows.append(row)
-            rhs.append(_CBF_ALPHA * (float(d @ d) - d_min ** 2))
+            rhs.append(alpha * (float(d @ d) - d_min ** 2))
         for t in s.trees:
             d = points[i] - np.asarray(t.center)
             row = np.zeros(2 * n)
             row[2 * i: 2 * i + 2] = -2 * d
             rows.append(row)
-            rhs.append(_CBF_ALPHA * (float(d @ d) - (t.radius + s.robots.radius) ** 2))
+            rhs.append(alpha * (float(d @ d) - (t.radius + s.robots.radius) ** 2))
     u = _solve_qp(u_nom.ravel(), rows, rhs, s.robots.max_speed)
     return np.zeros_like(u_nom) if u is None else u.reshape(n, 2)
 

@@ -198,7 +198,8 @@ def svg(d: PhaseData, *, size: int = 360, uid: str = "1") -> str:
     return "\n".join(out)
 
 
-_LEGEND = ("green: proved (for every parameter of a box) or PROVED at a point; red: refuted; "
+_LEGEND = ("green: proved (for every parameter of a box) or PROVED at a point; teal: "
+           "NOT_REFUTED at a point (searched, nothing found); red: refuted; "
            "hatched yellow: undecided at the depth limit; for a numeric column, blue: value "
            ">= 0 and orange: value < 0 at a point; black cross: the base scenario's own point")
 

@@ -71,3 +71,66 @@ def test_sigint_leaves_a_valid_table_and_resume_runs_only_the_rest(tmp_path):
     assert r.returncode == 0, r.stderr
     assert f"{6 - done} computed, {done} from cache" in r.stdout.splitlines()[-1]
     assert len(read_table(tmp_path / "s")) == 6
+
+
+# Two robots head-on for one fire, no robot repulsion: only the CBF keeps them apart.
+HEAD_ON = """name = "head-on"
+[potential]
+robots_repel = false
+[[fires]]
+center = [0.0, 0.0]
+radius = 0.21
+[robots]
+count = 2
+positions = [[-0.5, 0.0], [0.5, 0.02]]
+battery = [90.0, 90.0]
+max_speed = 0.1
+[sim]
+steps = 40
+"""
+
+
+@pytest.fixture
+def in_process_cluster(monkeypatch):
+    """``apfcheck sweep`` on an in-process LocalCluster (one worker thread), not new processes."""
+    distributed = pytest.importorskip("distributed")
+    from apfcheck.sweep import commands
+
+    cluster = distributed.LocalCluster(n_workers=1, threads_per_worker=1, processes=False,
+                                       dashboard_address=":0")
+    monkeypatch.setattr(commands, "start_client",
+                        lambda **_: (distributed.Client(cluster), None))
+    yield cluster
+    cluster.close()
+
+
+def test_sampled_cbf_sweep_gives_verdicts_that_change_across_alpha_dt_one(
+        tmp_path, capsys, in_process_cluster):
+    from apfcheck.sweep.run import read_table
+
+    (tmp_path / "head_on.toml").write_text(HEAD_ON, encoding="utf-8")
+    out = tmp_path / "cbf"
+    assert run(["sweep", "--scenario", str(tmp_path / "head_on.toml"), "--param",
+                "cbf.alpha=0.5:2:2", "--param", "sim.dt=0.5:1:2", "--claims",
+                "cbf.sampled-safety", "--out", str(out)]) == 0
+    rows = read_table(out)
+    assert len(rows) == 4
+    by_point = {(r["cbf.alpha"], r["sim.dt"]): r for r in rows}
+    for (alpha, dt), r in by_point.items():
+        assert r["cbf.sampled-safety.evidence.alpha_dt"] == pytest.approx(alpha * dt)
+        # alpha dt = 0.25, 0.5 and 1 (the edge: the pair ends exactly at d_min) are safe;
+        # alpha dt = 2 lets the pair through d_min, and the witness re-check confirms it.
+        expected = "REFUTED" if alpha * dt > 1 else "NOT_REFUTED"
+        assert r["cbf.sampled-safety.status"] == expected, r["cbf.sampled-safety.message"]
+        # (At the edge h ends at 0 up to rounding, about -5e-18: within the claim's 1e-9.)
+        assert (r["cbf.sampled-safety.evidence.min_h"] < -1e-9) == (alpha * dt > 1)
+    assert by_point[(2.0, 1.0)]["cbf.sampled-safety.corrected_status"] == "PROVED"
+
+    # The phase diagram colours the verdicts (not the sign of a number).
+    assert run(["where", "--sweep", str(out), "--out", str(out / "where")]) == 0
+    md = (out / "where" / "where-it-holds.md").read_text(encoding="utf-8")
+    assert "4 sampled points of cbf.sampled-safety.status: 3 NOT_REFUTED, 1 REFUTED" in md
+    svg = (out / "where" / "where-1.svg").read_text(encoding="utf-8")
+    assert svg.count('class="point REFUTED"') == 1
+    assert svg.count('class="point NOT_REFUTED"') == 3
+    capsys.readouterr()
