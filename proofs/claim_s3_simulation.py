@@ -14,6 +14,10 @@ of violation); the detail names the step found and how far the replay is from th
 state at the witness step.
 
 Step numbers are trace indices (they include the start-up phase of ``paper-code``).
+
+``cbf.sampled-safety`` (§2.6 in the simulated loop) runs one episode with the scenario's safety
+filter, or with §2.6's linear CBF where the scenario runs none, and measures the filter's own
+barrier at every step; its witness replays the same way, filter written into the TOML.
 """
 
 from __future__ import annotations

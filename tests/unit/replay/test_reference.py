@@ -112,3 +112,18 @@ def test_unfiltered_unicycle_startup_follows_the_position_controller_to_rounding
     cos = (first * towards).sum(1) / np.linalg.norm(first, axis=1) / np.linalg.norm(towards,
                                                                                      axis=1)
     assert cos.min() > 0.5
+
+
+def test_reference_linear_cbf_reads_the_scenarios_alpha_and_d_min():
+    import dataclasses
+
+    s = load_scenario("paper")
+    s = dataclasses.replace(s, sim=dataclasses.replace(s.sim, filter="cbf"),
+                            cbf=dataclasses.replace(s.cbf, alpha=2.0, d_min=0.17))
+    ref = reference_run(s, steps=60)
+    sim = simulate(s, steps=60, record=True)
+    assert np.abs(ref.positions - sim.positions).max() < 1e-4
+    # alpha * dt = 2 lets robots 3 and 5 through d_min at step 5 in both (the same violation).
+    for tr in (ref, sim):
+        d = tr.positions[5, 2] - tr.positions[5, 4]
+        assert float(d @ d) - 0.17 ** 2 < -1e-3
