@@ -591,6 +591,31 @@ def _sampled_corrected(s, a: float) -> Corrected:
                   "alpha_dt": a}))
 
 
+def _cubic_corrected(s, dt: float) -> Corrected:
+    """The Robotarium certificate's one-step condition: its row is the linear row with
+    alpha = gamma h_k^2 at that state, so single integrators are safe while gamma dt h_k^2 <= 1."""
+    from apfcheck.cbf import ROBOTARIUM_GAMMA
+    from apfcheck.cbf.sampled import sampled_condition
+
+    statement = (f"For Euler-sampled single integrators under the Robotarium certificate "
+                 f"(gamma = {ROBOTARIUM_GAMMA:g}, dt = {dt:g}), h_(k+1) >= 0 for every input "
+                 "it admits at every state with gamma dt h_k^2 <= 1 (the linear condition with "
+                 "a = gamma dt h_k^2).")
+    if s.robots.dynamics == "unicycle":
+        return Corrected(statement, Verdict.inconclusive(
+            "this scenario moves unicycles: the mapping to (v, w), the |w| clip and the wheel "
+            "cap act after the filter, and no sampled-data condition is derived for them",
+            reason="the single-integrator condition does not cover the unicycle loop"))
+    sc = sampled_condition()
+    if not sc.safe_for_a_le_1:
+        return Corrected(statement, Verdict.inconclusive(
+            "the symbolic sampled-data condition did not reduce as expected",
+            reason=f"sampled={sc}"))
+    return Corrected(statement, Verdict.proved(
+        "gamma h^3 = (gamma h^2) h: at each state the row is the linear one with a = gamma dt "
+        f"h_k^2, and SymPy's worst case {sc.worst_case} is >= 0 for a <= 1"))
+
+
 @claim(
     id="cbf.sampled-safety",
     source="§2.6 barrier constraint, in the simulated loop (Euler steps of dt)",
@@ -647,7 +672,8 @@ def check_sampled_safety(ctx):
         t = int(bad_rows[0])
         k = int(np.argmin(h[t]))
         i, j = int(ii[k]), int(jj[k])
-        corrected = _sampled_corrected(s, s.cbf.alpha * dt) if filt == "cbf" else None
+        corrected = (_sampled_corrected(s, s.cbf.alpha * dt) if filt == "cbf" else
+                     _cubic_corrected(s, dt))
         # The filter written into the file and the starts fixed: the witness replays alone.
         toml = _fixed_toml(dumps_scenario(with_overrides(s, filter=filt)))
         return Verdict.refuted(

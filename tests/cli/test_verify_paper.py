@@ -10,6 +10,7 @@ EXPECTED = {
     "eq7.repulsive-gradient", "eq19.attractive-gradient", "eq25.equilibrium-balance",
     "thm1.hypotheses", "thm3.hypotheses", "model.regularity", "energy.lyapunov",
     "energy.model-consistency", "unicycle.lyapunov-decrease", "paper-vs-code",
+    "cbf.sampled-safety",
 }
 REQUIRED_WITNESS_FIELDS = {
     "critical_point": {"point", "goal", "type", "enclosure"},

@@ -113,3 +113,15 @@ def test_unicycles_without_the_robotarium_filter_are_inconclusive():
     (r,) = list(audit.results())
     assert r.status is Status.INCONCLUSIVE
     assert "unicycles" in r.evidence["reason"]
+
+
+def test_the_robotarium_corrected_statement_is_proved_only_for_single_integrators():
+    # (No small Robotarium-filtered loop was found that breaks h >= 0, so the corrected
+    # statement a refutation would carry is checked on its own.)
+    from apfcheck.proofs.claim_s3_simulation import _cubic_corrected
+
+    s = loads_scenario(HEAD_ON.format(alpha=1.0, dt=1.0))
+    assert _cubic_corrected(s, 1.0).verdict.status is Status.PROVED
+    uni = dataclasses.replace(s, robots=dataclasses.replace(s.robots, dynamics="unicycle"))
+    c = _cubic_corrected(uni, 1.0)
+    assert c.verdict.status is Status.INCONCLUSIVE and "wheel cap" in c.verdict.message
