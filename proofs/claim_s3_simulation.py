@@ -530,7 +530,8 @@ def _barrier_of(s, filt: str) -> tuple[str, float, str]:
 
         return ("control_points", ROBOTARIUM_SAFETY_RADIUS,
                 f"control points, Robotarium safety radius {ROBOTARIUM_SAFETY_RADIUS:g}")
-    return "positions", s.cbf_d_min, f"robot centres, d_min = {s.cbf_d_min:g} (cbf.d_min)"
+    said = "cbf.d_min" if s.cbf.d_min is not None else "two robot radii, cbf.d_min unset"
+    return "positions", s.cbf_d_min, f"robot centres, d_min = {s.cbf_d_min:g} ({said})"
 
 
 def _pair_barriers(points: np.ndarray, d_min: float):
