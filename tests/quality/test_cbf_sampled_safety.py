@@ -125,3 +125,13 @@ def test_the_robotarium_corrected_statement_is_proved_only_for_single_integrator
     uni = dataclasses.replace(s, robots=dataclasses.replace(s.robots, dynamics="unicycle"))
     c = _cubic_corrected(uni, 1.0)
     assert c.verdict.status is Status.INCONCLUSIVE and "wheel cap" in c.verdict.message
+
+
+def test_starts_inside_d_min_leave_nothing_to_keep_and_say_so():
+    # Bodies 0.15 apart (no overlap, a valid scenario) but a safety distance of 0.2.
+    s = loads_scenario(HEAD_ON.format(alpha=0.5, dt=1.0).replace(
+        "[[-0.5, 0.0], [0.5, 0.02]]", "[[-0.075, 0.0], [0.075, 0.0]]") + "d_min = 0.2\n")
+    audit = run_claims([_claim()], {s.name: s}, get_profile("quick"))
+    (r,) = list(audit.results())
+    assert r.status is Status.INCONCLUSIVE
+    assert "h >= 0 at the start" in r.evidence["reason"] and r.evidence["min_h"] < 0
