@@ -553,7 +553,6 @@ def filtered_episode(s, filt: str) -> SimResult:
 
 def _recheck_sampled_barrier(w: Witness) -> RecheckResult:
     s = loads_scenario(w.data["scenario_toml"])
-    tr = _replay(w)
     if s.sim.filter == "none" or w.data.get("filter") != s.sim.filter:
         return _result(False, f"the witness names filter {w.data.get('filter')!r}, its scenario "
                        f"runs {s.sim.filter!r}")
@@ -561,6 +560,7 @@ def _recheck_sampled_barrier(w: Witness) -> RecheckResult:
     if w.data.get("d_min") != d_min or w.data.get("barrier_points") != key:
         return _result(False, f"the witness names barrier {w.data.get('barrier_points')} with "
                        f"d_min {w.data.get('d_min')}, the scenario's filter uses {what}")
+    tr = _replay(w)
     i, j = w.data["robots"]
     pts = getattr(tr, key)
     win = _window(w, tr)
@@ -680,7 +680,7 @@ def check_sampled_safety(ctx):
         return Verdict.refuted(
             f"with the {filt} filter ({form}, dt = {dt:g}) robots {i + 1} and {j + 1} come "
             f"closer than allowed at step {t}: h = {h[t, k]:.4g} < 0 ({what}); "
-            f"{bad_rows.size} of {h.shape[0]} steps have some h < 0, the smallest "
+            f"{bad_rows.size} of {h.shape[0] - 1} steps end with some h < 0, the smallest "
             f"{h.min():.4g}",
             _witness(toml, t, (i, j), _recheck_sampled_barrier, finder=r, h=float(h[t, k]),
                      d_min=d_min, barrier_points=key, filter=filt),
