@@ -563,12 +563,23 @@ def _recheck_sampled_barrier(w: Witness) -> RecheckResult:
     tr = _replay(w)
     i, j = w.data["robots"]
     pts = getattr(tr, key)
-    win = _window(w, tr)
+    # Only steps after the replay itself first has every pair at h >= 0 count (starts inside
+    # d_min are no violation of forward invariance).
+    n = pts.shape[1]
+    safe = [t for t in range(tr.steps_run + 1)
+            if all(float(np.sum((pts[t, a] - pts[t, b]) ** 2)) - d_min ** 2 >= -H_TOLERANCE
+                   for a in range(n) for b in range(a + 1, n))]
+    if not safe:
+        return _result(False, f"the replay never has every pair at h >= 0 ({what})")
+    win = [t for t in _window(w, tr) if t > safe[0]]
+    if not win:
+        return _result(False, f"no step of the window around {w.data['step']} comes after the "
+                       f"replay enters the safe set (step {safe[0]})")
     h = [float(np.sum((pts[t, i] - pts[t, j]) ** 2)) - d_min ** 2 for t in win]
     k = int(np.argmin(h))
     return _result(h[k] < -H_TOLERANCE, f"h = ||p_{i} - p_{j}||^2 - d_min^2 = {h[k]:.6g} "
-                   f"(< -{H_TOLERANCE:g} needed) at step {win[k]} "
-                   f"({what}, filter {s.sim.filter}){_drift(w, tr)}")
+                   f"(< -{H_TOLERANCE:g} needed) at step {win[k]}, after every pair had h >= 0 "
+                   f"at step {safe[0]} ({what}, filter {s.sim.filter}){_drift(w, tr)}")
 
 
 def _sampled_corrected(s, a: float) -> Corrected:
@@ -648,28 +659,39 @@ def check_sampled_safety(ctx):
     else:
         gains = {"alpha": s.cbf.alpha, "alpha_dt": s.cbf.alpha * dt}
         form = f"linear form alpha h, alpha * dt = {s.cbf.alpha * dt:g}"
-    where = divmod(int(np.argmin(h)), h.shape[1])
-    bad_rows = np.flatnonzero(h.min(axis=1) < -H_TOLERANCE)
+    # Forward invariance starts where the system is first in the safe set (all h >= 0): the
+    # start itself, or, when a scenario starts some pair inside d_min, the first step after.
+    inside = np.flatnonzero(h.min(axis=1) >= -H_TOLERANCE)
+    t0 = int(inside[0]) if inside.size else 0
+    checked = h[t0:]
+    where = divmod(int(np.argmin(checked)), h.shape[1])
+    where = (where[0] + t0, where[1])
+    bad_rows = np.flatnonzero(checked.min(axis=1) < -H_TOLERANCE) + t0 if inside.size else ()
     evidence = {"filter": filt,
                 "filter_origin": ("the scenario's own" if filt == s.sim.filter else
                                   "added: the scenario runs unfiltered, so §2.6's linear CBF is "
                                   "put in the loop"),
                 "barrier": f"h = ||p_i - p_j||^2 - d_min^2 on {what}",
-                "dt": dt, **gains, "d_min": d_min, "min_h": float(h.min()),
+                "dt": dt, **gains, "d_min": d_min, "min_h": float(checked.min()),
                 "min_h_step": where[0], "min_h_robots": [int(ii[where[1]]) + 1,
                                                          int(jj[where[1]]) + 1],
-                "violating_steps": int(bad_rows.size),
+                "violating_steps": len(bad_rows), "checked_from_step": t0,
                 "filter_events": len(r.events_of("filter"))}
     budget = {"episodes": 1, "steps": int(r.steps_run), "startup_steps": s.sim.startup_steps,
               "seed": s.sim.seed, "filter": filt, "dt": dt, **gains, "d_min": d_min,
-              "negative_below": -H_TOLERANCE}
+              "negative_below": -H_TOLERANCE, "checked_steps": f"{t0 + 1}..{h.shape[0] - 1}"}
+    late = ""
     if h[0].min() < -H_TOLERANCE:
         k = int(np.argmin(h[0]))
-        return Verdict.inconclusive(
-            f"the starts already have h < 0 (robots {ii[k] + 1} and {jj[k] + 1}, h = "
-            f"{h[0, k]:.4g}, {what}): there is no safe set to keep the system in",
-            reason="premise h >= 0 at the start does not hold", evidence=evidence)
-    if bad_rows.size:
+        evidence["start_min_h"] = float(h[0, k])
+        late = f"; the starts have h = {h[0, k]:.4g} < 0 (robots {ii[k] + 1} and {jj[k] + 1})"
+        if not inside.size:
+            return Verdict.inconclusive(
+                f"the system never enters the safe set (all h >= 0; {what}){late} and no step "
+                "has every pair at h >= 0: there is no safe set to keep it in",
+                reason="premise h >= 0 never holds in the episode", evidence=evidence)
+        late += f", so the check runs from step {t0}, when every pair first had h >= 0"
+    if len(bad_rows):
         t = int(bad_rows[0])
         k = int(np.argmin(h[t]))
         i, j = int(ii[k]), int(jj[k])
@@ -680,17 +702,17 @@ def check_sampled_safety(ctx):
         return Verdict.refuted(
             f"with the {filt} filter ({form}, dt = {dt:g}) robots {i + 1} and {j + 1} come "
             f"closer than allowed at step {t}: h = {h[t, k]:.4g} < 0 ({what}); "
-            f"{bad_rows.size} of {h.shape[0] - 1} steps end with some h < 0, the smallest "
-            f"{h.min():.4g}",
+            f"{len(bad_rows)} of {h.shape[0] - 1 - t0} steps end with some h < 0, the smallest "
+            f"{checked.min():.4g}{late}",
             _witness(toml, t, (i, j), _recheck_sampled_barrier, finder=r, h=float(h[t, k]),
                      d_min=d_min, barrier_points=key, filter=filt),
             evidence={**evidence, "first_violation_step": t, "search_budget": budget},
             corrected=corrected)
     return Verdict.not_refuted(
         f"with the {filt} filter ({form}, dt = {dt:g}) every pair kept h >= 0 (to "
-        f"{H_TOLERANCE:g}, the QP accuracy) over "
-        f"{h.shape[0] - 1} steps ({what}); the smallest h was {h.min():.4g} at step {where[0]} "
-        f"(robots {ii[where[1]] + 1} and {jj[where[1]] + 1})", budget=budget, evidence=evidence)
+        f"{H_TOLERANCE:g}, the QP accuracy) over {h.shape[0] - 1 - t0} steps ({what}); the "
+        f"smallest h was {checked.min():.4g} at step {where[0]} (robots {ii[where[1]] + 1} and "
+        f"{jj[where[1]] + 1}){late}", budget=budget, evidence=evidence)
 
 
 # --------------------------------------------------------------------------------------------

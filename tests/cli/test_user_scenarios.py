@@ -18,7 +18,7 @@ FOREST = Path(__file__).parent / "data" / "forest7.toml"
 #: the paper-code preset (so it must be not applicable here).
 CLAIM_IDS = ("sim.fires-extinguished", "sim.no-tree-collisions", "thm1.convergence",
              "eq24.equilibrium-solutions", "cbf.forward-invariance", "cbf.liveness",
-             "thm2.collision-avoidance", "paper-vs-code")
+             "thm2.collision-avoidance", "cbf.sampled-safety", "paper-vs-code")
 
 
 def test_forest7_is_a_valid_user_scenario():

@@ -127,11 +127,29 @@ def test_the_robotarium_corrected_statement_is_proved_only_for_single_integrator
     assert c.verdict.status is Status.INCONCLUSIVE and "wheel cap" in c.verdict.message
 
 
-def test_starts_inside_d_min_leave_nothing_to_keep_and_say_so():
-    # Bodies 0.15 apart (no overlap, a valid scenario) but a safety distance of 0.2.
-    s = loads_scenario(HEAD_ON.format(alpha=0.5, dt=1.0).replace(
-        "[[-0.5, 0.0], [0.5, 0.02]]", "[[-0.075, 0.0], [0.075, 0.0]]") + "d_min = 0.2\n")
+def _inside(d_min: float, steps: int):
+    # Bodies 0.15 apart (no overlap, a valid scenario) but a larger safety distance d_min.
+    return loads_scenario(HEAD_ON.format(alpha=0.5, dt=1.0).replace(
+        "[[-0.5, 0.0], [0.5, 0.02]]", "[[-0.075, 0.0], [0.075, 0.0]]").replace(
+        "steps = 40", f"steps = {steps}") + f"d_min = {d_min}\n")
+
+
+def _one(s):
     audit = run_claims([_claim()], {s.name: s}, get_profile("quick"))
     (r,) = list(audit.results())
+    return r
+
+
+def test_starts_inside_d_min_are_checked_from_the_step_the_system_enters_the_safe_set():
+    r = _one(_inside(0.2, 40))
+    # The filter pushes the pair out to d_min first; forward invariance is judged from there.
+    assert r.status is Status.NOT_REFUTED
+    assert r.evidence["start_min_h"] < 0 and r.evidence["checked_from_step"] > 0
+    assert r.evidence["min_h"] >= -1e-9 and "so the check runs from step" in r.message
+
+
+def test_a_system_that_never_enters_the_safe_set_is_inconclusive_and_says_so():
+    # One step of at most 0.1 per robot cannot take the pair from 0.15 to 0.5 apart.
+    r = _one(_inside(0.5, 1))
     assert r.status is Status.INCONCLUSIVE
-    assert "h >= 0 at the start" in r.evidence["reason"] and r.evidence["min_h"] < 0
+    assert "never holds" in r.evidence["reason"] and r.evidence["min_h"] < 0
