@@ -20,7 +20,7 @@ import numpy as np
 from apfcheck.errors import InvalidArgument
 
 __all__ = ["ParamRange", "Sample", "apply_overrides", "parse_param", "parse_sample",
-           "point_scenario", "sample_points"]
+           "point_scenario", "sample_points", "swept_readings"]
 
 #: Largest number of points one sweep may ask for (a typo like ``0:1:1e6`` must not hang).
 MAX_POINTS = 100_000
@@ -214,11 +214,58 @@ def apply_overrides(doc: Mapping[str, Any], values: Mapping[str, float | int]
     return out
 
 
+def _set_paths(table: Mapping[str, Any], prefix: str = "") -> list[str]:
+    out = []
+    for k, v in table.items():
+        key = f"{prefix}{k}"
+        out += _set_paths(v, key + ".") if isinstance(v, Mapping) else [key]
+    return out
+
+
+def _touches(a: str, b: str) -> bool:
+    """Whether two dotted keys overlap (equal, or one holds the other)."""
+    return a == b or a.startswith(b + ".") or b.startswith(a + ".")
+
+
+def swept_readings(base_doc: Mapping[str, Any], paths) -> list[str]:
+    """``assumption/reading`` of every reading that sets one of the swept keys ``paths``.
+
+    At a sweep point those readings are dropped (see :func:`point_scenario`): the sweep fixes
+    the key, so re-running a claim under a reading that overwrites it would measure the
+    reading, not the point.
+
+    Examples
+    --------
+    >>> doc = {"assumptions": [{"id": "a", "text": "t", "readings": [
+    ...     {"name": "fast", "set": {"cbf": {"alpha": 2.0}}},
+    ...     {"name": "wide", "set": {"cbf": {"d_min": 0.2}}}]}]}
+    >>> swept_readings(doc, ["cbf.alpha"])
+    ['a/fast']
+    """
+    out = []
+    for a in base_doc.get("assumptions", ()) or ():
+        if not isinstance(a, Mapping):
+            continue
+        for r in a.get("readings", ()) or ():
+            if any(_touches(k, p) for k in _set_paths(r.get("set", {})) for p in paths):
+                out.append(f"{a.get('id')}/{r.get('name')}")
+    return out
+
+
 def point_scenario(base_doc: Mapping[str, Any], values: Mapping[str, float | int]):
     """Apply the overrides and validate: the point's Scenario, or raise InvalidScenario.
 
-    The result is a new scenario (never a preset, whatever it was built from).
+    The result is a new scenario (never a preset, whatever it was built from). Assumption
+    readings that set a swept key are dropped (:func:`swept_readings`): at a point the sweep
+    decides that key, so the sensitivity pass must not overwrite it.
     """
     from apfcheck.scenario import parse
 
-    return parse(apply_overrides(base_doc, values))
+    doc = apply_overrides(base_doc, values)
+    drop = set(swept_readings(doc, list(values)))
+    if drop:
+        for a in doc.get("assumptions", ()):
+            if isinstance(a, Mapping) and a.get("readings"):
+                a["readings"] = [r for r in a["readings"]
+                                 if f"{a.get('id')}/{r.get('name')}" not in drop]
+    return parse(doc)

@@ -28,7 +28,7 @@ from typing import Any
 
 import apfcheck
 from apfcheck.errors import InvalidScenario
-from apfcheck.sweep.params import ParamRange, Sample, _lookup, point_scenario
+from apfcheck.sweep.params import ParamRange, Sample, _lookup, point_scenario, swept_readings
 
 __all__ = ["SweepResult", "cache_key", "read_table", "run_sweep", "table_path"]
 
@@ -195,6 +195,8 @@ def run_sweep(base_doc: Mapping[str, Any], ranges: Sequence[ParamRange],
                     "base": _lookup(base_doc, r.path)} for r in ranges],
         "sample": {"kind": sample.kind, "n": sample.n} if sample else None, "seed": seed,
         "items": list(items), "profile": profile, "points": len(points),
+        # Readings the sweep fixes (dropped at every point; see point_scenario).
+        "readings_fixed_by_sweep": swept_readings(base_doc, [r.path for r in ranges]),
         "table": path.name,
     }
     _atomic_write_bytes(out / "sweep.json",

@@ -12,6 +12,7 @@ from apfcheck.sweep.params import (
     parse_sample,
     point_scenario,
     sample_points,
+    swept_readings,
 )
 
 DOC = _to_document(load_scenario("paper-code"))
@@ -68,3 +69,19 @@ def test_invalid_point_raises_the_loader_error():
 
 def test_override_drops_preset_identity():
     assert point_scenario(DOC, {"potential.k_rep": 0.3}).preset is None
+
+
+def test_readings_that_set_a_swept_key_are_dropped_at_the_point():
+    # A sweep over cbf.alpha and sim.dt fixes them: the sensitivity pass at a point must not
+    # re-run the claim under the preset's alpha or dt readings, which would overwrite them.
+    doc = _to_document(load_scenario("paper"))
+    fixed = swept_readings(doc, ["cbf.alpha", "sim.dt"])
+    assert {"cbf-alpha/fast", "cbf-alpha/slow", "dynamics-dt/half-step"} <= set(fixed)
+    assert not any(r.startswith(("cbf-d-min/", "idle-rule/")) for r in fixed)
+    s = point_scenario(doc, {"cbf.alpha": 1.5, "sim.dt": 0.5})
+    by_id = {a.id: a for a in s.assumptions}
+    assert by_id["cbf-alpha"].readings == () and by_id["dynamics-dt"].readings == ()
+    assert len(by_id["cbf-d-min"].readings) == 2 and len(by_id["idle-rule"].readings) == 2
+    assert s.cbf.alpha == 1.5 and s.sim.dt == 0.5
+    # A reading of a whole table counts when a key inside it is swept.
+    assert "tree-layout/two-trees" in swept_readings(doc, ["trees.0.radius"])
