@@ -102,6 +102,7 @@ def _equilibria(scenario, settings) -> dict[str, Any]:
     false_minima = saddles = others = 0
     complete = True
     refuted_goals: list[str] = []
+    per_goal: dict[str, Any] = {}
     for spec, goal in scenario_goals(scenario):
         rep = find_critical_points(scenario, goal, settings=settings)
         complete = complete and rep.complete
@@ -115,12 +116,16 @@ def _equilibria(scenario, settings) -> dict[str, Any]:
         others += len(rep.others())
         if mins:
             refuted_goals.append(spec)
+        # Per goal too (Theorem 1 is a statement per goal): <goal>.no_false_minimum.
+        per_goal[f"{spec}.no_false_minimum"] = (
+            "REFUTED" if mins else ("PROVED" if rep.complete else "INCONCLUSIVE"))
+        per_goal[f"{spec}.false_minima"] = len(mins)
     # "No false minimum for any goal": a certified, re-validated minimum (or ring of minima)
     # outside the goal's ball refutes it; a complete enumeration without one proves it.
     status = "REFUTED" if refuted_goals else ("PROVED" if complete else "INCONCLUSIVE")
     return {"no_false_minimum": status, "false_minima": false_minima, "saddles": saddles,
             "other_critical_points": others, "complete": complete,
-            "goals_with_false_minimum": ",".join(refuted_goals)}
+            "goals_with_false_minimum": ",".join(refuted_goals), **per_goal}
 
 
 def _simulate(scenario, settings) -> dict[str, Any]:
@@ -168,6 +173,8 @@ def evaluate_point(toml_text: str, items: tuple[str, ...], settings) -> dict[str
     >>> text = dumps_scenario(parse({"name": "open", "robots": {"count": 1, "battery": [80]}}))
     >>> out = evaluate_point(text, ("measure:equilibria",), get_profile("quick"))
     >>> out["measure:equilibria"]["no_false_minimum"]
+    'PROVED'
+    >>> out["measure:equilibria"]["dock.no_false_minimum"]  # and per goal (here only the dock)
     'PROVED'
     """
     from apfcheck.scenario import loads_scenario

@@ -70,3 +70,22 @@ def test_claim_rows_carry_the_corrected_status_and_numeric_evidence():
     assert row["cbf.forward-invariance.corrected_status"] == "PROVED"
     assert row["cbf.forward-invariance.evidence.preset_episode_min_h"] == -0.25
     assert "cbf.forward-invariance.duration_s" not in row and row["duration_s"] == 0.5
+
+
+def test_equilibria_measure_has_a_verdict_per_goal():
+    # Theorem 1 is per goal: the per-goal columns must say which goals the aggregate's
+    # false minima belong to, and the aggregate is REFUTED iff some goal is.
+    from apfcheck.equilibria import scenario_goals
+    from apfcheck.scenario import dumps_scenario, load_scenario
+    from apfcheck.settings import get_profile
+    from apfcheck.sweep.evaluate import evaluate_point
+
+    s = load_scenario("paper-code")
+    rec = evaluate_point(dumps_scenario(s), ("measure:equilibria",),
+                         get_profile("quick"))["measure:equilibria"]
+    specs = [spec for spec, _ in scenario_goals(s)]
+    per = {spec: rec[f"{spec}.no_false_minimum"] for spec in specs}
+    refuted = [spec for spec in specs if per[spec] == "REFUTED"]
+    assert refuted and rec["goals_with_false_minimum"] == ",".join(refuted)
+    assert rec["false_minima"] == sum(rec[f"{spec}.false_minima"] for spec in specs)
+    assert rec["no_false_minimum"] == "REFUTED"
