@@ -341,18 +341,28 @@ class _Arc:
     r_in: float
     f1: Any
     free: np.ndarray
+    #: Samples of whole rings that come within ARC_WIDTH of the edge of their radial region
+    #: (another repeller's reach), and their spacing.
+    edge: np.ndarray = field(default_factory=lambda: np.zeros((0, 2)))
+    edge_spacing: float = 0.0
+
+    @staticmethod
+    def _near(pts: np.ndarray, b: Box, m: float) -> bool:
+        px, py = pts[:, 0], pts[:, 1]
+        return bool(np.any((px >= b[0][0] - m) & (px <= b[0][1] + m)
+                           & (py >= b[1][0] - m) & (py <= b[1][1] + m)))
 
     def holds_zeros(self, b: Box) -> tuple[float, float] | None:
-        """The box's distance range to the pole if it holds, or is within its own width of, a
-        sampled point of an arc and U'(r) may vanish on it, else None.
+        """The box's distance range to the pole if it holds, or is near, a sampled point of an
+        arc or of a ring at the edge of its region, and U'(r) may vanish on it, else None.
 
-        The margin takes in the arc's ends, where it runs into another repeller's reach: the
-        repulsion there starts from zero with zero slope, so grad U stays nearly zero and the
-        boxes are as hopeless as the arc's own, only slower to fail."""
-        px, py = self.free[:, 0], self.free[:, 1]
+        The margin for arcs is the box's own width: it takes in the arc's ends, where it runs
+        into another repeller's reach; the repulsion there starts from zero with zero slope,
+        so grad U stays nearly zero and the boxes are as hopeless as the arc's own, only
+        slower to fail. A whole ring just inside another repeller's reach has the same
+        trouble where it touches that reach; there the margin is the sampling step only."""
         m = max(b[0][1] - b[0][0], b[1][1] - b[1][0])
-        if not np.any((px >= b[0][0] - m) & (px <= b[0][1] + m)
-                      & (py >= b[1][0] - m) & (py <= b[1][1] + m)):
+        if not (self._near(self.free, b, m) or self._near(self.edge, b, self.edge_spacing)):
             return None
         lo, hi = _box_dist_range(b, self.center)
         if lo <= self.r_in:
@@ -720,11 +730,17 @@ def find_critical_points(scenario, goal, *, parked: Sequence[Sequence[float]] = 
         far = math.hypot(xmax - xmin, ymax - ymin)
         radii = [(lo + hi) / 2 for lo, hi, _ in _ring_roots(f1_, f2_, hole, far)[0]]
         free = _free_arc_points(g.center, others, radii)
-        if free is not None:
-            arc = _Arc(g.center, hole, f1_, free)
         reach = min((math.dist(g.center, o.center) - o.offset - max(o.rho0)
                      for j, o in enumerate(im.groups) if j != k), default=math.inf)
         r_out = min(reach, math.hypot(xmax - xmin, ymax - ymin)) * (1 - 1e-9)
+        edge_r = [r for r in radii if hole < r < r_out and r_out - r < ARC_WIDTH]
+        if free is not None or edge_r:
+            t = np.linspace(0.0, 2 * np.pi, 3600, endpoint=False)
+            edge = np.concatenate([np.stack([g.center[0] + r * np.cos(t),
+                                             g.center[1] + r * np.sin(t)], axis=1)
+                                   for r in edge_r]) if edge_r else np.zeros((0, 2))
+            arc = _Arc(g.center, hole, f1_, np.zeros((0, 2)) if free is None else free,
+                       edge, 2 * np.pi * max(edge_r, default=0.0) / 3600)
         if r_out <= hole:
             continue
         f1, f2 = _radial_functions(im, k)
@@ -900,8 +916,9 @@ def find_critical_points(scenario, goal, *, parked: Sequence[Sequence[float]] = 
         notes.append(
             f"U is radial around the pole at the goal {list(arc.center)} where no other "
             f"repeller reaches, and U'(r) may vanish there at r in [{arc_span[0]:.6g}, "
-            f"{arc_span[1]:.6g}]: an arc of degenerate critical points (a continuum), "
-            f"{arc_boxes} box(es) on it left undecided")
+            f"{arc_span[1]:.6g}]: an arc of degenerate critical points (a continuum), or a "
+            f"ring where it meets another repeller's reach; {arc_boxes} box(es) on it left "
+            "undecided")
     if progress is not None:
         progress(n_boxes, 1.0)
     points.sort(key=lambda cp: (cp.point[0], cp.point[1]))

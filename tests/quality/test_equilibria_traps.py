@@ -117,3 +117,22 @@ def test_goal_ring_cut_by_a_tree_is_an_arc_of_zeros_left_undecided():
               if min(abs(np.hypot(x, y + 0.5) - r) for x in b[0] for y in b[1]) < 0.02]
     assert on_arc and all(np.hypot((b[0][0] + b[0][1]) / 2 - 0.42, (b[1][0] + b[1][1]) / 2 + 0.5)
                           > 0.3 - 0.02 for b in on_arc)
+
+
+def test_goal_ring_tangent_to_a_tree_reach_is_reported_not_ground_down():
+    # paper-code at k_rep = 0.113, rho0 = 0.287: fire 1's ring of minima (r = 0.20661) lies
+    # a hair inside the radial region, whose edge (a tree's reach) is at r = 0.20661 too.
+    # Boxes along the ring straddle that edge and hold ring points, so none can be settled;
+    # the old paving halved them until its 200,000-box budget ran out (115 s).
+    from apfcheck.scenario.io import _to_document
+    from apfcheck.sweep.params import point_scenario
+
+    s = point_scenario(_to_document(load_scenario("paper-code")),
+                       {"potential.k_rep": 0.113043478261, "potential.rho0": 0.286956521739})
+    rep = find_critical_points(s, (-0.8, 0.5))
+    rings = [cp for cp in rep.critical_points if cp.ring is not None]
+    assert len(rings) == 1 and rings[0].revalidated
+    assert not rep.complete
+    assert not any("box budget" in n for n in rep.notes)
+    assert any("meets another repeller's reach" in n for n in rep.notes)
+    assert rep.stats["arc_boxes"] > 0
