@@ -17,7 +17,7 @@ from apfcheck.sim.robotarium_engine import rps_available
 
 
 def _need_rps():
-    # CI installs the [robotarium] extra; there a missing rps is a failure, not a skip.
+    # CI installs the test extra, which includes rps; there a missing rps is a failure, not a skip.
     if not rps_available():
         if os.environ.get("CI") == "true":
             pytest.fail("CI=true but rps is not installed: pip install -e '.[robotarium]'")
