@@ -7,9 +7,7 @@ equilibria JSON (docs/json.md) atomically. No computation lives here.
 from __future__ import annotations
 
 import json
-import os
 import sys
-import tempfile
 from collections import Counter
 from pathlib import Path
 from typing import Annotated
@@ -17,6 +15,7 @@ from typing import Annotated
 import typer
 
 from apfcheck.errors import InvalidArgument
+from apfcheck.fileio import write_atomic
 
 __all__ = ["register"]
 
@@ -25,15 +24,7 @@ _SHOWN_POINTS = 40
 
 
 def _atomic_write(target: Path, text: str) -> None:
-    fd, tmp = tempfile.mkstemp(dir=target.parent, prefix=f".{target.name}.", suffix=".tmp")
-    try:
-        with os.fdopen(fd, "w", encoding="utf-8") as fh:
-            fh.write(text)
-        os.replace(tmp, target)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-        raise
+    write_atomic(target, text.encode("utf-8"))
 
 
 def _check_json_target(path: Path) -> Path:

@@ -7,37 +7,19 @@ validation.  Bad input raises InvalidScenario / InvalidArgument (exit 4 in ``cli
 from __future__ import annotations
 
 import json
-import os
-import tempfile
 from pathlib import Path
 from typing import Annotated
 
 import typer
 
 from apfcheck.errors import InvalidArgument
+from apfcheck.fileio import write_atomic
 from apfcheck.textsafe import terminal_safe
 
 __all__ = ["SHOWN_ROBOTS", "register", "summary_lines", "write_atomic"]
 
 #: Robots listed one by one in the text summary; the rest are aggregated in one line.
 SHOWN_ROBOTS = 8
-
-
-def write_atomic(target: Path, data: bytes) -> None:
-    """Write ``data`` to ``target`` through a temporary file in the same folder + rename."""
-    target = Path(target)
-    if not target.parent.is_dir():
-        raise InvalidArgument(f"output folder does not exist: {str(target.parent)!r}")
-    fd, tmp = tempfile.mkstemp(dir=target.parent, prefix=f".{target.name}.", suffix=".tmp")
-    try:
-        with os.fdopen(fd, "wb") as fh:
-            fh.write(data)
-        # mkstemp creates the file 0600; outputs get the reports' 0644, to be read by others.
-        os.chmod(tmp, 0o644)
-        os.replace(tmp, target)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
 
 
 def _check_out(path: Path | None, option: str, suffixes: tuple[str, ...] = ()) -> None:

@@ -18,8 +18,6 @@ from __future__ import annotations
 
 import hashlib
 import json
-import os
-import tempfile
 import time
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
@@ -28,6 +26,7 @@ from typing import Any
 
 import apfcheck
 from apfcheck.errors import InvalidScenario
+from apfcheck.fileio import write_atomic
 from apfcheck.sweep.params import ParamRange, Sample, _lookup, point_scenario, swept_readings
 
 __all__ = ["SweepResult", "cache_key", "read_table", "run_sweep", "table_path"]
@@ -68,14 +67,7 @@ def cache_key(toml_text: str, item: str, profile: str, *, version: str | None = 
 
 
 def _atomic_write_bytes(target: Path, data: bytes) -> None:
-    fd, tmp = tempfile.mkstemp(dir=target.parent, prefix=f".{target.name}.", suffix=".tmp")
-    try:
-        with os.fdopen(fd, "wb") as fh:
-            fh.write(data)
-        os.replace(tmp, target)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
+    write_atomic(target, data)
 
 
 def _have_pyarrow() -> bool:
