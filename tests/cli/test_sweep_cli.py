@@ -74,20 +74,7 @@ def test_sigint_leaves_a_valid_table_and_resume_runs_only_the_rest(tmp_path):
 
 
 # Two robots head-on for one fire, no robot repulsion: only the CBF keeps them apart.
-HEAD_ON = """name = "head-on"
-[potential]
-robots_repel = false
-[[fires]]
-center = [0.0, 0.0]
-radius = 0.21
-[robots]
-count = 2
-positions = [[-0.5, 0.0], [0.5, 0.02]]
-battery = [90.0, 90.0]
-max_speed = 0.1
-[sim]
-steps = 40
-"""
+HEAD_ON = (Path(__file__).resolve().parent / "data" / "head_on.toml").read_text(encoding="utf-8")
 
 
 @pytest.fixture

@@ -23,24 +23,11 @@ from apfcheck.settings import get_profile
 PROOFS = Path(__file__).resolve().parents[2] / "proofs" / "claim_s3_simulation.py"
 
 #: Two single integrators, one fire between them, no filter of their own (the claim puts the
-#: §2.6 linear CBF in the loop), d_min = two robot radii = 0.11.
-HEAD_ON = """name = "head-on"
-[potential]
-robots_repel = false
-[[fires]]
-center = [0.0, 0.0]
-radius = 0.21
-[robots]
-count = 2
-positions = [[-0.5, 0.0], [0.5, 0.02]]
-battery = [90.0, 90.0]
-max_speed = 0.1
-[sim]
-steps = 40
-dt = {dt}
-[cbf]
-alpha = {alpha}
-"""
+#: §2.6 linear CBF in the loop), d_min = two robot radii = 0.11; sim.dt and cbf.alpha are set
+#: per test.
+_HEAD_ON_FILE = Path(__file__).resolve().parents[1] / "cli" / "data" / "head_on.toml"
+HEAD_ON = (_HEAD_ON_FILE.read_text(encoding="utf-8")
+           .replace("dt = 1.0", "dt = {dt}").replace("alpha = 1.0", "alpha = {alpha}"))
 
 
 @functools.lru_cache(maxsize=1)
