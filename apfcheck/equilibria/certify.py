@@ -372,7 +372,18 @@ class _Arc:
         return lo, hi
 
 
-def _free_arc_points(center, others, radii, *, samples: int = 3600) -> np.ndarray | None:
+#: Angles at which arcs and edge rings are sampled (see ``_Arc``).
+_ARC_SAMPLES = 3600
+
+
+def _circle(center, r: float, samples: int = _ARC_SAMPLES) -> np.ndarray:
+    """``samples`` points of the circle of radius ``r`` around ``center``, shape (samples, 2)."""
+    t = np.linspace(0.0, 2 * np.pi, samples, endpoint=False)
+    return np.stack([center[0] + r * np.cos(t), center[1] + r * np.sin(t)], axis=1)
+
+
+def _free_arc_points(center, others, radii, *, samples: int = _ARC_SAMPLES
+                     ) -> np.ndarray | None:
     """Points of the circles of radius in ``radii`` around ``center`` that lie outside every
     disc of ``others`` ((centre, radius) pairs), sampled at ``samples`` angles; None unless
     some circle is partly (not wholly) covered.
@@ -383,17 +394,16 @@ def _free_arc_points(center, others, radii, *, samples: int = 3600) -> np.ndarra
     >>> (pts.round(3) + 0.0).tolist()  # the unit circle outside the disc: |angle| > 60 degrees
     [[0.0, 1.0], [-0.707, 0.707], [-1.0, 0.0], [-0.707, -0.707], [0.0, -1.0]]
     """
-    t = np.linspace(0.0, 2 * np.pi, samples, endpoint=False)
     out = []
     partial = False
     for r in radii:
-        px, py = center[0] + r * np.cos(t), center[1] + r * np.sin(t)
-        covered = np.zeros(t.shape, bool)
+        pts = _circle(center, r, samples)
+        covered = np.zeros(len(pts), bool)
         for c, reach in others:
-            covered |= np.hypot(px - c[0], py - c[1]) <= reach
+            covered |= np.hypot(pts[:, 0] - c[0], pts[:, 1] - c[1]) <= reach
         if covered.any() and not covered.all():
             partial = True
-            out.append(np.stack([px[~covered], py[~covered]], axis=1))
+            out.append(pts[~covered])
     return np.concatenate(out) if partial else None
 
 
@@ -732,18 +742,16 @@ def find_critical_points(scenario, goal, *, parked: Sequence[Sequence[float]] = 
         free = _free_arc_points(g.center, others, radii)
         reach = min((math.dist(g.center, o.center) - o.offset - max(o.rho0)
                      for j, o in enumerate(im.groups) if j != k), default=math.inf)
-        r_out = min(reach, math.hypot(xmax - xmin, ymax - ymin)) * (1 - 1e-9)
+        r_out = min(reach, far) * (1 - 1e-9)
         edge_r = [r for r in radii if hole < r < r_out and r_out - r < ARC_WIDTH]
         if free is not None or edge_r:
-            t = np.linspace(0.0, 2 * np.pi, 3600, endpoint=False)
-            edge = np.concatenate([np.stack([g.center[0] + r * np.cos(t),
-                                             g.center[1] + r * np.sin(t)], axis=1)
-                                   for r in edge_r]) if edge_r else np.zeros((0, 2))
+            edge = (np.concatenate([_circle(g.center, r) for r in edge_r]) if edge_r
+                    else np.zeros((0, 2)))
             arc = _Arc(g.center, hole, f1_, np.zeros((0, 2)) if free is None else free,
-                       edge, 2 * np.pi * max(edge_r, default=0.0) / 3600)
+                       edge, 2 * np.pi * max(edge_r, default=0.0) / _ARC_SAMPLES)
         if r_out <= hole:
             continue
-        f1, f2 = _radial_functions(im, k)
+        f1, f2 = f1_, f2_
         roots, bad = _ring_roots(f1, f2, hole, r_out)
         rings.append(_RingRegion(g.center, hole, r_out))
         for _, hi in bad:

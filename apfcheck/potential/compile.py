@@ -10,6 +10,7 @@ from __future__ import annotations
 
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
+from functools import lru_cache
 
 import casadi as ca
 import numpy as np
@@ -26,9 +27,17 @@ def _lambdify_components(args: Sequence[sp.Symbol], exprs: Sequence[sp.Expr]) ->
     return sp.lambdify(list(args), list(exprs), modules="numpy", cse=True)
 
 
-#: Compiled (value, gradient, Hessian) per parametric template (``PotentialModel.parametric``).
-_COMPILED: dict[tuple, tuple[Callable, Callable, Callable]] = {}
-_COMPILED_MAX = 32
+@lru_cache(maxsize=32)
+def _compiled(args: tuple, syms: tuple, template: sp.Expr
+              ) -> tuple[Callable, Callable, Callable]:
+    """Lambdified (value, gradient, Hessian) of a parametric template, once per template."""
+    from apfcheck.potential.symbolic import _template_derivatives
+
+    grad, hess = _template_derivatives(args[0], args[1], template)
+    full = [*args, *syms]
+    return (sp.lambdify(full, template, modules="numpy", cse=True),
+            _lambdify_components(full, list(grad)),
+            _lambdify_components(full, list(hess)))
 
 
 def _bind(fn: Callable, consts: tuple[float, ...]) -> Callable:
@@ -80,17 +89,7 @@ class NumpyPotential:
                        _lambdify_components(args, list(model.gradient)),
                        _lambdify_components(args, list(model.hessian)))
         template, syms, values = par
-        key = (tuple(args), syms, template)
-        fns = _COMPILED.get(key)
-        if fns is None:
-            grad, hess = model.template_derivatives
-            full = [*args, *syms]
-            fns = (sp.lambdify(full, template, modules="numpy", cse=True),
-                   _lambdify_components(full, list(grad)),
-                   _lambdify_components(full, list(hess)))
-            if len(_COMPILED) >= _COMPILED_MAX:
-                _COMPILED.pop(next(iter(_COMPILED)))  # the oldest template
-            _COMPILED[key] = fns
+        fns = _compiled(tuple(args), syms, template)
         consts = tuple(float(v) for v in values)
         return cls(1, *(_bind(f, consts) for f in fns))
 

@@ -19,7 +19,7 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass
-from functools import cached_property
+from functools import cached_property, lru_cache
 
 import sympy as sp
 
@@ -157,8 +157,13 @@ def repulsive_term(rho: sp.Expr, *, k_rep: sp.Expr, rho0: sp.Expr) -> sp.Piecewi
     return sp.Piecewise((k_rep / 2 * (1 / rho - 1 / rho0) ** 2, rho <= rho0), (0, True))
 
 
-#: Derivatives per parametric template (see ``PotentialModel.template_derivatives``).
-_TEMPLATE_DERIVATIVES: dict[tuple, tuple[sp.Matrix, sp.Matrix]] = {}
+@lru_cache(maxsize=32)
+def _template_derivatives(x: sp.Symbol, y: sp.Symbol, template: sp.Expr
+                          ) -> tuple[sp.Matrix, sp.Matrix]:
+    """Gradient and Hessian of a parametric template (see
+    ``PotentialModel.template_derivatives``), once per template."""
+    return (sp.Matrix([sp.diff(template, x), sp.diff(template, y)]),
+            sp.hessian(template, (x, y)))
 
 
 def _rho(x: sp.Expr, y: sp.Expr, cx: sp.Expr, cy: sp.Expr, offset: sp.Expr) -> sp.Expr:
@@ -279,17 +284,9 @@ class PotentialModel:
         template, then shared: differentiation is most of the cost of a new model, and
         binding the numbers afterwards gives the same derivatives as differentiating
         :attr:`expr`, whose numbers are constants)."""
-        template, syms, _ = self.parametric
+        template, _, _ = self.parametric
         x, y, _, _ = self.symbols
-        key = (x, y, syms, template)
-        out = _TEMPLATE_DERIVATIVES.get(key)
-        if out is None:
-            out = (sp.Matrix([sp.diff(template, x), sp.diff(template, y)]),
-                   sp.hessian(template, (x, y)))
-            if len(_TEMPLATE_DERIVATIVES) >= 32:
-                _TEMPLATE_DERIVATIVES.pop(next(iter(_TEMPLATE_DERIVATIVES)))  # the oldest
-            _TEMPLATE_DERIVATIVES[key] = out
-        return out
+        return _template_derivatives(x, y, template)
 
     def substitutions(self, point: Sequence, goal: Sequence) -> dict[sp.Symbol, sp.Expr]:
         """Exact substitution map for a point and a goal given as numbers or SymPy values."""

@@ -50,4 +50,5 @@ def test_compiled_template_equals_the_exact_model(name, k_rep, rho0):
 
 
 def test_the_compilation_cache_is_bounded():
-    assert len(compile_mod._COMPILED) <= compile_mod._COMPILED_MAX
+    info = compile_mod._compiled.cache_info()
+    assert info.maxsize is not None and info.currsize <= info.maxsize
