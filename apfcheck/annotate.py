@@ -1,4 +1,4 @@
-"""``apfcheck scenario show --annotated``: a scenario as TOML with every key explained.
+"""``apfcheck scenario show --annotated`` and ``--census``: a scenario explained, key by key.
 
 The explanations are the rows of ``docs/scenario.md`` (one table row per key, tested against the
 loader), so the annotated output and the reference never disagree.  Keys a scenario leaves at
@@ -20,7 +20,7 @@ from typing import Any
 
 import tomli_w
 
-__all__ = ["annotated_toml", "key_notes"]
+__all__ = ["annotated_toml", "census_text", "key_notes"]
 
 _DOC = Path(__file__).resolve().parent.parent / "docs" / "scenario.md"
 _ROW = re.compile(r"^\|\s*`([A-Za-z0-9_.\[\]]+)`\s*\|(.*)\|\s*$")
@@ -74,7 +74,18 @@ def _comment(key: str, notes: dict[str, dict[str, str]]) -> list[str]:
 def _inline(value: Any) -> str:
     if isinstance(value, list):
         return "[" + ", ".join(_inline(v) for v in value) + "]"
+    if isinstance(value, dict):
+        # Inline tables with dotted keys, as the presets write a reading's `set`.
+        return "{ " + ", ".join(f"{k} = {_inline(v)}" for k, v in _dotted(value)) + " }"
     return tomli_w.dumps({"v": value})[len("v = "):].rstrip("\n")
+
+
+def _dotted(table: dict[str, Any], prefix: str = "") -> list[tuple[str, Any]]:
+    out: list[tuple[str, Any]] = []
+    for k, v in table.items():
+        key = f"{prefix}.{k}" if prefix else k
+        out += _dotted(v, key) if isinstance(v, dict) and v else [(key, v)]
+    return out
 
 
 def _is_table(value: Any) -> bool:
@@ -152,13 +163,56 @@ def annotated_toml(scenario, *, notes: dict[str, dict[str, str]] | None = None) 
                 if k == 0:
                     for sub in item_fields:
                         lines += _comment(f"{name}[].{sub}", notes)
-                if any(_is_table(v) for v in item.values()):
-                    # Nested tables need their dotted headers: let tomli_w write the item.
-                    lines.append(tomli_w.dumps({name: [item]}).rstrip("\n"))
-                    continue
                 lines.append(f"[[{name}]]")
-                lines += [_value_line(sub, v) for sub, v in item.items()]
+                # Nested tables (a `set`) are written inline, so the item stays one block.
+                lines += [f"{sub} = {_inline(v)}" if _is_table(v) else _value_line(sub, v)
+                          for sub, v in item.items()]
         else:
             lines += _comment(name, notes)
             lines.append(_value_line(name, value))
     return "\n".join(lines).strip("\n") + "\n"
+
+
+def census_text(census: Any) -> str:
+    """The census of a scenario as a plain-text table: what fixes each key a check can read.
+
+    One row per key: the key, the value the scenario uses, what covers it (``text``, with the
+    ``[[fixed]]`` entry and its section; ``assumption``, with its id; ``UNCOVERED``), the quote
+    or the reading in force and what it cites, and the other readings the sensitivity pass
+    tries.  A closing line counts the rows of each kind.
+
+    Examples
+    --------
+    >>> from apfcheck.scenario import load_scenario
+    >>> from apfcheck.scenario.census import census
+    >>> text = census_text(census(load_scenario("paper")))
+    >>> [line for line in text.splitlines() if line.startswith("robots.count")]
+    ... # doctest: +ELLIPSIS
+    ["robots.count ... 5 ... text, fixed[0] §1.5 ... 'Number of robots (N): 5'  [-]"]
+    >>> text.splitlines()[-1]
+    'paper: 23 keys fixed by the text, 35 declared by assumptions, 0 uncovered.'
+    """
+    header = ("key", "value", "covered by", "quote / reading in force", "other readings")
+    rows = []
+    for r in census.rows:
+        if r.value is None:
+            value = "unset"
+        elif isinstance(r.value, list) and r.value and all(isinstance(v, dict) for v in r.value):
+            value = f"{len(r.value)} tables"
+        else:
+            value = _inline(r.value)
+        if len(value) > 40:
+            value = value[:37] + "..."
+        kind = {"uncovered": "UNCOVERED", "text": f"text, {r.by}"}.get(r.kind, r.by)
+        rows.append((r.key, value, kind, r.detail, ", ".join(r.readings) or "-"))
+    widths = [max(len(row[i]) for row in [header, *rows]) for i in range(3)]
+    lines = []
+    for row in [header, *rows]:
+        cells = [row[i].ljust(widths[i]) for i in range(3)]
+        lines.append("  ".join([*cells, row[3], f"[{row[4]}]"]).rstrip())
+    lines.insert(1, "-" * min(_WIDTH, len(lines[0])))
+    c = census.counts()
+    lines.append("")
+    lines.append(f"{census.scenario}: {c['text']} keys fixed by the text, {c['assumption']} "
+                 f"declared by assumptions, {c['uncovered']} uncovered.")
+    return "\n".join(lines) + "\n"

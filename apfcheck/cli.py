@@ -359,12 +359,35 @@ def scenario_show(
     annotated: Annotated[bool, typer.Option(
         "--annotated", help="Explain every key in a comment (type, unit, range, default); "
         "sampled start positions are shown commented out.")] = False,
+    census: Annotated[bool, typer.Option(
+        "--census", help="Print the census instead: for every key a check can read, whether "
+        "the source text fixes it ([[fixed]], with the quote) or an assumption declares it "
+        "(with the reading in force and what it cites), or neither.")] = False,
+    variant: Annotated[str | None, typer.Option(
+        "--variant", metavar="NAME", help="Apply the scenario's design variant NAME "
+        "([[variants]]) first; the result is a new scenario that declares the departure.")
+    ] = None,
 ) -> int:
     """Print a scenario as TOML (the output loads back unchanged)."""
-    from apfcheck.scenario import dumps_scenario, load_scenario
+    from apfcheck.errors import InvalidArgument
+    from apfcheck.scenario import apply_variant, dumps_scenario, load_scenario
 
+    if census and annotated:
+        raise InvalidArgument("--census and --annotated print different things; give one")
     scenario = load_scenario(name)
-    if annotated:
+    if variant is not None:
+        try:
+            scenario = apply_variant(scenario, variant)
+        except KeyError:
+            known = ", ".join(v.name for v in scenario.variants) or "none"
+            raise InvalidArgument(f"--variant: scenario {scenario.name!r} has no variant "
+                                  f"{variant!r} (variants: {known})") from None
+    if census:
+        from apfcheck.annotate import census_text
+        from apfcheck.scenario.census import census as take_census
+
+        text = census_text(take_census(scenario))
+    elif annotated:
         from apfcheck.annotate import annotated_toml
 
         text = annotated_toml(scenario)

@@ -57,7 +57,7 @@ ROBOTARIUM_SAFETY_RADIUS = 0.17
 ROBOTARIUM_MAGNITUDE_LIMIT = 0.2
 
 FORMS = ("linear", "robotarium")
-VARIANTS = ("centralised", "decentralised")
+VARIANTS = ("centralised", "decentralised", "per-robot")
 SOLVERS = ("fast", "cvxpy")
 
 
@@ -239,9 +239,12 @@ def safety_filter(
         ``"linear"`` (the paper) or ``"robotarium"`` (gamma h^3; the nominal input is first
         clipped to norm 0.2 per robot, as the Robotarium does).
     variant
-        ``"centralised"`` (one QP, coupled pair rows) or ``"decentralised"`` (each robot
-        solves its own QP over ``u_i`` and takes half of every pair condition; the separate
-        QPs are solved together as one block-diagonal problem, which gives the same answer).
+        ``"centralised"`` (one QP, coupled pair rows), ``"decentralised"`` (each robot
+        solves its own QP over ``u_i`` and takes half of every pair condition) or
+        ``"per-robot"`` (§2.6 literally: each robot solves its own QP over ``u_i`` with the
+        full ``grad_i h^T u_i + kappa(h) >= 0`` for every other robot, so a pair's two rows add
+        up to twice the centralised decay rate).  Separate QPs are solved together as one
+        block-diagonal problem, which gives the same answer.
     solver
         ``"fast"`` (direct Clarabel, pruning) or ``"cvxpy"`` (the DPP reference, all rows).
     prune
@@ -301,8 +304,8 @@ def safety_filter(
         u_nom = clip_norm(u_nom, ROBOTARIUM_MAGNITUDE_LIMIT)
     rows = build_rows(p, d_min=d_min, obstacles=obs, bounds=bnd)
     rhs = class_k(rows.h, form=form, gain=alpha)
-    if variant == "decentralised":
-        rows, scale = split_pairs(rows, share=0.5)
+    if variant != "centralised":
+        rows, scale = split_pairs(rows, share=0.5 if variant == "decentralised" else 1.0)
         rhs = class_k(rows.h, form=form, gain=alpha) * scale
     h_min = float(np.min(rows.h, initial=np.inf))
     events: list[FilterEvent] = []

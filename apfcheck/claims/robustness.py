@@ -100,6 +100,10 @@ class Robustness:
         Ids of the assumptions (with other readings) whose keys the check read.
     reason
         One line: why not assessed, or what the status rests on.
+    undeclared
+        Scenario keys the check read that the scenario's census leaves uncovered (neither
+        fixed by the text nor declared by an assumption) and that the result's evidence does
+        not name as a claim-internal choice (see :mod:`apfcheck.scenario.census`).
 
     Examples
     --------
@@ -115,10 +119,17 @@ class Robustness:
     reason: str = ""
     _: KW_ONLY
     baseline: str = ""
+    undeclared: tuple[str, ...] = ()
 
     def __post_init__(self) -> None:
         if self.status not in ROBUSTNESS_STATUSES:
             raise ValueError(f"status must be one of {ROBUSTNESS_STATUSES}, got {self.status!r}")
+
+    @property
+    def failed(self) -> tuple[ReadingOutcome, ...]:
+        """The re-runs that gave no verdict (an ERROR, an INCONCLUSIVE, a budget or time cap),
+        whatever the status: a reading-dependent result may have some too."""
+        return tuple(o for o in self.readings if o.status not in _VERDICT_NAMES)
 
     @property
     def changed(self) -> tuple[ReadingOutcome, ...]:
@@ -127,10 +138,11 @@ class Robustness:
                      if o.status != self.baseline and o.status in _VERDICT_NAMES)
 
     def to_json_dict(self) -> dict[str, Any]:
-        """Return the report.json form ``{status, readings, touched, reason}``."""
+        """Return the report.json form ``{status, readings, touched, reason, undeclared}``."""
         return {"status": self.status,
                 "readings": [o.to_json_dict() for o in self.readings],
-                "touched": list(self.touched), "reason": self.reason}
+                "touched": list(self.touched), "reason": self.reason,
+                "undeclared": list(self.undeclared)}
 
 
 _VERDICT_NAMES = frozenset(s.value for s in _VERDICTS)

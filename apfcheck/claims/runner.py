@@ -42,6 +42,7 @@ from apfcheck.errors import ClaimTimeout, InvalidArgument, SolverFailure
 from apfcheck.settings import Settings
 
 __all__ = [
+    "CHOICES_KEY",
     "EXIT_ERROR",
     "EXIT_INCONCLUSIVE",
     "EXIT_NO_CLAIMS",
@@ -65,6 +66,9 @@ EXIT_OK, EXIT_REFUTED, EXIT_ERROR, EXIT_NO_CLAIMS, EXIT_INCONCLUSIVE = 0, 1, 3, 
 
 #: Accepted values of ``fail_on``.
 FAIL_ON = ("refuted", "inconclusive", "never")
+
+#: Verdict statuses of a re-run (the others are "not-assessed").
+_VERDICT_VALUES = frozenset({"PROVED", "REFUTED", "NOT_REFUTED"})
 
 #: Libraries whose versions every report records, because verdicts depend on them.
 TRACKED_LIBRARIES = (
@@ -263,8 +267,9 @@ class AuditResult:
     scenario_info
         Per scenario name: ``description``, ``assumptions``, ``toml`` (the scenario file,
         so a reader can re-check a witness without apfcheck; None if it could not be dumped),
-        ``preset`` (the shipped preset it was loaded as, else None) and ``file`` (the path it
-        was read from, else None).
+        ``preset`` (the shipped preset it was loaded as, else None), ``file`` (the path it
+        was read from, else None) and ``census`` (what fixes each scenario key, see
+        :mod:`apfcheck.scenario.census`; None for a stand-in that is not a Scenario).
     complete
         False when the run stopped before every planned (claim, scenario) pair ran: the
         results are those that finished.
@@ -332,26 +337,55 @@ class AuditResult:
             counts[r.status.value] += 1
         return counts
 
-    def paper_refutations(self) -> dict[str, int]:
-        """Count the REFUTED results of ``kind="paper"`` claims by robustness status.
+    def paper_refutations(self) -> dict[str, Any]:
+        """Count the refutations of ``kind="paper"`` claims, each claim once.
 
-        ``robust`` is the number of refutations of the paper's own statements that hold under
-        every other reading of the assumptions their checks read.
+        A claim refuted on several scenarios is one refuted claim (the same algebra checked on
+        two presets is one finding, not two).  Its robustness is the best any of its
+        refutations has: ``robust`` when some scenario refutes it under every other reading,
+        else ``reading-dependent`` when some reading changes a verdict, else
+        ``not-assessed``.  ``by_scenario`` gives the same counts per scenario, ``results`` the
+        REFUTED results by their own robustness, and ``reruns`` the re-runs of the sensitivity
+        pass behind these refutations: ``total``, ``not_assessed`` (every one without a
+        verdict: an ERROR, an INCONCLUSIVE, a budget or time cap, whatever the result's own
+        robustness) and, of those, ``error``.
 
         Examples
         --------
-        >>> AuditResult("0.1.0", "quick", 1, ("paper",), (), "").paper_refutations()
-        {'robust': 0, 'reading-dependent': 0, 'not-assessed': 0}
+        >>> AuditResult("0.1.0", "quick", 1, ("paper",), (), "").paper_refutations()["claims"]
+        0
         """
-        counts = dict.fromkeys(_robustness.ROBUSTNESS_STATUSES, 0)
+        rank = {status: i for i, status in enumerate(_robustness.ROBUSTNESS_STATUSES)}
+        results = dict.fromkeys(_robustness.ROBUSTNESS_STATUSES, 0)
+        by_scenario = {name: dict.fromkeys(("claims", *_robustness.ROBUSTNESS_STATUSES), 0)
+                       for name in self.scenarios}
+        best: dict[str, str] = {}
+        reruns = {"total": 0, "not_assessed": 0, "error": 0}
         for outcome in self.claims:
             if outcome.spec.kind != "paper":
                 continue
             for r in outcome.results:
-                if r.status is Status.REFUTED:
-                    status = r.robustness.status if r.robustness else "not-assessed"
-                    counts[status] += 1
-        return counts
+                if r.status is not Status.REFUTED:
+                    continue
+                status = r.robustness.status if r.robustness else "not-assessed"
+                results[status] += 1
+                row = by_scenario.setdefault(
+                    r.scenario, dict.fromkeys(("claims", *_robustness.ROBUSTNESS_STATUSES), 0))
+                row["claims"] += 1
+                row[status] += 1
+                old = best.get(outcome.spec.id)
+                if old is None or rank[status] < rank[old]:
+                    best[outcome.spec.id] = status
+                for o in r.robustness.readings if r.robustness else ():
+                    reruns["total"] += 1
+                    if o.status not in _VERDICT_VALUES:
+                        reruns["not_assessed"] += 1
+                        reruns["error"] += o.note.startswith("ERROR")
+        claims = dict.fromkeys(_robustness.ROBUSTNESS_STATUSES, 0)
+        for status in best.values():
+            claims[status] += 1
+        return {"claims": len(best), **claims, "by_scenario": by_scenario, "results": results,
+                "reruns": reruns}
 
     def exit_code(self, fail_on: Literal["refuted", "inconclusive", "never"]) -> int:
         """Return the documented exit code of this run.
@@ -661,13 +695,38 @@ def _assess(claims: Sequence[CollectedClaim], scenarios: Mapping[str, Any], sett
     varied = {name for name, s in scenarios.items() if _robustness.has_readings(s)}
     for c in claims:
         results[id(c)] = [
-            dataclasses.replace(r, robustness=_robustness.judge(
+            dataclasses.replace(r, robustness=dataclasses.replace(_robustness.judge(
                 r.status.value, touches.get((c.spec.id, r.scenario), ()),
-                outcomes.get((c.spec.id, r.scenario), ()), any_readings=r.scenario in varied))
+                outcomes.get((c.spec.id, r.scenario), ()), any_readings=r.scenario in varied),
+                undeclared=_undeclared(scenarios[r.scenario], reads.get((c.spec.id, r.scenario),
+                                                                        frozenset()), r)))
             for r in results[id(c)]]
     planned = sum(len(p.claim_ids) for p in plans)
+    done = [o for rows in outcomes.values() for o in rows]
+    failed = [o for o in done if o.status not in _VERDICT_VALUES]
     return {"readings_tried": len(plans), "reruns_planned": planned, "reruns_made": made,
-            "reruns_left_out": planned - made}
+            "reruns_left_out": planned - made, "reruns_not_assessed": len(failed),
+            "reruns_error": sum(o.note.startswith("ERROR") for o in failed)}
+
+
+#: Evidence key under which a result names its claim-internal choices: ``{scenario key: what
+#: the claim chose}``, for keys it reads but decides itself (the census then does not count
+#: them as undeclared).
+CHOICES_KEY = "choices"
+
+
+def _undeclared(scenario: Any, keys: frozenset[str], result: ClaimResult) -> tuple[str, ...]:
+    """The keys the check read that the census of ``scenario`` leaves uncovered and the
+    result's evidence (and its corrected statement's) does not name as a choice."""
+    from apfcheck.scenario.census import undeclared
+
+    choices = set()
+    for evidence in (result.evidence,
+                     result.corrected.evidence if result.corrected is not None else {}):
+        named = evidence.get(CHOICES_KEY) if isinstance(evidence, Mapping) else None
+        if isinstance(named, Mapping):
+            choices |= {str(k) for k in named}
+    return undeclared(scenario, keys, choices)
 
 
 def _run_one(
@@ -857,14 +916,24 @@ def _scenario_info(scenario: Any) -> dict[str, Any]:
         # Identity from the loader, never from the name: a preset name, or the file it came from.
         "preset": getattr(scenario, "preset", None),
         "file": getattr(scenario, "source", None),
+        "census": _census_info(scenario),
     }
+
+
+def _census_info(scenario: Any) -> dict[str, Any] | None:
+    from apfcheck.scenario import Scenario
+    from apfcheck.scenario.census import census
+
+    return census(scenario).to_json_dict() if isinstance(scenario, Scenario) else None
 
 
 def _assumption_info(a: Any) -> dict[str, Any]:
     if isinstance(a, str):  # a scenario-like object from a caller, not a parsed Scenario
-        return {"id": "", "text": a, "readings": []}
-    return {"id": a.id, "text": a.text,
-            "readings": [{"name": r.name, "set": r.as_dict()} for r in a.readings]}
+        return {"id": "", "text": a, "readings": [], "keys": []}
+    return {"id": a.id, "text": a.text, "keys": list(getattr(a, "keys", ())),
+            "readings": [{"name": r.name, "set": r.as_dict(),
+                          **({"cites": r.cites} if getattr(r, "cites", "") else {})}
+                         for r in a.readings]}
 
 
 def _scenario_toml(scenario: Any) -> str | None:

@@ -300,22 +300,36 @@ def _solve_qp(u0: np.ndarray, rows: list, rhs: list, speed: float | None) -> np.
 
 def _cbf_filter(s, points: np.ndarray, u_nom: np.ndarray) -> np.ndarray:
     """The linear CBF of §2.6: 2 d.(u_i - u_j) >= -alpha (|d|^2 - d_min^2) per pair, the same
-    against every tree (r_safe = tree + robot radius), and ||u_i|| <= max_speed.
+    against every tree (r_safe = tree + robot radius), and ||u_i|| <= max_speed.  With
+    ``cbf.variant`` ``"decentralised"`` or ``"per-robot"`` each robot holds its own side of a
+    pair condition, with half or all of alpha h.
 
     ``alpha`` and ``d_min`` are the scenario's ``cbf.alpha`` and ``cbf.d_min`` (two robot radii
     when unset), read as scenario data like everything else here."""
     n = len(points)
     alpha = float(s.cbf.alpha)
     d_min = 2 * s.robots.radius if s.cbf.d_min is None else float(s.cbf.d_min)
+    variant = getattr(s.cbf, "variant", "centralised")
     rows, rhs = [], []
     for i in range(n):
         for j in range(i + 1, n):
             d = points[i] - points[j]
-            row = np.zeros(2 * n)
-            row[2 * i: 2 * i + 2] = -2 * d
-            row[2 * j: 2 * j + 2] = 2 * d
-            rows.append(row)
-            rhs.append(alpha * (float(d @ d) - d_min ** 2))
+            h = alpha * (float(d @ d) - d_min ** 2)
+            if variant == "centralised":
+                row = np.zeros(2 * n)
+                row[2 * i: 2 * i + 2] = -2 * d
+                row[2 * j: 2 * j + 2] = 2 * d
+                rows.append(row)
+                rhs.append(h)
+                continue
+            # One QP per robot, each holding its own side of the pair condition: half of
+            # alpha h each (decentralised), or the whole of it (§2.6's per-robot QP).
+            share = 0.5 if variant == "decentralised" else 1.0
+            for k, sign in ((i, -2.0), (j, 2.0)):
+                row = np.zeros(2 * n)
+                row[2 * k: 2 * k + 2] = sign * d
+                rows.append(row)
+                rhs.append(share * h)
         for t in s.trees:
             d = points[i] - np.asarray(t.center)
             row = np.zeros(2 * n)

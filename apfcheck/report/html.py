@@ -32,6 +32,7 @@ from apfcheck.report.common import (
 from apfcheck.report.robustness import (
     ROBUSTNESS_LEGEND,
     assumption_view,
+    census_line,
     kind_groups,
     paper_refutations_line,
     robustness_view,
@@ -380,6 +381,7 @@ def _scenario_sections(audit: AuditResult, anchors: _Anchors) -> list[dict[str, 
             "assumptions": [assumption_view(a) for a in info.get("assumptions") or ()],
             "toml": info.get("toml") or "",
             "origin": _origin(info),
+            "census": census_line(info),
         })
     return sections
 

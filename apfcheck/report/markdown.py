@@ -28,6 +28,7 @@ from apfcheck.report.common import (
 from apfcheck.report.robustness import (
     ROBUSTNESS_LEGEND,
     assumption_view,
+    census_line,
     kind_groups,
     paper_refutations_line,
     robustness_view,
@@ -257,7 +258,8 @@ class MarkdownRenderer:
     def _summary(self, audit: AuditResult) -> str:
         counts = ", ".join(f"{n} {status}" for status, n in audit.summary().items() if n)
         header = ("claim", "source", *(escape_cell(name) for name in audit.scenarios))
-        lines = [f"Results: {counts or 'none'}.", paper_refutations_line(audit)]
+        lines = [f"Results, one per claim and scenario: {counts or 'none'}.",
+                 paper_refutations_line(audit)]
         for _, heading, meaning, outcomes in kind_groups(audit):
             rows = []
             for outcome in outcomes:
@@ -406,6 +408,11 @@ class MarkdownRenderer:
                                "preset).")
             if info.get("description"):
                 section.append(escape_text(info["description"]))
+            census = census_line(info)
+            if census:
+                section.append(escape_text(census) + f" (`apfcheck scenario show "
+                               f"{info.get('preset') or info.get('file') or name} --census` "
+                               "lists every key with the quote or reading that fixes it.)")
             assumptions = [assumption_view(a) for a in info.get("assumptions") or ()]
             if assumptions:
                 section.append("\n".join(_assumption_line(a) for a in assumptions))
@@ -431,12 +438,19 @@ def _incomplete_note(audit: AuditResult) -> str:
 
 def _badge(result: ClaimResult) -> str:
     view = robustness_view(result)
-    return f"*{view['label']}*"
+    note = f" ({view['not_assessed_note']})" if view["not_assessed_note"] else ""
+    return f"*{view['label']}*{note}"
 
 
 def _robustness(result: ClaimResult) -> str:
     view = robustness_view(result)
     line = f"**Robustness:** *{view['label']}*: {escape_text(view['reason'])}"
+    if view["not_assessed_note"]:
+        line += f" ({escape_text(view['not_assessed_note'])}: see the notes below)"
+    if view["undeclared"]:
+        line += ("\n\nThe check read scenario keys that neither the text nor an assumption "
+                 "covers (see `apfcheck scenario show --census`): "
+                 + ", ".join(code_span(k) for k in view["undeclared"]) + ".")
     if view["changed"]:
         line += "\n\nReadings that change the verdict: " + ", ".join(
             code_span(c) for c in view["changed"]) + "."
@@ -454,9 +468,13 @@ def _robustness(result: ClaimResult) -> str:
 def _assumption_line(a: Mapping[str, Any]) -> str:
     head = f"{code_span(a['id'])}: " if a["id"] else ""
     line = f"- {head}{escape_text(a['text'])}"
+    if a.get("declares"):
+        line += "\n  Declares: " + ", ".join(code_span(k) for k in a["declares"]) + "."
     if a["readings"]:
         line += "\n  Readings: " + "; ".join(
-            f"{code_span(r['name'])} ({code_span(r['sets'])})" for r in a["readings"])
+            f"{code_span(r['name'])} ({code_span(r['sets'])}"
+            + (f"; cites {escape_text(r['cites'])}" if r.get("cites") else "") + ")"
+            for r in a["readings"])
     return line
 
 

@@ -17,6 +17,7 @@ __all__ = [
     "KIND_GROUPS",
     "ROBUSTNESS_LEGEND",
     "assumption_view",
+    "census_line",
     "kind_groups",
     "paper_refutations_line",
     "robustness_view",
@@ -54,19 +55,27 @@ def robustness_view(result: ClaimResult) -> dict[str, Any]:
         ``status`` (``robust`` | ``reading-dependent`` | ``not-assessed``), ``label``,
         ``reason``, ``touched`` (assumption ids), ``rows`` (one per reading tried: assumption,
         reading, status, corrected, note, changed) and ``changed`` (the rows whose verdict
-        differs, as ``"assumption=reading → STATUS"``).
+        differs, as ``"assumption=reading → STATUS"``), ``not_assessed_note`` (``"2 re-runs not
+        assessed"`` when a result labelled otherwise has re-runs without a verdict, else empty)
+        and ``undeclared`` (keys the check read that the census leaves uncovered).
     """
     r = result.robustness
     if r is None:
         return {"status": "not-assessed", "label": _LABELS["not-assessed"],
-                "reason": "not assessed by this run", "touched": [], "rows": [], "changed": []}
+                "reason": "not assessed by this run", "touched": [], "rows": [], "changed": [],
+                "not_assessed_note": "", "undeclared": []}
     changed = {(o.assumption, o.reading) for o in r.changed}
+    failed = len(r.failed)
     rows = [{"assumption": o.assumption, "reading": o.reading, "status": o.status,
              "corrected": o.corrected or "", "note": o.note,
              "changed": (o.assumption, o.reading) in changed} for o in r.readings]
+    # A reading-dependent (or robust) label must not hide re-runs that gave no verdict.
+    note = (f"{failed} re-run{'s' * (failed != 1)} not assessed"
+            if failed and r.status != "not-assessed" else "")
     return {"status": r.status, "label": _LABELS[r.status], "reason": r.reason,
             "touched": list(r.touched), "rows": rows,
-            "changed": [f"{o.assumption}={o.reading} → {o.status}" for o in r.changed]}
+            "changed": [f"{o.assumption}={o.reading} → {o.status}" for o in r.changed],
+            "not_assessed_note": note, "undeclared": list(r.undeclared)}
 
 
 def kind_groups(audit: AuditResult) -> list[tuple[str, str, str, list[ClaimOutcome]]]:
@@ -80,21 +89,39 @@ def kind_groups(audit: AuditResult) -> list[tuple[str, str, str, list[ClaimOutco
 
 
 def paper_refutations_line(audit: AuditResult) -> str:
-    """One sentence counting refutations of the paper's own claims by robustness.
+    """One sentence counting the refuted claims of the paper, each claim once, by robustness.
+
+    A claim refuted on several scenarios counts once (its best robustness); the counts per
+    scenario follow, then the re-runs behind the refutations that gave no verdict (an ERROR
+    among them), whatever the results' own labels.
 
     Examples
     --------
     >>> from apfcheck.claims import AuditResult
     >>> paper_refutations_line(AuditResult("0.1.0", "quick", 1, ("paper",), (), ""))
-    "0 robust refutations of the paper's claims (0 reading-dependent, 0 not assessed)."
+    "0 claims of the paper refuted, each counted once however many scenarios refute it: \
+0 robust, 0 reading-dependent, 0 not assessed."
     """
     c = audit.paper_refutations()
-    return (f"{c['robust']} robust refutations of the paper's claims "
-            f"({c['reading-dependent']} reading-dependent, {c['not-assessed']} not assessed).")
+    n = c["claims"]
+    line = (f"{n} claim{'s' * (n != 1)} of the paper refuted, each counted once however many "
+            f"scenarios refute it: {c['robust']} robust, {c['reading-dependent']} "
+            f"reading-dependent, {c['not-assessed']} not assessed")
+    per = [f"{name} {row['robust']} robust of {row['claims']}"
+           for name, row in c["by_scenario"].items() if row["claims"]]
+    if len(per) > 1 or (per and len(c["by_scenario"]) > 1):
+        line += f" (by scenario: {', '.join(per)})"
+    line += "."
+    reruns = c["reruns"]
+    if reruns["total"]:
+        line += (f" {reruns['not_assessed']} of the {reruns['total']} re-runs behind them "
+                 f"gave no verdict ({reruns['error']} ended in ERROR).")
+    return line
 
 
 def assumption_view(info: Any) -> dict[str, Any]:
-    """An assumption of ``scenario_info`` as ``{id, text, readings: [{name, sets}]}``.
+    """An assumption of ``scenario_info`` as ``{id, text, declares, readings: [{name, sets,
+    cites}]}`` (``declares``: the keys it declares without varying them).
 
     ``sets`` is the reading's overrides as one line (``sim.idle = "avoid"``).
     """
@@ -103,9 +130,30 @@ def assumption_view(info: Any) -> dict[str, Any]:
     readings = []
     for r in info.get("readings") or ():
         keys = ", ".join(f"{k} = {_toml_value(v)}" for k, v in (r.get("set") or {}).items())
-        readings.append({"name": str(r.get("name", "")), "sets": keys})
+        readings.append({"name": str(r.get("name", "")), "sets": keys,
+                         "cites": str(r.get("cites", "") or "")})
     return {"id": str(info.get("id", "")), "text": str(info.get("text", "")),
-            "readings": readings}
+            "readings": readings, "declares": [str(k) for k in info.get("keys") or ()]}
+
+
+def census_line(info: Any) -> str:
+    """One sentence counting a scenario's census (``scenario_info[name]["census"]``), or ""
+    when the audit recorded none.
+
+    Examples
+    --------
+    >>> census_line({"census": {"counts": {"text": 2, "assumption": 3, "uncovered": 1},
+    ...                         "rows": [{"key": "sim.dt", "kind": "uncovered"}]}})
+    'Census: 2 keys fixed by the text, 3 declared by assumptions, 1 uncovered (sim.dt).'
+    """
+    c = info.get("census") if isinstance(info, Mapping) else None
+    if not isinstance(c, Mapping) or not isinstance(c.get("counts"), Mapping):
+        return ""
+    n = c["counts"]
+    gaps = [str(r.get("key")) for r in c.get("rows") or () if r.get("kind") == "uncovered"]
+    tail = f" ({', '.join(gaps)})" if gaps else ""
+    return (f"Census: {n.get('text', 0)} keys fixed by the text, {n.get('assumption', 0)} "
+            f"declared by assumptions, {n.get('uncovered', 0)} uncovered{tail}.")
 
 
 def _toml_value(value: Any) -> str:

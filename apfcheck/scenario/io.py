@@ -23,6 +23,7 @@ from apfcheck.errors import InvalidScenario
 from apfcheck.scenario import families, limits
 from apfcheck.scenario.model import (
     ALLOCATIONS,
+    CBF_VARIANTS,
     DISTANCE_MODES,
     DYNAMICS,
     ENGINES,
@@ -36,6 +37,7 @@ from apfcheck.scenario.model import (
     Energy,
     Fire,
     FireRules,
+    Fixed,
     Potential,
     Reading,
     Robots,
@@ -43,6 +45,8 @@ from apfcheck.scenario.model import (
     Sim,
     Table,
     Tree,
+    Variant,
+    scenario_keys,
     thaw,
 )
 
@@ -50,6 +54,7 @@ __all__ = [
     "PRESETS",
     "alternative_readings",
     "apply_reading",
+    "apply_variant",
     "dumps_scenario",
     "initial_positions",
     "load_scenario",
@@ -246,8 +251,8 @@ def _flatten(table: Mapping[str, Any], prefix: str = "") -> list[tuple[str, Any]
     return out
 
 
-def _reading(t: _Table) -> Reading:
-    name = _require(t, "name", _ident)
+def _overrides(t: _Table) -> tuple[tuple[str, Any], ...]:
+    """The ``set`` table of a reading, fixed entry or variant, as sorted dotted overrides."""
     if not t.has("set"):
         raise InvalidScenario(t.key("set"), "missing required key")
     raw = t.raw["set"]
@@ -258,9 +263,30 @@ def _reading(t: _Table) -> Reading:
         overrides = _flatten(raw)
     except InvalidScenario as exc:
         raise InvalidScenario(f"{t.key('set')}.{exc.key}", exc.detail) from None
-    if any(k.split(".")[0] in ("name", "assumptions") for k, _ in overrides):
-        raise InvalidScenario(t.key("set"), "a reading may not set name or assumptions")
-    return Reading(name=name, overrides=tuple(sorted(overrides)))
+    if any(k.split(".")[0] in _META_KEYS for k, _ in overrides):
+        raise InvalidScenario(t.key("set"), f"may not set {', '.join(_META_KEYS)}")
+    return tuple(sorted(overrides))
+
+
+#: Top-level keys that describe the file rather than the model: nothing may set them.
+_META_KEYS = ("name", "assumptions", "fixed", "variants")
+
+
+def _reading(t: _Table) -> Reading:
+    name = _require(t, "name", _ident)
+    return Reading(name=name, overrides=_overrides(t),
+                   cites=t.get("cites", "", _nonempty_text))
+
+
+def _census_key(value: Any, key: str) -> str:
+    text = _text(value, key)
+    if text not in _CENSUS_KEYS:
+        raise InvalidScenario(key, f"expected a scenario key such as 'sim.dt' or 'trees' "
+                              f"(docs/scenario.md), got {_show(value)}")
+    return text
+
+
+_CENSUS_KEYS = frozenset(scenario_keys())
 
 
 def _assumption(value: Any, key: str) -> Assumption:
@@ -268,16 +294,68 @@ def _assumption(value: Any, key: str) -> Assumption:
     if isinstance(value, str):
         index = int(key.rsplit("[", 1)[1].rstrip("]"))
         return Assumption(id=f"assumption-{index + 1}", text=_nonempty_text(value, key))
-    t = _Table(value, key, ("id", "text", "readings"))
+    t = _Table(value, key, ("id", "text", "readings", "keys"))
     readings = _parse_bodies(t.raw.get("readings", []), t.key("readings"), _reading,
-                             ("name", "set"), cap=_MAX_READINGS, cap_name="MAX_READINGS")
+                             ("name", "set", "cites"), cap=_MAX_READINGS,
+                             cap_name="MAX_READINGS")
     names = [r.name for r in readings]
     for j, name in enumerate(names):
         if name in names[:j]:
             raise InvalidScenario(f"{t.key('readings')}[{j}].name",
                                   f"names a reading twice, got {_show(name)}")
     return Assumption(id=_require(t, "id", _ident), text=_require(t, "text", _nonempty_text),
-                      readings=readings)
+                      readings=readings,
+                      keys=t.get("keys", (), _array(_census_key)))
+
+
+def _fixed(t: _Table) -> Fixed:
+    return Fixed(source=_require(t, "source", _nonempty_text),
+                 quote=_require(t, "quote", _nonempty_text), set=_overrides(t))
+
+
+def _variant(t: _Table) -> Variant:
+    return Variant(name=_require(t, "name", _ident), text=_require(t, "text", _nonempty_text),
+                   set=_overrides(t))
+
+
+def _variants(raw: Any) -> tuple[Variant, ...]:
+    out = _parse_bodies(raw, "variants", _variant, ("name", "text", "set"),
+                        cap=_MAX_READINGS, cap_name="MAX_READINGS")
+    names = [v.name for v in out]
+    for i, name in enumerate(names):
+        if name in names[:i]:
+            raise InvalidScenario(f"variants[{i}].name", f"names a variant twice, got "
+                                  f"{_show(name)}")
+    return out
+
+
+def _touches(a: str, b: str) -> bool:
+    """Whether two dotted keys overlap (equal, or one holds the other)."""
+    return a == b or a.startswith(b + ".") or b.startswith(a + ".")
+
+
+def _check_census(s: Scenario) -> None:
+    """Where the text is explicit there is no reading: no reading sets, and no assumption
+    declares, a key that a ``[[fixed]]`` entry fixes."""
+    fixed = [(k, key, f) for k, f in enumerate(s.fixed) for key, _ in f.overrides]
+    if not fixed:
+        return
+    for i, a in enumerate(s.assumptions):
+        for j, r in enumerate(a.readings):
+            for key, _ in r.overrides:
+                for k, fkey, f in fixed:
+                    if _touches(key, fkey):
+                        raise InvalidScenario(
+                            f"assumptions[{i}].readings[{j}].set.{key}",
+                            f"fixed by the source text (fixed[{k}], {f.source}): where the "
+                            "text is explicit there is no reading")
+        for j, key in enumerate(a.keys):
+            for k, fkey, f in fixed:
+                if _touches(key, fkey):
+                    raise InvalidScenario(
+                        f"assumptions[{i}].keys[{j}]",
+                        f"{key!r} is fixed by the source text (fixed[{k}], {f.source}); "
+                        "declare a key in one place")
 
 
 #: Readings per assumption, and in a whole scenario: each one is validated by building the
@@ -439,7 +517,8 @@ def _parse_cbf(raw: Any) -> Cbf:
     t = _Table(raw, "cbf", tuple(f.name for f in fields(Cbf)))
     d = Cbf()
     return Cbf(alpha=t.get("alpha", d.alpha, _positive),
-               d_min=t.get("d_min", d.d_min, _positive))
+               d_min=t.get("d_min", d.d_min, _positive),
+               variant=t.get("variant", d.variant, _choice(CBF_VARIANTS)))
 
 
 def _parse_checks(raw: Any) -> Checks:
@@ -455,7 +534,7 @@ def _parse_checks(raw: Any) -> Checks:
 
 _TOP_KEYS = ("name", "description", "assumptions", "arena", "potential", "trees", "fires",
              "dock", "robots", "energy", "fire", "sim", "checks", "lyapunov",
-             "cbf")
+             "cbf", "fixed", "variants")
 
 
 def parse(doc: Mapping[str, Any], *, validate_readings: bool = True,
@@ -511,23 +590,43 @@ def parse(doc: Mapping[str, Any], *, validate_readings: bool = True,
                             ("center", "radius", "intensity"), cap=limits.MAX_FIRES,
                             cap_name="MAX_FIRES"),
         lyapunov=families.parse_lyapunov(doc.get("lyapunov", [])),
+        fixed=_parse_bodies(doc.get("fixed", []), "fixed", _fixed, ("source", "quote", "set"),
+                            cap=_MAX_READINGS, cap_name="MAX_READINGS"),
+        variants=_variants(doc.get("variants", [])),
         **parts,
     )
     if not geometry:
         return scenario
     _check_geometry(scenario)
+    _check_census(scenario)
     if validate_readings:
-        for i, a in enumerate(scenario.assumptions):
-            for j, reading in enumerate(a.readings):
-                # Every reading must set known keys to valid values; its error names the
-                # reading.  Cross-field checks (starts inside the arena...) wait until the
-                # reading is applied: a reading may not make the scenario itself invalid.
-                try:
-                    _apply(scenario, reading, geometry=False)
-                except InvalidScenario as exc:
-                    raise InvalidScenario(f"assumptions[{i}].readings[{j}].set.{exc.key}",
-                                          exc.detail) from None
+        # Every reading, fixed entry and variant must set known keys to valid values; its
+        # error names it.  Cross-field checks (starts inside the arena...) wait until a
+        # reading is applied: a reading may not make the scenario itself invalid.
+        sets = [(f"assumptions[{i}].readings[{j}]", r.overrides)
+                for i, a in enumerate(scenario.assumptions) for j, r in enumerate(a.readings)]
+        sets += [(f"variants[{k}]", v.overrides) for k, v in enumerate(scenario.variants)]
+        sets += [(f"fixed[{k}]", f.overrides) for k, f in enumerate(scenario.fixed)]
+        for where, overrides in sets:
+            try:
+                _apply(scenario, Reading("check", overrides), geometry=False)
+            except InvalidScenario as exc:
+                # What the text fixes need not fit a file that departs from it (the census
+                # says so): a [[fixed]] entry only has to be valid on its own.
+                if not where.startswith("fixed") or not _valid_alone(overrides):
+                    raise InvalidScenario(f"{where}.set.{exc.key}", exc.detail) from None
     return scenario
+
+
+def _valid_alone(overrides: tuple[tuple[str, Any], ...]) -> bool:
+    doc: dict[str, Any] = {"name": "fixed"}
+    for key, value in overrides:
+        _merge(doc, key, value)
+    try:
+        parse(doc, validate_readings=False, geometry=False)
+    except InvalidScenario:
+        return False
+    return True
 
 
 def _merge(doc: dict[str, Any], key: str, value: Any) -> None:
@@ -564,6 +663,51 @@ def apply_reading(scenario: Scenario, reading: Reading) -> Scenario:
     return _mark(_apply(scenario, reading, geometry=True),
                  preset=getattr(scenario, "preset", None),
                  source=getattr(scenario, "source", None))
+
+
+def apply_variant(scenario: Scenario, name: str) -> Scenario:
+    """The scenario with the design variant ``name`` applied: a new scenario, not a reading.
+
+    The variant departs from the source on purpose, so the result says so itself: it is named
+    ``"<name>+<variant>"``, it declares the departure as an assumption ``variant-<name>`` over
+    the keys the variant sets, those keys leave its ``[[fixed]]`` entries, and it lists no
+    variants of its own.  It is never the preset it came from.
+
+    Raises
+    ------
+    KeyError
+        If the scenario has no variant ``name``.
+    InvalidScenario
+        If the varied scenario is not valid.
+
+    Examples
+    --------
+    >>> s = load_scenario("paper")
+    >>> v = apply_variant(s, "surface")
+    >>> v.name, v.potential.distance, v.preset, v.assumption("variant-surface").keys
+    ('paper+surface', 'surface', None, ('potential.distance',))
+    """
+    found = next((v for v in scenario.variants if v.name == name), None)
+    if found is None:
+        raise KeyError(name)
+    keys = tuple(k for k, _ in found.overrides)
+    doc = _to_document(scenario)
+    for key, value in found.overrides:
+        _merge(doc, key, value)
+    doc["name"] = f"{scenario.name}+{name}"
+    doc["variants"] = []
+    doc["fixed"] = [entry for entry in (
+        _fixed_table(Fixed(f.source, f.quote, tuple(
+            (k, v) for k, v in f.overrides if not any(_touches(k, x) for x in keys))))
+        for f in scenario.fixed) if entry["set"]]
+    doc["assumptions"] = [*doc["assumptions"], {"id": f"variant-{name}", "text": found.text,
+                                               "keys": list(keys)}]
+    # The varied keys are the variant's now: readings of them would undo it.
+    for a in doc["assumptions"]:
+        if a.get("readings"):
+            a["readings"] = [r for r in a["readings"] if not any(
+                _touches(k, x) for k, _ in _flatten(r["set"]) for x in keys)]
+    return parse(doc)
 
 
 def _apply(scenario: Scenario, reading: Reading, *, geometry: bool) -> Scenario:
@@ -614,6 +758,9 @@ def _document_with_defaults(scenario: Scenario) -> dict[str, Any]:
     # Keys left unset (None) read as absent; fill in the values they stand for.
     doc.setdefault("cbf", {}).setdefault("d_min", scenario.cbf_d_min)
     doc.setdefault("energy", {}).setdefault("reference", scenario.energy_reference)
+    # The potential families are dropped from a dump when they hold the paper's laws.
+    doc.setdefault("potential", {}).setdefault("attractive", scenario.potential.attractive)
+    doc["potential"].setdefault("repulsive", scenario.potential.repulsive)
     doc.setdefault("trees", [])
     doc.setdefault("fires", [])
     return doc
@@ -925,18 +1072,37 @@ def _to_document(s: Scenario) -> dict[str, Any]:
         del doc["fires"]
     if s.lyapunov:
         doc["lyapunov"] = families.dump_lyapunov(s.lyapunov)
+    if s.fixed:
+        doc["fixed"] = [_fixed_table(f) for f in s.fixed]
+    if s.variants:
+        doc["variants"] = [{"name": v.name, "text": v.text, "set": _nested(v.overrides)}
+                           for v in s.variants]
     return doc
+
+
+def _nested(overrides: tuple[tuple[str, Any], ...]) -> dict[str, Any]:
+    out: dict[str, Any] = {}
+    for key, value in overrides:
+        _merge(out, key, value)
+    return out
+
+
+def _fixed_table(f: Fixed) -> dict[str, Any]:
+    return {"source": f.source, "quote": f.quote, "set": _nested(f.overrides)}
 
 
 def _assumption_table(a: Assumption) -> dict[str, Any]:
     out: dict[str, Any] = {"id": a.id, "text": a.text}
+    if a.keys:
+        out["keys"] = list(a.keys)
     if a.readings:
         readings = []
         for r in a.readings:
-            overrides: dict[str, Any] = {}
-            for key, value in r.overrides:
-                _merge(overrides, key, value)
-            readings.append({"name": r.name, "set": overrides})
+            reading: dict[str, Any] = {"name": r.name}
+            if r.cites:
+                reading["cites"] = r.cites
+            reading["set"] = _nested(r.overrides)
+            readings.append(reading)
         out["readings"] = readings
     return out
 

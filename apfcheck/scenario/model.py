@@ -15,6 +15,7 @@ import numpy as np
 __all__ = [
     "ALLOCATIONS",
     "ATTRACTIVE_FAMILIES",
+    "CBF_VARIANTS",
     "DISTANCE_MODES",
     "DYNAMICS",
     "ENGINES",
@@ -22,6 +23,7 @@ __all__ = [
     "IDLE_RULES",
     "LYAPUNOV_DYNAMICS",
     "REPULSIVE_FAMILIES",
+    "SECTIONS",
     "Arena",
     "Assumption",
     "Cbf",
@@ -30,6 +32,7 @@ __all__ = [
     "Energy",
     "Fire",
     "FireRules",
+    "Fixed",
     "Lyapunov",
     "Potential",
     "Reading",
@@ -38,6 +41,8 @@ __all__ = [
     "Sim",
     "Table",
     "Tree",
+    "Variant",
+    "scenario_keys",
 ]
 
 DISTANCE_MODES = ("center", "surface")
@@ -51,6 +56,8 @@ ATTRACTIVE_FAMILIES = ("quadratic", "conic", "quadratic-conic")
 REPULSIVE_FAMILIES = ("khatib", "ge-cui", "exponential", "navigation-function", "expression")
 LYAPUNOV_DYNAMICS = ("single-integrator", "unicycle")
 IDLE_RULES = ("stop", "avoid")
+#: How the linear CBF QP of §2.6 is posed (``apfcheck.cbf.safety_filter``'s ``variant``).
+CBF_VARIANTS = ("centralised", "decentralised", "per-robot")
 
 
 @dataclass(frozen=True)
@@ -64,6 +71,8 @@ class Reading:
 
     name: str
     overrides: tuple[tuple[str, object], ...]
+    cites: str = ""
+    """The source text this reading interprets (section and quote); empty if not given."""
 
     def as_dict(self) -> dict[str, object]:
         """The overrides as ``{dotted_key: plain TOML value}`` (lists and dicts).
@@ -87,6 +96,70 @@ class Assumption:
     id: str
     text: str
     readings: tuple[Reading, ...] = ()
+    keys: tuple[str, ...] = ()
+    """Scenario keys the assumption fixes besides those its readings set (census keys:
+    ``"sim.engine"``, ``"fires"``); a choice the file declares but does not vary."""
+
+    @property
+    def covers(self) -> tuple[str, ...]:
+        """Every scenario key the assumption declares: ``keys`` and the keys its readings set.
+
+        Examples
+        --------
+        >>> a = Assumption("idle", "t", (Reading("avoid", (("sim.idle", "avoid"),)),),
+        ...                keys=("sim.engine",))
+        >>> a.covers
+        ('sim.engine', 'sim.idle')
+        """
+        return tuple(sorted({*self.keys, *(k for r in self.readings for k, _ in r.overrides)}))
+
+
+@dataclass(frozen=True)
+class Fixed:
+    """Scenario keys the source text fixes explicitly, with the quote that fixes them.
+
+    ``set`` holds ``(dotted_key, value)`` pairs as the text gives them (the form of a
+    :class:`Reading`'s ``overrides``); ``source`` is where (``"§1.5"``), ``quote`` the words.
+    A key fixed by the text gets no reading: where the text is explicit there is nothing to
+    read another way.
+    """
+
+    source: str
+    quote: str
+    set: tuple[tuple[str, object], ...]  # the TOML key; ``overrides`` as for a reading
+
+    @property
+    def overrides(self) -> tuple[tuple[str, object], ...]:
+        """The fixed ``(dotted_key, value)`` pairs (the TOML ``set`` table)."""
+        return self.set
+
+    def as_dict(self) -> dict[str, object]:
+        """The fixed keys as ``{dotted_key: plain TOML value}``.
+
+        Examples
+        --------
+        >>> Fixed("§1.5", "Number of robots (N): 5", (("robots.count", 5),)).as_dict()
+        {'robots.count': 5}
+        """
+        return {k: thaw(v) for k, v in self.overrides}
+
+
+@dataclass(frozen=True)
+class Variant:
+    """A labelled design variant: a departure from the source on purpose, not a reading of it.
+
+    Variants are never run by the sensitivity pass, so they cannot make a result
+    reading-dependent; ``apfcheck scenario show --variant NAME`` writes the varied file.
+    """
+
+    name: str
+    text: str
+    set: tuple[tuple[str, object], ...]  # the TOML key; ``overrides`` as for a reading
+
+    @property
+    def overrides(self) -> tuple[tuple[str, object], ...]:
+        """The ``(dotted_key, value)`` pairs the variant sets (the TOML ``set`` table)."""
+        return self.set
 
 
 class Table(tuple):
@@ -268,11 +341,15 @@ class Cbf:
     """Gains of the linear CBF form ``grad h^T u + alpha h >= 0`` (paper §2.6 gives none).
 
     ``alpha`` is per unit time; ``d_min`` is the robot-robot safety distance, ``None`` for two
-    robot radii.  The Robotarium certificate (``sim.filter = "robotarium"``) keeps its own gains.
+    robot radii.  ``variant`` poses the QP: ``"centralised"`` (one joint QP over all robots),
+    ``"decentralised"`` (one QP per robot, half of every pair's ``alpha h`` each) or
+    ``"per-robot"`` (§2.6 literally: one QP per robot, the full ``alpha h`` each).  The
+    Robotarium certificate (``sim.filter = "robotarium"``) keeps its own gains.
     """
 
     alpha: float = 1.0
     d_min: float | None = None
+    variant: str = "centralised"
 
 
 @dataclass(frozen=True)
@@ -328,6 +405,9 @@ class Scenario:
     #: and parsed text.  Not a TOML key either; reports use it to point back at the file.
     source: str | None = field(default=None, init=False, compare=False, repr=False)
     cbf: Cbf = field(default_factory=Cbf)
+    #: Keys the source text fixes (``[[fixed]]``) and labelled design variants (``[[variants]]``).
+    fixed: tuple[Fixed, ...] = ()
+    variants: tuple[Variant, ...] = ()
 
     @property
     def cbf_d_min(self) -> float:
@@ -357,3 +437,28 @@ class Scenario:
     def step_length(self) -> float:
         """Largest distance one robot can move in one step, ``max_speed * dt``."""
         return self.robots.max_speed * self.sim.dt
+
+
+#: The TOML table each section dataclass fills; trees and fires are one key each (the layout).
+SECTIONS: dict[str, type] = {
+    "arena": Arena, "potential": Potential, "dock": Dock, "robots": Robots, "energy": Energy,
+    "fire": FireRules, "sim": Sim, "checks": Checks, "cbf": Cbf,
+}
+
+
+def scenario_keys() -> tuple[str, ...]:
+    """Every scenario key a check can read, as :mod:`apfcheck.scenario.tracing` records them.
+
+    Dotted ``section.field`` keys, plus ``"trees"`` and ``"fires"`` for the layout (a read of
+    any tree or fire is a read of the layout).  The census covers exactly these.
+
+    Examples
+    --------
+    >>> keys = scenario_keys()
+    >>> "sim.dt" in keys and "trees" in keys and "name" not in keys
+    True
+    """
+    from dataclasses import fields as _fields
+
+    out = [f"{section}.{f.name}" for section, cls in SECTIONS.items() for f in _fields(cls)]
+    return tuple(sorted([*out, "trees", "fires"]))

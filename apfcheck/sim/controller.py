@@ -86,7 +86,8 @@ def apply_filter(kind: str, points: np.ndarray, u_nominal: np.ndarray, scenario:
 
     ``robotarium`` is the published script's certificate (gamma h^3, gamma = 100, safety radius
     0.17 between control points); ``cbf`` is the paper's §2.6 linear form with
-    ``d_min = cbf.d_min`` (default two robot radii), ``alpha = cbf.alpha`` (default
+    ``d_min = cbf.d_min`` (default two robot radii), the QP posed as ``cbf.variant`` says,
+    ``alpha = cbf.alpha`` (default
     ``CBF_ALPHA``), the speed bound and the trees.
 
     Raises
@@ -106,7 +107,7 @@ def apply_filter(kind: str, points: np.ndarray, u_nominal: np.ndarray, scenario:
                               for t in scenario.trees], dtype=float).reshape(-1, 3)
         res = safety_filter(points, u_nominal, d_min=scenario.cbf_d_min,
                             alpha=scenario.cbf.alpha, max_speed=scenario.robots.max_speed,
-                            obstacles=obstacles, form="linear")
+                            obstacles=obstacles, form="linear", variant=scenario.cbf.variant)
     else:
         raise InvalidArgument(f"filter must be 'robotarium' or 'cbf', got filter={kind!r}")
     u = np.asarray(res.u, dtype=float)

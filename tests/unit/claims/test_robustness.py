@@ -151,8 +151,11 @@ def test_paper_refutations_count_robust_ones_apart():
     audit = run_claims([collected(refutes, id="t.ref"), collected(refutes, id="t.find",
                                                                   kind="finding")],
                        {"toy": s}, SETTINGS)
-    assert audit.paper_refutations() == {"robust": 1, "reading-dependent": 0,
-                                         "not-assessed": 0}
+    counts = audit.paper_refutations()
+    assert {k: counts[k] for k in ("claims", "robust", "reading-dependent", "not-assessed")} \
+        == {"claims": 1, "robust": 1, "reading-dependent": 0, "not-assessed": 0}
+    assert counts["by_scenario"] == {"toy": {"claims": 1, "robust": 1, "reading-dependent": 0,
+                                             "not-assessed": 0}}
 
 
 @pytest.mark.parametrize("baseline, statuses, expected", [

@@ -259,7 +259,11 @@ def test_audit_records_run_metadata(scenarios):
     assert [(a["id"], a["text"]) for a in info["assumptions"]] == [
         (a.id, a.text) for a in scenarios["paper"].assumptions]
     idle = next(a for a in info["assumptions"] if a["id"] == "idle-rule")
-    assert idle["readings"][1] == {"name": "avoid", "set": {"sim.idle": "avoid"}}
+    avoid = scenarios["paper"].assumption("idle-rule").readings[1]
+    assert idle["readings"][1] == {"name": "avoid", "set": {"sim.idle": "avoid"},
+                                   "cites": avoid.cites}
+    assert avoid.cites.startswith("§1.3")
+    assert info["census"]["counts"]["uncovered"] == 0
     assert loads_scenario(info["toml"]) == scenarios["paper"]
     assert audit.claims[0].claims_path == "/x/claim_t.py"
 

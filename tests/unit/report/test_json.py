@@ -110,7 +110,8 @@ def test_round_trip_has_the_design_keys(audit):
 def test_scenario_info_holds_the_scenario_files(audit):
     doc = json.loads(JsonRenderer().render(audit))
     info = doc["scenario_info"]["paper-code"]
-    assert set(info) == {"description", "assumptions", "toml", "preset", "file"}
+    assert set(info) == {"description", "assumptions", "toml", "preset", "file", "census"}
+    assert info["census"]["counts"]["uncovered"] == 0
     assert info["toml"].startswith('name = "paper-code"')
     # Loaded by preset name: the identity comes from the loader, and no file is involved.
     assert (info["preset"], info["file"]) == ("paper-code", None)

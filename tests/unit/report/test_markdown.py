@@ -109,7 +109,7 @@ def test_summary_has_one_row_per_claim_and_one_column_per_scenario(markdown):
     badges = re.findall(r"\*\*[A-Z_]+\*\* · \*(robust|reading-dependent|not assessed)\*",
                         summary)
     assert len(badges) == 5
-    assert "Results: 3 REFUTED, 2 NOT_REFUTED." in summary
+    assert "Results, one per claim and scenario: 3 REFUTED, 2 NOT_REFUTED." in summary
 
 
 def test_claim_section_shows_verdict_witness_revalidation_and_correction(markdown):

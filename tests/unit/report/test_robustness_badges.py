@@ -63,7 +63,8 @@ def test_markdown_groups_kinds_and_shows_badges(audit):
     assert "[t.found](#t.found)" in findings
     assert "**REFUTED** · *reading-dependent*" in paper
     assert "**REFUTED** · *robust*" in paper
-    assert "1 robust refutations of the paper's claims (1 reading-dependent" in summary
+    assert ("2 claims of the paper refuted, each counted once however many scenarios refute "
+            "it: 1 robust, 1 reading-dependent, 0 not assessed.") in summary
     section = md[md.index("### t.idle"):md.index("### t.solid")]
     assert "**Robustness:** *reading-dependent*" in section
     assert "`idle-rule=avoid → NOT_REFUTED`" in section
@@ -76,7 +77,7 @@ def test_html_groups_kinds_and_shows_badges(audit):
         < summary.index("apfcheck&#39;s findings") < summary.index("t.found")
     assert '<span class="rb rb-reading-dependent"' in summary
     assert '<span class="rb rb-robust"' in summary
-    assert "1 robust refutations of the paper&#39;s claims" in summary
+    assert "2 claims of the paper refuted, each counted once" in summary
     claims = page[page.index('<section id="claims">'):]
     assert "<code>idle-rule=avoid → NOT_REFUTED</code>" in claims
     assert '<tr class="changed"><td><code>idle-rule</code></td><td><code>avoid</code></td>' \

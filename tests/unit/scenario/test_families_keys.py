@@ -1,5 +1,7 @@
 """The potential-family keys and [[lyapunov]] tables: validation, defaults and round trip."""
 
+import tomllib
+
 import pytest
 
 from apfcheck.errors import InvalidScenario
@@ -16,9 +18,11 @@ def test_every_family_round_trips(family):
 
 
 def test_presets_dump_no_family_keys():
+    # (The [[fixed]] entries quote the families the text fixes; the model's own tables don't.)
     for name in ("paper", "paper-code"):
-        text = dumps_scenario(load_scenario(name))
-        assert "attractive" not in text and "repulsive" not in text and "lyapunov" not in text
+        doc = tomllib.loads(dumps_scenario(load_scenario(name)))
+        assert "attractive" not in doc["potential"] and "repulsive" not in doc["potential"]
+        assert "lyapunov" not in doc
 
 
 @pytest.mark.parametrize(("extra", "key", "words"), [

@@ -1,6 +1,7 @@
 """Preset identity comes from the loader (a preset loaded by name), never from a file's name."""
 
 import dataclasses
+import tomllib
 
 import pytest
 
@@ -29,7 +30,8 @@ def test_identity_is_not_a_toml_key_and_is_never_written(tmp_path):
     with pytest.raises(InvalidScenario, match=r"^preset: unknown key"):
         loads_scenario('name = "mine"\npreset = "paper"\n')
     text = dumps_scenario(load_scenario("paper"))
-    assert "\npreset" not in text and "\nsource" not in text
+    doc = tomllib.loads(text)  # ([[fixed]] entries have a `source` of their own)
+    assert "preset" not in doc and "source" not in doc
     assert loads_scenario(text).preset is None
 
 
