@@ -104,18 +104,35 @@ def check_eq25(ctx):
                              f"{mpmath.nstr(norm, 10)}")
 
     witness = Witness("state", {"variables": variables}, recheck=recheck)
-    corrected_ok = all(i.holds for i in identities.values())
+    # The corrected balance, put to work on this scenario: at the witness point it names the
+    # goal for which q is an equilibrium, and grad U must vanish there exactly.
+    rhs_c = [sum(_eq25_rhs(k_rep, exact(model.repellers[a].rho0), pt.rho,
+                           pt.point[i] - pt.center[i]) / pt.rho for a in pt.active)
+             for i in range(2)]
+    goal_c = tuple(sp.nsimplify(pt.point[i] - rhs_c[i] / k_att) for i in range(2))
+    grad_c = [sp.simplify(g) for g in model.gradient_at(pt.point, goal=goal_c)]
+    corrected_ok = all(i.holds for i in identities.values()) and all(g == 0 for g in grad_c)
+    active = ", ".join(model.repellers[a].label for a in pt.active)
     corrected = Corrected(
         "grad U = 0 if and only if k_att (q_i - q_g) = sum over repellers with rho_j <= rho0 of "
-        "k_rep (1/rho_j - 1/rho0) rho_j^-2 (q_i - q_j)/||q_i - q_j|| (eq. 7's unit vector kept).",
+        "k_rep (1/rho_j - 1/rho0) rho_j^-2 (q_i - q_j)/||q_i - q_j|| (eq. 7's unit vector "
+        f"kept). At this scenario's witness point q = ({float(pt.point[0]):.4g}, "
+        f"{float(pt.point[1]):.4g}) ({active} active) the corrected balance puts the goal at "
+        f"({float(goal_c[0]):.4g}, {float(goal_c[1]):.4g}), where q is an equilibrium, not at "
+        f"eq. (25)'s ({float(goal[0]):.4g}, {float(goal[1]):.4g}).",
         Verdict.proved("symbolic identity: the corrected balance minus grad U reduces to 0 per "
-                       "term and branch, for every distance offset of this scenario",
+                       "term and branch, for every distance offset of this scenario; and grad U "
+                       "at the witness point with the corrected goal is exactly (0, 0)",
                        evidence={"per_offset_difference": {
                            f"offset={off}": [str(d) for d in i.inner_difference]
-                           for off, i in identities.items()}})
+                           for off, i in identities.items()},
+                           "corrected_goal": [str(v) for v in goal_c],
+                           "grad_U_at_corrected_goal": [str(v) for v in grad_c]})
         if corrected_ok else
-        Verdict.inconclusive("the corrected balance did not reduce to an identity",
-                             reason="symbolic reduction incomplete"))
+        Verdict.inconclusive("the corrected balance did not reduce to an identity, or grad U "
+                             "does not vanish at the goal it names",
+                             reason="symbolic reduction incomplete",
+                             evidence={"grad_U_at_corrected_goal": [str(v) for v in grad_c]}))
     return Verdict.refuted(
         f"at q = ({float(pt.point[0]):.4g}, {float(pt.point[1]):.4g}) with goal "
         f"({float(goal[0]):.4g}, {float(goal[1]):.4g}) eq. (25) holds exactly, yet grad U = "

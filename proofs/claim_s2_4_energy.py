@@ -75,20 +75,50 @@ def check_energy_lyapunov(ctx):
                     and sp.simplify(crossing[0] - (e0 - e_ref) / d) == 0
                     and sp.simplify(vdot.subs(t, crossing[0])) == 0
                     and sp.simplify(sp.diff(vdot, t) - d**2) == 0)
-    corrected = Corrected(
-        "Without recharging, E reaches E_ref in finite time t* = (E(0) - E_ref)/decay and keeps "
-        "falling; dV/dt = decay^2 (t - t*) is negative before t* and positive after, so V is a "
-        "Lyapunov function only on {E >= E_ref} and E(t) -> -infinity, not E_ref. E stays "
-        "bounded only through the recharge rule (see energy.never-depleted).",
-        Verdict.proved("symbolic: the unique root of E(t) = E_ref is t*, dV/dt vanishes there "
-                       "and d^2V/dt^2 = decay^2 > 0", evidence={"t_star": str(crossing[0])})
-        if corrected_ok else Verdict.inconclusive("symbolic derivation did not reduce",
-                                                  reason="unexpected form"))
+    corrected = _when_v_stops_decreasing(scenario, crossing[0], (e0, e_ref, d),
+                                         corrected_ok)
     return Verdict.refuted(
         f"E(t) = E(0) - decay t is linear: it reaches E_ref = {float(ref):g} at t = "
         f"{float(t_star):g} steps and passes it; at t = {float(t_w):g}, V is back to V(0) with "
         f"dV/dt = {float(vdot.subs(subs)):g} > 0, and lim E(t) = -infinity",
         witness, evidence=evidence, corrected=corrected)
+
+
+def _when_v_stops_decreasing(scenario, t_star, symbols, derivation_ok: bool) -> Corrected:
+    """Where V of eq. (28) stops being a Lyapunov function for this scenario's robots: each
+    robot's own crossing time t* = (E(0) - E_ref)/decay, in exact arithmetic, against the
+    run's horizon.  (The algebra alone holds for every scenario; the crossings are this
+    scenario's.)"""
+    e0, e_ref, d = symbols
+    ref = exact(scenario.energy_reference)
+    rate = exact(scenario.energy.decay_per_step)
+    horizon = scenario.sim.steps
+    crossings = [sp.nsimplify(t_star.subs({e0: exact(level), e_ref: ref, d: rate}))
+                 for level in scenario.robots.battery]
+    inside = [i + 1 for i, c in enumerate(crossings) if 0 < c <= horizon]
+    above = [i + 1 for i, c in enumerate(crossings) if c <= 0]
+    shown = [float(c) for c in crossings]
+    when = (f"within the horizon sim.steps = {horizon} for robots {inside}" if inside else
+            f"after the horizon sim.steps = {horizon} for every robot, so within the run V "
+            "does decrease")
+    statement = (
+        "Without recharging, E falls through E_ref at t* = (E(0) - E_ref)/decay and keeps "
+        "falling; dV/dt = decay^2 (t - t*) changes sign there, so V is a Lyapunov function only "
+        "on {E >= E_ref} and E(t) -> -infinity, not E_ref. On this scenario (E_ref = "
+        f"{float(ref):g}, decay {float(rate):g} per step) t* = "
+        f"{', '.join(f'{x:g}' for x in shown)} steps for robots 1 to {len(shown)}: V stops "
+        f"decreasing {when}"
+        + (f"; robots {above} start at or below E_ref, where dV/dt > 0 from the first step"
+           if above else "") + ".")
+    if not derivation_ok:
+        return Corrected(statement, Verdict.inconclusive("symbolic derivation did not reduce",
+                                                         reason="unexpected form"))
+    return Corrected(statement, Verdict.proved(
+        f"symbolic: the unique root of E(t) = E_ref is t* = {t_star}, dV/dt vanishes there and "
+        f"d^2V/dt^2 = decay^2 > 0; exact t* per robot {[str(c) for c in crossings]} against "
+        f"sim.steps = {horizon}",
+        evidence={"t_star": str(t_star), "t_star_per_robot": [str(c) for c in crossings],
+                  "horizon_steps": horizon, "crossing_within_run": inside}))
 
 
 @claim(
@@ -142,27 +172,17 @@ def check_energy_model(ctx):
                              f"E idle = {e_i}, E busy = {e_b} (busier in L, T_obs, T_ext: "
                              f"{busier}; same t: {same_time}; stored values match: {stored})")
 
-    corrected = Corrected(
-        "E(t) = E(0) - decay t - c_L L(t) - c_obs T_obs(t) - c_ext T_ext(t) with c_L, c_obs, "
-        "c_ext > 0 is consistent with §1.2; eq. (26) is its special case c = 0, which §1.2 rules "
-        "out. apfcheck's simulator implements the general form (energy.distance_cost, "
-        "energy.obstacle_cost, energy.extinguish_cost).",
-        _general_model_verdict())
+    # No corrected statement: "E(0) - decay t - c_L L - c_obs T_obs - c_ext T_ext is consistent
+    # with §1.2" is true by the way that model is written (dE/dL = -c_L), for every scenario.
+    # What §1.2's costs do to the runs is the paper preset's energy-costs reading instead.
+    evidence["model_section_1_2_asks_for"] = (
+        "E(t) = E(0) - decay t - c_L L(t) - c_obs T_obs(t) - c_ext T_ext(t) with positive costs; "
+        "apfcheck's simulator runs it (energy.distance_cost, energy.obstacle_cost, "
+        "energy.extinguish_cost), and the paper preset's energy-costs reading re-runs every "
+        "simulated claim with it")
     return Verdict.refuted(
         f"eq. (26) has no term for {', '.join(flat)} (its only variables are "
         f"{', '.join(evidence['free_symbols'])}): a robot that travels, works near trees and "
         "extinguishes for 1000 steps ends with the same energy as an idle one "
         f"({float(decay * 1000):g} used by both)",
-        Witness("state", data, recheck=recheck), evidence=evidence, corrected=corrected)
-
-
-def _general_model_verdict() -> Verdict:
-    t, path, near, ext = sp.symbols("t L T_obs T_ext", nonnegative=True)
-    e0, decay, c_l, c_o, c_e = sp.symbols("E0 d c_L c_obs c_ext", positive=True)
-    model = e0 - decay * t - c_l * path - c_o * near - c_e * ext
-    signs = [sp.diff(model, v).is_negative for v in (path, near, ext)]
-    if all(signs):
-        return Verdict.proved("symbolic: dE/dL = -c_L, dE/dT_obs = -c_obs, dE/dT_ext = -c_ext, "
-                              "all negative for positive costs")
-    return Verdict.inconclusive("signs of the partial derivatives undetermined",
-                                reason="symbolic sign check failed")
+        Witness("state", data, recheck=recheck), evidence=evidence)

@@ -2,13 +2,14 @@
 
 from __future__ import annotations
 
+import functools
 from fractions import Fraction
 
 import mpmath
 import sympy as sp
 
 from apfcheck.analysis.points import isolated_points
-from apfcheck.claims import Corrected, RecheckResult, Verdict, Witness, claim
+from apfcheck.claims import RecheckResult, Verdict, Witness, claim
 from apfcheck.potential import PotentialModel, exact
 from apfcheck.potential.reference import reference_gradient
 
@@ -134,21 +135,24 @@ def check_unicycle(ctx):
         "filter_note": ("with a barrier certificate in the loop (paper-code), u differs from "
                         "-grad U and the corrected bound needs the filter's own analysis"),
     }
-    corrected = Corrected(
-        "For the point p = q + l (cos theta, sin theta) driven Robotarium-style (v = cos theta u_x "
-        "+ sin theta u_y, omega = (-sin theta u_x + cos theta u_y)/l, u = -grad U(p)), p_dot = u, "
-        "so dV/dt = -||grad U(p)||^2 <= 0 with equality only at critical points of U; this "
-        "survives clipping |omega| and uniform wheel-speed scaling. No bound -k_att ||p - q_g||^2 "
-        "follows.", _projection_verdict())
+    # No corrected statement: the Robotarium mapping drives its projection point at p_dot = u by
+    # construction (it is that mapping's definition), so "dV/dt = -||grad U(p)||^2 along it"
+    # holds for every scenario and says nothing about this one.  The identity stays on record.
+    evidence["robotarium_projection_identity"] = _projection_note()
     return Verdict.refuted(
         f"at q = ({float(pt.point[0]):.4g}, {float(pt.point[1]):.4g}), heading aligned with F, "
         f"dV/dt = {float(vdot):.4g} > -k_att||q - q_g||^2 = {float(bound):.4g}; reversing the "
         f"heading gives dV/dt = {float(-vdot):.4g} > 0; and at q = ({float(pt2.point[0]):.4g}, "
         f"{float(pt2.point[1]):.4g}) grad U_rep . q_dot = {float(dot):.4g} < 0",
-        witness, evidence=evidence, corrected=corrected)
+        witness, evidence=evidence)
 
 
-def _projection_verdict() -> Verdict:
+@functools.cache
+def _projection_note() -> dict:
+    """The Robotarium mapping's own identity, kept as a note (it is no finding): driving the
+    point p = q + l (cos theta, sin theta) with v = cos theta u_x + sin theta u_y and
+    omega = (-sin theta u_x + cos theta u_y)/l gives p_dot = u, and with omega scaled by
+    lambda in [0, 1], dV/dt = -(u.e)^2 - lambda (u.e_perp)^2 for u = -grad U(p)."""
     th, l_, ux, uy, lam = sp.symbols("theta l u_x u_y lambda", real=True)
     v = sp.cos(th) * ux + sp.sin(th) * uy
     w = (-sp.sin(th) * ux + sp.cos(th) * uy) / l_
@@ -162,11 +166,9 @@ def _projection_verdict() -> Verdict:
     a = sp.cos(th) * ux + sp.sin(th) * uy
     b = -sp.sin(th) * ux + sp.cos(th) * uy
     clipped = sp.trigsimp(sp.expand(vdot_c + a**2 + lam * b**2))
-    evidence = {"p_dot_minus_u": [str(e) for e in identity],
-                "clipped_V_dot": "-(u . e)^2 - lambda (u . e_perp)^2", "residual": str(clipped)}
-    if all(e == 0 for e in identity) and clipped == 0:
-        return Verdict.proved("symbolic identities: p_dot - u = 0, and with omega scaled by "
-                              "lambda in [0, 1], dV/dt = -(u.e)^2 - lambda (u.e_perp)^2 <= 0",
-                              evidence=evidence)
-    return Verdict.inconclusive("trigonometric identity did not reduce to 0",
-                                reason="trigsimp incomplete", evidence=evidence)
+    return {"note": ("the definition of the Robotarium's si_to_uni mapping, true for every "
+                     "scenario: it is why paper-code's projection point follows -grad U, not a "
+                     "corrected form of this claim"),
+            "p_dot_minus_u": [str(e) for e in identity],
+            "clipped_V_dot": "-(u . e)^2 - lambda (u . e_perp)^2", "residual": str(clipped),
+            "reduced": bool(all(e == 0 for e in identity) and clipped == 0)}

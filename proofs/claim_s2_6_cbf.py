@@ -203,7 +203,8 @@ def _cbf_episode(scenario) -> dict:
         return {"preset_episode": "apfcheck.sim not available"}
     r = filtered_episode(scenario, "cbf")
     return {"preset_episode_filter": f"cbf (apfcheck.sim: linear form, alpha = "
-                                     f"{scenario.cbf.alpha:g}, speed bound, trees)",
+                                     f"{scenario.cbf.alpha:g}, {scenario.cbf.variant} QP, "
+                                     "speed bound, trees)",
             "preset_episode_steps": int(r.steps_run),
             "preset_episode_min_h": float(np.min(r.min_barrier)),
             "preset_episode_filter_events": len(r.events_of("filter"))}
@@ -397,15 +398,20 @@ def check_liveness(ctx):
                                  seed=ctx.settings.seed, **params)
     budget = {"hypothesis_examples": examples, "tried": tried, "seed": ctx.settings.seed,
               "scenes": "2..N robots on a circle, antipodal goals, jittered angles"}
+    # The lemma is general; what this scenario adds is its own filter: which kappa, which
+    # d_min, so the rest points it allows are at a distance a reader can check.
+    h_sym = sp.Symbol("h")
+    kappa = (fp["alpha"] * h_sym if fp["form"] == "linear" else fp["alpha"] * h_sym ** 3)
     kkt_statement = (
         "The filtered loop can rest away from the goals only on the boundary of the safe set: "
         "a rest point u* = 0 with u_nom != 0 needs an active row at u = 0, i.e. kappa(h) = 0, "
-        "i.e. h = 0 (robots exactly d_min apart), with -2 u_nom in the cone of the active rows.")
+        "i.e. h = 0, with -2 u_nom in the cone of the active rows. For this scenario's filter "
+        f"({fp['form']} form, kappa(h) = {kappa}) that is robots exactly d_min = "
+        f"{fp['d_min']:g} apart.")
     kkt_proof = Verdict.proved(
         "KKT: 0 = 2(0 - u_nom) + A^T lambda needs some lambda > 0 on a row active at u = 0, "
-        "whose slack is kappa(h); kappa(h) = 0 iff h = 0 (SymPy solve: "
-        f"{sp.solve(sp.Symbol('alpha') * sp.Symbol('h'), 'h')}, "
-        f"{sp.solve(sp.Symbol('gamma') * sp.Symbol('h') ** 3, 'h')})")
+        f"whose slack is kappa(h); kappa(h) = {kappa} = 0 iff h = 0 (SymPy solve: "
+        f"{sp.solve(kappa, h_sym)})")
     if found is None:
         return Verdict.not_refuted("no stalled filtered loop found", budget=budget,
                                    corrected=Corrected(kkt_statement, kkt_proof))

@@ -35,6 +35,7 @@ from apfcheck.scenario import dumps_scenario, loads_scenario
 from apfcheck.scenario.tracing import traced_cache
 from apfcheck.sim import SimResult, simulate, simulate_batch, with_overrides
 from apfcheck.sim.monitors import (
+    arena_bounds,
     battery_never_zero,
     default_dock_window,
     fires_out_within,
@@ -588,10 +589,13 @@ def _sampled_corrected(s, a: float) -> Corrected:
 
     sc = sampled_condition()
     side = "holds" if a <= 1 else "fails"
+    per_robot = s.cbf.variant == "per-robot"
+    here = (f"here the per-robot QP lets each robot take the whole margin, so a = 2 alpha dt = "
+            f"{a:g}" if per_robot else f"here a = alpha * dt = {a:g}")
     statement = (f"For Euler-sampled single integrators and the linear form, h_(k+1) >= 0 for "
-                 f"every input the constraint admits iff alpha * dt <= 1 (here alpha * dt = "
-                 f"{a:g}: the condition {side}); for alpha * dt > 1 states with h / ||d||^2 < "
-                 f"4 (a - 1) / a^2 admit a violating input.")
+                 f"every input the constraint admits iff the pair's rate a <= 1 ({here}: the "
+                 f"condition {side}); for a > 1 states with h / ||d||^2 < 4 (a - 1) / a^2 admit "
+                 "a violating input.")
     if not (sc.safe_for_a_le_1 and sc.unsafe_for_a_gt_1):
         return Corrected(statement, Verdict.inconclusive(
             "a symbolic step of the sampled-data condition did not reduce as expected",
@@ -657,8 +661,13 @@ def check_sampled_safety(ctx):
         gains = {"gamma": ROBOTARIUM_GAMMA, "gamma_dt": ROBOTARIUM_GAMMA * dt}
         form = f"Robotarium certificate gamma h^3, gamma = {ROBOTARIUM_GAMMA:g}"
     else:
-        gains = {"alpha": s.cbf.alpha, "alpha_dt": s.cbf.alpha * dt}
-        form = f"linear form alpha h, alpha * dt = {s.cbf.alpha * dt:g}"
+        # §2.6's per-robot QP lets each robot of a pair use the whole margin alpha h, so the
+        # pair may close at twice the joint rate: the sampled condition is on 2 alpha dt.
+        share = 2.0 if s.cbf.variant == "per-robot" else 1.0
+        gains = {"alpha": s.cbf.alpha, "alpha_dt": s.cbf.alpha * dt, "qp": s.cbf.variant,
+                 "pair_rate_alpha_dt": share * s.cbf.alpha * dt}
+        form = (f"linear form alpha h, alpha * dt = {s.cbf.alpha * dt:g}, "
+                f"{s.cbf.variant} QP")
     # Forward invariance starts where the system is first in the safe set (all h >= 0): the
     # start itself, or, when a scenario starts some pair inside d_min, the first step after.
     inside = np.flatnonzero(h.min(axis=1) >= -H_TOLERANCE)
@@ -677,6 +686,9 @@ def check_sampled_safety(ctx):
                                                          int(jj[where[1]]) + 1],
                 "violating_steps": len(bad_rows), "checked_from_step": t0,
                 "filter_events": len(r.events_of("filter"))}
+    if filt != s.sim.filter:
+        evidence["choices"] = {"sim.filter": f"the claim runs {filt!r} in the loop (the "
+                                             f"scenario's own is {s.sim.filter!r})"}
     budget = {"episodes": 1, "steps": int(r.steps_run), "startup_steps": s.sim.startup_steps,
               "seed": s.sim.seed, "filter": filt, "dt": dt, **gains, "d_min": d_min,
               "negative_below": -H_TOLERANCE, "checked_steps": f"{t0 + 1}..{h.shape[0] - 1}"}
@@ -695,8 +707,8 @@ def check_sampled_safety(ctx):
         t = int(bad_rows[0])
         k = int(np.argmin(h[t]))
         i, j = int(ii[k]), int(jj[k])
-        corrected = (_sampled_corrected(s, s.cbf.alpha * dt) if filt == "cbf" else
-                     _cubic_corrected(s, dt))
+        corrected = (_sampled_corrected(s, gains["pair_rate_alpha_dt"]) if filt == "cbf"
+                     else _cubic_corrected(s, dt))
         # The filter written into the file and the starts fixed: the witness replays alone.
         toml = _fixed_toml(dumps_scenario(with_overrides(s, filter=filt)))
         return Verdict.refuted(
@@ -754,15 +766,17 @@ def check_never_depleted(ctx):
             f"robot {m.robots[0] + 1} runs flat (battery 0) at step {m.step}: it went low but "
             f"never reached the dock{_idle_note(idle)}",
             _witness(ftoml, m.step, m.robots, _recheck_depleted, finder=_recorded(ftoml)),
-            evidence={"search_budget": budget, "idle_rule": idle},
-            corrected=_depletion_window(ctx, runs, budget))
+            evidence={"search_budget": budget, "idle_rule": idle,
+                      "depletions": _depletions(runs)})
     return Verdict.not_refuted(f"no battery reached 0; the lowest level was {m.margin:.4g}",
                                budget=budget, evidence={"min_battery": m.margin})
 
 
-def _depletion_window(ctx, runs, budget) -> Corrected:
-    e = ctx.scenario.energy
-    window = e.low_threshold / e.decay_per_step if e.decay_per_step > 0 else math.inf
+def _depletions(runs) -> list[dict]:
+    """Every depletion of the runs with the robot's last low crossing before it and whether it
+    was recharged in between.  (No corrected statement is built from these: with flat decay a
+    robot is depleted exactly low_threshold / decay steps after going low, which restates
+    eq. (26) for every scenario.)"""
     rows = []
     for toml, r in runs:
         lows = r.events_of("low_battery")
@@ -774,26 +788,7 @@ def _depletion_window(ctx, runs, budget) -> Corrected:
             rows.append({"seed": loads_scenario(toml).sim.seed, "robot": i[0],
                          "low_step": before[-1] if before else None, "depleted_step": dep.step,
                          "recharged_between": bool(recharged)})
-    ok = all(x["low_step"] is not None and not x["recharged_between"]
-             and abs((x["depleted_step"] - x["low_step"]) - window) <= 1 for x in rows)
-
-    def recheck(w: Witness) -> RecheckResult:
-        v = w.data["variables"]
-        bad = [x for x in v["rows"] if x["low_step"] is None
-               or abs(x["depleted_step"] - x["low_step"] - v["window"]) > 1]
-        return RecheckResult(bool(bad), "arithmetic on the logged steps",
-                             f"{len(bad)} depletions off the low/decay window {v['window']:g}")
-
-    statement = (f"The battery stays within [0, {e.recharge_to:g}], and a robot is depleted "
-                 f"exactly when it fails to reach the dock within low_threshold / decay = "
-                 f"{window:g} steps of going low (flat decay, eq. 26).")
-    if ok:
-        return Corrected(statement, Verdict.not_refuted(
-            f"all {len(rows)} depletions came {window:g} steps after the low crossing with no "
-            "recharge in between", budget=budget, evidence={"depletions": rows}))
-    return Corrected(statement, Verdict.refuted(
-        "a depletion does not match the low/decay window",
-        Witness("state", {"variables": {"rows": rows, "window": window}}, recheck=recheck)))
+    return rows
 
 
 # --------------------------------------------------------------------------------------------
@@ -812,6 +807,22 @@ def _recheck_burning(w: Witness) -> RecheckResult:
                    f"{[round(float(d[:, :, k].min()), 4) for k in burning]}")
 
 
+def _forest_exits(r: SimResult) -> tuple[dict, str]:
+    """Whether the robots of run ``r`` left the forest (``arena.bounds``, §1.4's [-1, 1]^2 in
+    the presets), as evidence and as a clause for the message."""
+    m = arena_bounds(r)
+    bounds = list(r.scenario.arena.bounds)
+    out = {"arena_bounds": bounds, "left_forest": not m.holds,
+           "deepest_exit": max(0.0, -m.margin), "deepest_exit_step": m.step,
+           "deepest_exit_robot": m.robots[0] + 1 if m.robots else None,
+           "checks_bounds": list(r.scenario.checks.bounds)}
+    if m.holds:
+        return out, f"; no robot left the forest {bounds}"
+    start = ", where it starts" if m.step == 0 else ""
+    return out, (f"; robots left the forest {bounds} (robot {m.robots[0] + 1} by up to "
+                 f"{-m.margin:.3g} at step {m.step}{start})")
+
+
 @claim(
     id="sim.fires-extinguished",
     source="§3 Simulation Outputs",
@@ -821,19 +832,21 @@ def _recheck_burning(w: Witness) -> RecheckResult:
 def check_fires_extinguished(ctx):
     runs, budget = _runs(ctx)
     toml, m = _worst(runs, fires_out_within)
+    exits, said = _forest_exits(runs[0][1])
     if not m.holds:
         return Verdict.refuted(
             f"fires {[k + 1 for k in m.detail['burning']]} still burn after the "
-            f"{m.detail['budget']}-step budget", _witness(_fixed_toml(toml), m.step, (),
-                                                          _recheck_burning),
-            evidence={"search_budget": budget})
+            f"{m.detail['budget']}-step budget{said}",
+            _witness(_fixed_toml(toml), m.step, (), _recheck_burning),
+            evidence={"search_budget": budget, "forest_exits": exits})
     own = runs[0][1]
     order = sorted(range(len(own.fires_out_step)), key=lambda k: own.fires_out_step[k])
     return Verdict.not_refuted(
         f"every fire went out in every episode; in the scenario's own run at steps "
-        f"{list(own.fires_out_step)} (order {[k + 1 for k in order]})", budget=budget,
+        f"{list(own.fires_out_step)} (order {[k + 1 for k in order]}){said}", budget=budget,
         evidence={"fires_out_step": list(own.fires_out_step),
-                  "order": [k + 1 for k in order], "steps_to_spare": m.margin})
+                  "order": [k + 1 for k in order], "steps_to_spare": m.margin,
+                  "forest_exits": exits})
 
 
 def _recheck_tree(w: Witness) -> RecheckResult:
