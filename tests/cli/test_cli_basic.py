@@ -262,3 +262,22 @@ def test_keyboard_interrupt_is_exit_2(claims_dir, tmp_path, capsys, monkeypatch)
 
     monkeypatch.setattr("apfcheck.claims.run_claims", interrupted)
     assert run(["verify", "--claims", str(claims_dir), "--out", str(tmp_path / "o")]) == 2
+
+
+def test_scenario_show_census_lists_every_key_with_what_fixes_it(capsys):
+    assert run(["scenario", "show", "paper", "--census"]) == 0
+    out = capsys.readouterr().out
+    rows = {line.split()[0]: line for line in out.splitlines()[2:] if line and " " in line}
+    assert "text, fixed[" in rows["potential.k_att"] and "§1.5" in rows["potential.k_att"]
+    assert "assumption idle-rule" in rows["sim.idle"] and "[avoid]" in rows["sim.idle"]
+    assert out.rstrip().endswith("0 uncovered.")
+
+
+def test_scenario_show_variant_writes_a_scenario_that_declares_the_departure(capsys, tmp_path):
+    assert run(["scenario", "show", "paper", "--variant", "surface"]) == 0
+    s = loads_scenario(capsys.readouterr().out)
+    assert (s.name, s.potential.distance) == ("paper+surface", "surface")
+    assert run(["scenario", "show", "paper", "--variant", "nope"]) == 4
+    (line,) = capsys.readouterr().err.strip().splitlines()
+    assert "--variant" in line and "nope" in line and "surface" in line
+    assert run(["scenario", "show", "paper", "--census", "--annotated"]) == 4

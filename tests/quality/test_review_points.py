@@ -196,3 +196,153 @@ def test_p13_ring_arrival_is_not_called_reaching_the_goal():
     bm = basins(s, tuple(s.fires[2].center), n=9, max_steps=2000)
     assert "pole" in bm.stats["goal_fraction_means"]
     assert "ring" in bm.stats["goal_fraction_means"]
+
+
+# Issue 20 ------------------------------------------------------------------------------------
+# Points of the second review ("verdicts a hostile expert accepts") that this file pins: 1 (the
+# census of every choice), 5 (honest counts) and 7 (corrected statements that say something).
+
+FOREST7 = str(Path(__file__).resolve().parents[1] / "cli" / "data" / "forest7.toml")
+
+
+@functools.cache
+def _plain_result(claim_id: str, scenario):
+    """One claim on one scenario (a preset name or a Scenario), without the sensitivity pass."""
+    s = load_scenario(scenario) if isinstance(scenario, str) else scenario
+    audit = run_claims([_claims()[claim_id]], {s.name: s},
+                       get_profile("quick").replace(sensitivity_runs=0))
+    results = list(audit.results())
+    return results[0] if results else None
+
+
+# 1 ------------------------------------------------------------------------------------------
+@pytest.mark.parametrize("ref", ["paper", "paper-code", FOREST7])
+def test_i20_p01_every_key_a_check_can_read_is_fixed_by_the_text_or_declared(ref):
+    from apfcheck.scenario.census import census
+    from apfcheck.scenario.model import scenario_keys
+    from apfcheck.scenario.tracing import _all_keys
+
+    s = load_scenario(ref)
+    # The census spans every key tracing can record, so no read key can escape it.
+    assert _all_keys(s) == set(scenario_keys())
+    assert census(s).uncovered == ()
+
+
+def test_i20_p01_the_choices_the_review_found_are_declared_with_readings_that_cite_the_text():
+    s = load_scenario("paper")
+
+    def readings_of(key):
+        return {dict(r.overrides)[key]: r for a in s.assumptions for r in a.readings
+                if key in dict(r.overrides)}
+
+    assert all("§" in r.cites for a in s.assumptions for r in a.readings)
+    # rho = ||q - q_o|| is explicit: no reading, a labelled variant instead.
+    assert readings_of("potential.distance") == {}
+    assert [v.name for v in s.variants] == ["surface"]
+    assert set(readings_of("cbf.variant")) == {"centralised", "per-robot"}
+    assert set(readings_of("sim.stop_when_fires_out")) == {False, True}
+    costly = [r for r in readings_of("energy.distance_cost").values()
+              if all(dict(r.overrides)[k] > 0 for k in
+                     ("energy.distance_cost", "energy.obstacle_cost", "energy.extinguish_cost"))]
+    assert costly and "§1.2" in costly[0].cites
+    smaller = [r for v, r in readings_of("robots.radius").items()
+               if v < min(t.radius for t in s.trees)]
+    assert smaller and "§1.1" in smaller[0].cites
+    # The checks are the forest's, which the text fixes; robots that leave it are reported.
+    assert s.checks.bounds == s.arena.bounds == (-1.0, 1.0, -1.0, 1.0)
+    exits = _plain_result("sim.fires-extinguished", "paper").evidence["forest_exits"]
+    assert exits["left_forest"] is True and exits["deepest_exit"] > 0
+
+
+def test_i20_p01_the_per_robot_qp_of_section_2_6_lets_robots_into_contact_on_paper():
+    from apfcheck.scenario import apply_reading
+    from apfcheck.sim import simulate
+
+    s = load_scenario("paper")
+    (per_robot,) = [r for r in s.assumption("cbf-qp").readings if r.name == "per-robot"]
+    mins = {}
+    for scenario in (s, apply_reading(s, per_robot)):
+        r = simulate(scenario, filter="cbf", record=True)
+        p = r.positions
+        i, j = np.triu_indices(p.shape[1], 1)
+        h = ((p[:, i] - p[:, j]) ** 2).sum(-1) - s.cbf_d_min ** 2
+        mins[scenario.cbf.variant] = float(h[1:].min())
+    assert mins["centralised"] >= 0 > mins["per-robot"]
+
+
+# 5 ------------------------------------------------------------------------------------------
+def test_i20_p05_the_headline_counts_distinct_claims_and_every_rerun_without_a_verdict():
+    from apfcheck.claims import AuditResult, ClaimOutcome, ClaimResult, ClaimSpec
+    from apfcheck.claims.robustness import ReadingOutcome, Robustness
+    from apfcheck.report.robustness import paper_refutations_line
+
+    def result(scenario, status, *readings):
+        return ClaimResult(scenario, Status.REFUTED, "refuted",
+                           robustness=Robustness(status, tuple(readings), ("a",),
+                                                 baseline="REFUTED"))
+
+    same = ReadingOutcome("a", "other", "REFUTED")
+    flip = ReadingOutcome("a", "other", "NOT_REFUTED")
+    crash = ReadingOutcome("b", "seed-7", "not-assessed",
+                           note="ERROR: witness failed re-validation: replay drifted")
+    algebra = ClaimOutcome(ClaimSpec("eq.algebra", "§1", "an identity", scenarios="any"),
+                           (result("paper", "robust", same), result("code", "robust", same)))
+    run = ClaimOutcome(ClaimSpec("sim.run", "§3", "a run", scenarios="any"),
+                       (result("paper", "reading-dependent", flip, crash),))
+    audit = AuditResult("0.1.0", "quick", 1, ("paper", "code"), (algebra, run), None)
+    counts = audit.paper_refutations()
+    # Two claims, not three results: the same algebra on two presets is one refuted claim.
+    assert (counts["claims"], counts["robust"], counts["reading-dependent"]) == (2, 1, 1)
+    assert counts["by_scenario"]["paper"]["claims"] == 2
+    # The ERROR re-run is not assessed, although its result is labelled reading-dependent.
+    assert counts["reruns"] == {"total": 4, "not_assessed": 1, "error": 1}
+    line = paper_refutations_line(audit)
+    assert line.startswith("2 claims of the paper refuted, each counted once")
+    assert "1 of the 4 re-runs behind them gave no verdict (1 ended in ERROR)" in line
+
+
+# 7 ------------------------------------------------------------------------------------------
+def _family_member():
+    """The paper preset with every number a corrected statement could depend on moved."""
+    import dataclasses as dc
+
+    from apfcheck.scenario import Tree, dumps_scenario, loads_scenario
+
+    s = load_scenario("paper")
+    moved = dc.replace(
+        s, name="paper-moved",
+        potential=dc.replace(s.potential, k_att=1.5, k_rep=0.4, rho0=0.22),
+        trees=(Tree((0.2, -0.25), 0.06), Tree((-0.3, 0.05), 0.05)),
+        robots=dc.replace(s.robots, radius=0.045, battery=(90.0, 80.0, 70.0, 45.0, 60.0)),
+        energy=dc.replace(s.energy, decay_per_step=0.03, reference=30.0),
+        cbf=dc.replace(s.cbf, alpha=0.8, d_min=0.1),
+        sim=dc.replace(s.sim, seed=3, steps=2500))
+    return loads_scenario(dumps_scenario(moved))
+
+
+def _content(result):
+    c = result.corrected
+    return (c.statement, c.status, c.message, repr(sorted(c.evidence.items())))
+
+
+def test_i20_p07_no_corrected_statement_holds_alike_for_every_scenario_of_the_family():
+    """A corrected statement whose verdict, message and evidence come out the same on every
+    member of the family (the presets and a paper with its numbers moved) reads nothing of the
+    scenario: it restates a definition (dE/dL = -c_L, p_dot - u = 0), not a finding."""
+    holding = (Status.PROVED, Status.NOT_REFUTED)
+    moved = _family_member()
+    flagged = []
+    for claim_id in sorted(_claims()):
+        # Cheapest members first; stop as soon as one differs (or does not hold).
+        seen = []
+        for member in ("paper", moved, "paper-code"):
+            r = _plain_result(claim_id, member)
+            if r is None or r.corrected is None:
+                continue  # the claim, or its corrected statement, is not made there
+            seen.append(r)
+            if r.corrected.status not in holding or _content(r) != _content(seen[0]):
+                break
+        else:
+            if len(seen) >= 2:
+                flagged.append(f"{claim_id}: {seen[0].corrected.statement[:80]}")
+    assert flagged == []

@@ -212,3 +212,22 @@ readings = [
     (o,) = r.readings
     assert (o.reading, o.status) == ("none", "not-assessed")
     assert "does not apply" in o.note and "needs trees" in o.note
+
+
+def test_keys_the_census_leaves_uncovered_are_recorded_unless_the_claim_names_them():
+    def reads_seed(ctx):
+        _ = ctx.scenario.sim.dt, ctx.scenario.sim.seed
+        return Verdict.proved("read dt and seed")
+
+    def chooses_seed(ctx):
+        _ = ctx.scenario.sim.seed
+        return Verdict.proved("picked its own seed",
+                              evidence={"choices": {"sim.seed": "the claim's own seed 3"}})
+
+    s = loads_scenario(SCENARIO)
+    audit = run_claims([collected(reads_seed, id="t.seed"), collected(chooses_seed, id="t.own")],
+                       {"toy": s}, SETTINGS)
+    seed, own = (o.results[0].robustness for o in audit.claims)
+    assert seed.undeclared == ("sim.seed",)  # sim.dt is the "step" assumption's
+    assert seed.to_json_dict()["undeclared"] == ["sim.seed"]
+    assert own.undeclared == ()
