@@ -158,3 +158,15 @@ def test_cvxpy_problem_is_dpp_built_once_and_resolved():
     assert len(cbf_qp._CACHE) == 1
     (problem,) = cbf_qp._CACHE.values()
     assert problem.problem.is_dpp()
+
+
+def test_the_per_robot_qp_gives_each_robot_the_whole_margin():
+    # Head-on pair, h = 0.2^2 - 0.1^2 = 0.03: one joint row (or two half rows) lets each robot
+    # close at alpha h / (4 |d|) = 0.0375; §2.6's per-robot QP lets each take alpha h / (2 |d|).
+    p = np.array([[0.0, 0.0], [0.2, 0.0]])
+    u = np.array([[1.0, 0.0], [-1.0, 0.0]])
+    speeds = {v: safety_filter(p, u, d_min=0.1, alpha=1.0, variant=v).u[0, 0]
+              for v in ("centralised", "decentralised", "per-robot")}
+    assert speeds["centralised"] == pytest.approx(0.0375, abs=1e-9)
+    assert speeds["decentralised"] == pytest.approx(0.0375, abs=1e-9)
+    assert speeds["per-robot"] == pytest.approx(0.075, abs=1e-9)

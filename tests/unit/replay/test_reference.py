@@ -127,3 +127,18 @@ def test_reference_linear_cbf_reads_the_scenarios_alpha_and_d_min():
     for tr in (ref, sim):
         d = tr.positions[5, 2] - tr.positions[5, 4]
         assert float(d @ d) - 0.17 ** 2 < -1e-3
+
+
+def test_reference_linear_cbf_poses_the_per_robot_qp_of_section_2_6_as_the_filter_does():
+    import dataclasses
+
+    s = load_scenario("paper")
+    s = dataclasses.replace(s, sim=dataclasses.replace(s.sim, filter="cbf"),
+                            cbf=dataclasses.replace(s.cbf, variant="per-robot"))
+    ref = reference_run(s, steps=100)
+    sim = simulate(s, steps=100, record=True)
+    assert np.abs(ref.positions - sim.positions).max() < 1e-4
+    joint = simulate(dataclasses.replace(s, cbf=dataclasses.replace(s.cbf,
+                                                                    variant="centralised")),
+                     steps=100, record=True)
+    assert np.abs(joint.positions - sim.positions).max() > 1e-3  # the variant is used
