@@ -139,6 +139,9 @@ def check_unicycle(ctx):
     # construction (it is that mapping's definition), so "dV/dt = -||grad U(p)||^2 along it"
     # holds for every scenario and says nothing about this one.  The identity stays on record.
     evidence["robotarium_projection_identity"] = _projection_note()
+    evidence["corrected_omitted"] = ("what holds instead, dV/dt = -||grad U(p)||^2 for the "
+                                     "Robotarium's projection point, is p_dot = u by that "
+                                     "mapping's definition, for every scenario")
     return Verdict.refuted(
         f"at q = ({float(pt.point[0]):.4g}, {float(pt.point[1]):.4g}), heading aligned with F, "
         f"dV/dt = {float(vdot):.4g} > -k_att||q - q_g||^2 = {float(bound):.4g}; reversing the "

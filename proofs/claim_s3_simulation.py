@@ -767,7 +767,10 @@ def check_never_depleted(ctx):
             f"never reached the dock{_idle_note(idle)}",
             _witness(ftoml, m.step, m.robots, _recheck_depleted, finder=_recorded(ftoml)),
             evidence={"search_budget": budget, "idle_rule": idle,
-                      "depletions": _depletions(runs)})
+                      "depletions": _depletions(runs),
+                      "corrected_omitted": ("with flat decay a robot is depleted exactly "
+                                            "low_threshold / decay steps after going low unless "
+                                            "recharged: eq. (26) restated, for every scenario")})
     return Verdict.not_refuted(f"no battery reached 0; the lowest level was {m.margin:.4g}",
                                budget=budget, evidence={"min_battery": m.margin})
 

@@ -80,10 +80,15 @@ def test_false_claims_come_with_corrected_statements(paper_report):
     report, _ = paper_report
     for c in report["claims"]:
         for r in c["results"]:
-            if r["status"] == "REFUTED":
-                assert r["corrected"] and r["corrected"]["statement"], c["id"]
-                assert r["corrected"]["status"] in {"PROVED", "REFUTED", "NOT_REFUTED",
-                                                    "INCONCLUSIVE"}
+            if r["status"] != "REFUTED":
+                continue
+            if not r["corrected"]:
+                # Left out on purpose: the only correction would restate a definition.
+                assert r["evidence"]["corrected_omitted"], c["id"]
+                continue
+            assert r["corrected"]["statement"], c["id"]
+            assert r["corrected"]["status"] in {"PROVED", "REFUTED", "NOT_REFUTED",
+                                                "INCONCLUSIVE"}
 
 
 def test_malformed_scenario_exits_4_with_one_line_and_writes_nothing(tmp_path):
@@ -123,8 +128,10 @@ def test_every_result_has_robustness_and_every_claim_a_kind(paper_report):
     paper = next(r for r in never["results"] if r["scenario"] == "paper")
     assert "idle-rule" in paper["robustness"]["touched"]
     assert {"robust", "reading-dependent"} <= seen
-    assert set(report["paper_refutations"]) == {"robust", "reading-dependent", "not-assessed"}
+    assert set(report["paper_refutations"]) == {"claims", "robust", "reading-dependent",
+                                                "not-assessed", "by_scenario", "results",
+                                                "reruns"}
     assert report["sensitivity"]["reruns_made"] > 0
     md = (out / "report.md").read_text(encoding="utf-8")
     assert "### The paper's claims" in md and "### apfcheck's findings" in md
-    assert "robust refutations of the paper's claims" in md
+    assert "claims of the paper refuted, each counted once" in md

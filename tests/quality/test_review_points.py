@@ -346,3 +346,11 @@ def test_i20_p07_no_corrected_statement_holds_alike_for_every_scenario_of_the_fa
             if len(seen) >= 2:
                 flagged.append(f"{claim_id}: {seen[0].corrected.statement[:80]}")
     assert flagged == []
+
+
+@pytest.mark.parametrize("claim_id", ["energy.model-consistency", "unicycle.lyapunov-decrease",
+                                      "energy.never-depleted"])
+def test_i20_p07_a_refutation_without_a_corrected_statement_says_why(claim_id):
+    r = _plain_result(claim_id, "paper")
+    assert r.status is Status.REFUTED and r.corrected is None
+    assert "for every scenario" in r.evidence["corrected_omitted"]
