@@ -231,7 +231,8 @@ def _why_uncovered(s: Scenario, key: str, value: Any, doc: Any) -> str:
         for fkey, fvalue in f.overrides:
             if _overlap(key, fkey) and not _same(_current(doc, fkey), fvalue):
                 return (f"differs from the text: fixed[{k}] ({f.source}) gives "
-                        f"{thaw(fvalue)!r}; declare the departure as an assumption")
+                        f"{thaw(fvalue)!r}; restore it, or drop the key from that entry and "
+                        "declare the departure in an assumption")
     return "no [[fixed]] entry and no assumption declares it"
 
 
