@@ -175,8 +175,9 @@ def check_energy_model(ctx):
     # No corrected statement: "E(0) - decay t - c_L L - c_obs T_obs - c_ext T_ext is consistent
     # with §1.2" is true by the way that model is written (dE/dL = -c_L), for every scenario.
     # What §1.2's costs do to the runs is the paper preset's energy-costs reading instead.
-    evidence["corrected_omitted"] = ("the only correction, eq. (26) with positive activity "
-                                     "costs, has them by the way it is written")
+    evidence["corrected_omitted"] = ("the only correction, eq. (26) plus positive activity "
+                                     "costs, has them by the way it is written, for every "
+                                     "scenario")
     evidence["model_section_1_2_asks_for"] = (
         "E(t) = E(0) - decay t - c_L L(t) - c_obs T_obs(t) - c_ext T_ext(t) with positive costs; "
         "apfcheck's simulator runs it (energy.distance_cost, energy.obstacle_cost, "

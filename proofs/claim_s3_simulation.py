@@ -589,13 +589,18 @@ def _sampled_corrected(s, a: float) -> Corrected:
 
     sc = sampled_condition()
     side = "holds" if a <= 1 else "fails"
-    per_robot = s.cbf.variant == "per-robot"
-    here = (f"here the per-robot QP lets each robot take the whole margin, so a = 2 alpha dt = "
-            f"{a:g}" if per_robot else f"here a = alpha * dt = {a:g}")
-    statement = (f"For Euler-sampled single integrators and the linear form, h_(k+1) >= 0 for "
-                 f"every input the constraint admits iff the pair's rate a <= 1 ({here}: the "
-                 f"condition {side}); for a > 1 states with h / ||d||^2 < 4 (a - 1) / a^2 admit "
-                 "a violating input.")
+    if s.cbf.variant == "per-robot":
+        # Each robot of a pair takes the whole margin alpha h, so the pair closes at a = 2 alpha dt.
+        statement = (f"For Euler-sampled single integrators and the linear form posed as "
+                     f"§2.6's per-robot QPs, h_(k+1) >= 0 for every input the constraints admit "
+                     f"iff 2 alpha * dt <= 1 (here 2 alpha * dt = {a:g}: the condition {side}); "
+                     f"for a = 2 alpha dt > 1 states with h / ||d||^2 < 4 (a - 1) / a^2 admit a "
+                     "violating input.")
+    else:
+        statement = (f"For Euler-sampled single integrators and the linear form, h_(k+1) >= 0 "
+                     f"for every input the constraint admits iff alpha * dt <= 1 (here alpha * "
+                     f"dt = {a:g}: the condition {side}); for alpha * dt > 1 states with h / "
+                     f"||d||^2 < 4 (a - 1) / a^2 admit a violating input.")
     if not (sc.safe_for_a_le_1 and sc.unsafe_for_a_gt_1):
         return Corrected(statement, Verdict.inconclusive(
             "a symbolic step of the sampled-data condition did not reduce as expected",
