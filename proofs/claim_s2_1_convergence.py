@@ -191,6 +191,20 @@ def _basins_corrected(analysis, statement: str) -> Corrected:
         f"fraction reaching the goal: {text}", budget=budget, evidence={"basins": rows}))
 
 
+def _set_size(report) -> str:
+    """The certified critical set of one goal in words: ``"3 critical points (1 minimum,
+    2 saddles)"``."""
+    kinds: dict[str, int] = {}
+    for cp in report.critical_points:
+        kind = "ring" if getattr(cp, "ring", None) else cp.type
+        kinds[kind] = kinds.get(kind, 0) + 1
+    n = len(report.critical_points)
+    plural = {"minimum": "minima", "maximum": "maxima", "saddle": "saddles", "ring": "rings"}
+    parts = ", ".join(f"{k} {plural.get(t, t) if k != 1 else t}"
+                      for t, k in sorted(kinds.items()))
+    return f"{n} critical point{'s' * (n != 1)}" + (f" ({parts})" if parts else "")
+
+
 def _incomplete(analysis) -> list[str]:
     return [e[0] for e in analysis if not e[2].complete]
 
@@ -313,13 +327,16 @@ def check_lasalle(ctx):
     evidence = {"goals": [_goal_evidence(e) for e in analysis],
                 "joint_space": _joint_evidence(ctx.scenario, ctx.settings)}
     missing = _incomplete(analysis)
+    # The identity {dV/dt = 0} = {grad U = 0} holds for every scenario; what this one adds is
+    # how large each goal's invariant set is.
+    sizes = "; ".join(f"{e[0]}: {_set_size(e[2])}" for e in analysis)
     statement = ("{dV/dt = 0} = {grad U = 0}, and every equilibrium is an invariant set, so "
                  "the largest invariant set in it is the whole certified critical set listed "
-                 "for each goal.")
+                 f"for each goal ({sizes}).")
     corrected = Corrected(statement, Verdict.proved(
         "the critical set of every goal is enumerated completely (index sum = boundary "
         "winding, no undecided box) and re-validated", evidence={"complete_goals": [
-            e[0] for e in analysis]})
+            e[0] for e in analysis], "critical_set_sizes": sizes})
         if not missing else Verdict.inconclusive(
             f"enumeration incomplete for {', '.join(missing)}",
             reason="undecided boxes or failed index check"))
