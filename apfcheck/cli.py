@@ -41,7 +41,12 @@ try:
     import typer
 
     import apfcheck
-    from apfcheck.errors import ClaimCollectionError, InvalidArgument, InvalidScenario
+    from apfcheck.errors import (
+        ClaimCollectionError,
+        InvalidArgument,
+        InvalidScenario,
+        SafetyTimeLimit,
+    )
 except KeyboardInterrupt:  # Ctrl-C while the command line itself loads: nothing written yet
     print("apfcheck: interrupted", file=sys.stderr)
     raise SystemExit(2) from None
@@ -320,6 +325,11 @@ def _failure_reason(audit, code: int, fail_on: str) -> str:  # type: ignore[no-u
     from apfcheck.claims.runner import EXIT_ERROR, EXIT_INCONCLUSIVE
 
     counts = audit.summary()
+    stops = audit.safety_stops()
+    if code == EXIT_ERROR and stops:
+        shown = ", ".join(stops[:5]) + (f" and {len(stops) - 5} more" if len(stops) > 5 else "")
+        return (f"stopped by the safety time limit (machine too slow or overloaded): {shown}; "
+                "those runs are not verdicts, re-run on a quieter machine")
     if code == EXIT_ERROR:
         errors = counts.get("ERROR", 0) + sum(
             1 for r in audit.results()
@@ -567,6 +577,10 @@ def run(argv: list[str] | None = None) -> int:
                 raise KeyboardInterrupt from exc
             _say(f"error: {exc}")
             return EXIT_USAGE
+        except SafetyTimeLimit as exc:
+            # Output that would depend on the machine's speed is not written at all.
+            _say(f"{exc}; no report written")
+            return EXIT_INTERNAL
         except typer.Abort:
             raise KeyboardInterrupt from None
         except typer.TyperException as exc:

@@ -13,8 +13,10 @@ __all__ = [
     "ClaimTimeout",
     "InvalidArgument",
     "InvalidScenario",
+    "SafetyTimeLimit",
     "SolverFailure",
     "WitnessRejected",
+    "safety_stop_reason",
 ]
 
 
@@ -51,7 +53,15 @@ class ClaimCollectionError(ApfcheckError, ValueError):
 
 
 class ClaimTimeout(ApfcheckError, TimeoutError):
-    """A claim ran past its time limit; the runner turns this into INCONCLUSIVE."""
+    """A claim ran past its safety time limit; the runner records it as no verdict."""
+
+
+class SafetyTimeLimit(ApfcheckError, TimeoutError):
+    """A safety time limit stopped work whose output must not depend on the machine's speed.
+
+    Raised by report figures: rather than draw a figure that depends on the wall clock, the
+    report is not written and ``verify`` exits 3 with the message.
+    """
 
 
 class SolverFailure(ApfcheckError, RuntimeError):
@@ -68,3 +78,14 @@ class SolverFailure(ApfcheckError, RuntimeError):
 
 class WitnessRejected(ApfcheckError, AssertionError):
     """An independent re-check did not confirm a REFUTED verdict's witness."""
+
+
+def safety_stop_reason(seconds: float) -> str:
+    """The one line that work stopped by a safety time limit carries.
+
+    Examples
+    --------
+    >>> safety_stop_reason(600)
+    'stopped by the safety time limit of 600 s (machine too slow or overloaded)'
+    """
+    return f"stopped by the safety time limit of {seconds:g} s (machine too slow or overloaded)"

@@ -26,7 +26,12 @@ class Settings:
     seed
         Seed for every random draw a claim makes (sampling, multistarts).
     claim_timeout_s
-        Wall-clock limit for one claim on one scenario; past it the verdict is INCONCLUSIVE.
+        Safety time limit of one claim on one scenario, in wall-clock seconds.  It is not a
+        budget: every verdict is bounded by work (boxes, samples, steps, re-runs), and this
+        limit sits at least ten times above what the profile needs on a slow machine.  When it
+        fires the result says "stopped by the safety time limit (machine too slow or
+        overloaded)", is counted apart from budget-exhausted INCONCLUSIVE results, and
+        ``verify`` exits 3.
     search_samples
         Number of random states a sampling search draws before it settles on NOT_REFUTED.
     hypothesis_max_examples
@@ -37,11 +42,11 @@ class Settings:
         Largest number of re-runs the assumption sensitivity pass makes (0 turns it off); a
         count, not a time, so which results get assessed does not depend on the machine.
     sensitivity_run_limit_s
-        Wall-clock limit for one re-run (the claim's own limit applies when lower).
+        Safety time limit of one re-run (the claim's own limit applies when lower); as
+        ``claim_timeout_s``, never a budget.
     sensitivity_max_s
-        Safety cap on the wall-clock time of the whole pass; re-runs past it are recorded as
-        not assessed, with that reason.
-
+        Safety time limit of the whole pass; re-runs past it are recorded as not assessed,
+        stopped by the safety time limit, and ``verify`` exits 3.
     Examples
     --------
     >>> s = get_profile("ci")
@@ -53,13 +58,13 @@ class Settings:
 
     profile: str
     seed: int = 20240917
-    claim_timeout_s: float = 120.0
+    claim_timeout_s: float = 1200.0
     search_samples: int = 2000
     hypothesis_max_examples: int = 50
     derandomize: bool = False
     sensitivity_runs: int = 400
-    sensitivity_run_limit_s: float = 60.0
-    sensitivity_max_s: float = 900.0
+    sensitivity_run_limit_s: float = 1200.0
+    sensitivity_max_s: float = 18000.0
 
     def __post_init__(self) -> None:
         if (isinstance(self.sensitivity_runs, bool) or not isinstance(self.sensitivity_runs, int)
@@ -88,16 +93,19 @@ class Settings:
         return dataclasses.replace(self, **changes)
 
 
+#: The time limits are safety nets only (see :class:`Settings`): at least ten times what each
+#: profile needs on a slow machine.  Measured on 2 idle cores, the slowest quick-profile claim
+#: run takes about 20 s and the whole quick audit of both presets about 5 min.
 PROFILES: dict[str, Settings] = {
-    "quick": Settings("quick", claim_timeout_s=60.0, search_samples=2000,
+    "quick": Settings("quick", claim_timeout_s=600.0, search_samples=2000,
                       hypothesis_max_examples=30, sensitivity_runs=400,
-                      sensitivity_run_limit_s=60.0, sensitivity_max_s=900.0),
-    "ci": Settings("ci", claim_timeout_s=120.0, search_samples=5000,
+                      sensitivity_run_limit_s=600.0, sensitivity_max_s=9000.0),
+    "ci": Settings("ci", claim_timeout_s=1200.0, search_samples=5000,
                    hypothesis_max_examples=60, derandomize=True, sensitivity_runs=400,
-                   sensitivity_run_limit_s=120.0, sensitivity_max_s=1800.0),
-    "deep": Settings("deep", claim_timeout_s=1800.0, search_samples=200000,
+                   sensitivity_run_limit_s=1200.0, sensitivity_max_s=18000.0),
+    "deep": Settings("deep", claim_timeout_s=18000.0, search_samples=200000,
                      hypothesis_max_examples=1000, sensitivity_runs=5000,
-                     sensitivity_run_limit_s=1800.0, sensitivity_max_s=86400.0),
+                     sensitivity_run_limit_s=18000.0, sensitivity_max_s=864000.0),
 }
 
 

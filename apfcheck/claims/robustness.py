@@ -34,6 +34,7 @@ from apfcheck.claims.verdict import Status
 
 __all__ = [
     "ROBUSTNESS_STATUSES",
+    "SAFETY_STOPPED",
     "ReadingOutcome",
     "Robustness",
     "SensitivityPlan",
@@ -47,6 +48,9 @@ __all__ = [
 ]
 
 ROBUSTNESS_STATUSES = ("robust", "reading-dependent", "not-assessed")
+
+#: How the note of a re-run cut off by a safety time limit starts (no verdict was reached).
+SAFETY_STOPPED = "stopped by the safety time limit"
 
 #: Statuses that are verdicts about the claim; the others say the check did not conclude.
 _VERDICTS = frozenset({Status.PROVED, Status.REFUTED, Status.NOT_REFUTED})
@@ -339,8 +343,9 @@ def run_plans(plans: Sequence[SensitivityPlan], scenarios: Mapping[str, Any], *,
     budget
         Largest number of re-runs; the rest are recorded as not assessed.
     max_seconds
-        A safety cap on the wall-clock time of the whole pass; once reached, the remaining
-        re-runs are recorded as not assessed (this is the only machine-dependent limit).
+        A safety time limit on the whole pass, far above what a profile needs; once reached,
+        the remaining re-runs are recorded as not assessed with a note that starts with
+        :data:`SAFETY_STOPPED` (``verify`` then exits 3: the audit is no verdict there).
     progress
         ``progress(done, total, label)``.
 
@@ -369,16 +374,21 @@ def run_plans(plans: Sequence[SensitivityPlan], scenarios: Mapping[str, Any], *,
                                               "used up")
             elif time.monotonic() > deadline:
                 outcome = ReadingOutcome(plan.assumption, plan.reading, "not-assessed",
-                                         note=f"the pass's time cap of {max_seconds:g} s was "
-                                              "reached")
+                                         note=f"{SAFETY_STOPPED}: the pass's safety time limit "
+                                              f"of {max_seconds:g} s was reached (machine too "
+                                              "slow or overloaded)")
             else:
                 status, corrected, message = run(claim_id, plan.variant, variants)
                 done += 1
-                note = "" if status in _VERDICT_NAMES else message
+                if status in _VERDICT_NAMES:
+                    note = ""
+                elif status == SAFETY_STOPPED:
+                    note = message  # already reads "stopped by the safety time limit of ..."
+                else:
+                    note = f"{status}: {message}" if message else ""
                 outcome = ReadingOutcome(plan.assumption, plan.reading,
                                          status if status in _VERDICT_NAMES else "not-assessed",
-                                         note=(f"{status}: {note}" if note else ""),
-                                         corrected=corrected)
+                                         note=note, corrected=corrected)
             out.setdefault(key, []).append(outcome)
             step += 1
     return out, done

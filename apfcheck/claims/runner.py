@@ -38,7 +38,7 @@ from apfcheck.claims.witness import (
     recheck_witness,
     to_jsonable,
 )
-from apfcheck.errors import ClaimTimeout, InvalidArgument, SolverFailure
+from apfcheck.errors import ClaimTimeout, InvalidArgument, SolverFailure, safety_stop_reason
 from apfcheck.settings import Settings
 
 __all__ = [
@@ -62,6 +62,11 @@ __all__ = [
 
 #: Documented exit codes that depend on the verdicts (2 and 4 belong to the CLI).
 EXIT_OK, EXIT_REFUTED, EXIT_ERROR, EXIT_NO_CLAIMS, EXIT_INCONCLUSIVE = 0, 1, 3, 5, 6
+
+#: ``evidence["stopped_by"]`` of a result cut off by a safety time limit.  Such a result is
+#: no verdict (every budget that decides one is counted in work), so ``exit_code`` gives 3.
+SAFETY_STOP = "safety-time-limit"
+
 
 #: Accepted values of ``fail_on``.
 FAIL_ON = ("refuted", "inconclusive", "never")
@@ -332,6 +337,24 @@ class AuditResult:
             counts[r.status.value] += 1
         return counts
 
+    def safety_stops(self) -> list[str]:
+        """Every run a safety time limit stopped, as ``"claim @ scenario"`` (re-runs included).
+
+        Such a run is no verdict: the limits that decide verdicts are counted in work, and the
+        time limits are safety nets far above what a profile needs.
+
+        Examples
+        --------
+        >>> AuditResult("0.1.0", "quick", 1, ("paper",), (), "").safety_stops()
+        []
+        """
+        stops = [f"{o.spec.id} @ {r.scenario}" for o in self.claims for r in o.results
+                 if r.evidence.get("stopped_by") == SAFETY_STOP]
+        reruns = int((self.sensitivity or {}).get("reruns_safety_stopped", 0))
+        if reruns:
+            stops.append(f"{reruns} sensitivity re-run{'s' * (reruns != 1)}")
+        return stops
+
     def paper_refutations(self) -> dict[str, int]:
         """Count the REFUTED results of ``kind="paper"`` claims by robustness status.
 
@@ -356,7 +379,8 @@ class AuditResult:
     def exit_code(self, fail_on: Literal["refuted", "inconclusive", "never"]) -> int:
         """Return the documented exit code of this run.
 
-        Precedence: 5 when no claim ran; then 0 under ``never``; otherwise 3 for any ERROR
+        Precedence: 5 when no claim ran; then 3 when a safety time limit stopped a run (see
+        :meth:`safety_stops`); then 0 under ``never``; otherwise 3 for any ERROR
         (including a corrected statement's, since an ERROR means the audit itself is broken),
         1 for any REFUTED, and 6 for any INCONCLUSIVE under ``inconclusive``.
 
@@ -377,6 +401,9 @@ class AuditResult:
         results = list(self.results())
         if not results:
             return EXIT_NO_CLAIMS
+        if self.safety_stops():
+            # A safety time limit fired: those results are no verdicts, whatever fail_on says.
+            return EXIT_ERROR
         if fail_on == "never":
             return EXIT_OK
         statuses = {r.status for r in results}
@@ -651,6 +678,9 @@ def _assess(claims: Sequence[CollectedClaim], scenarios: Mapping[str, Any], sett
                                                                         timeout_s=own))
         ctx = ClaimContext(scenario=variant, settings=settings, scenarios=variants)
         r = _run_one(rerun, variant.name, ctx, settings)
+        if r.evidence.get("stopped_by") == SAFETY_STOP:
+            # Not a verdict under this reading: the pass records it as not assessed.
+            return (_robustness.SAFETY_STOPPED, None, r.message)
         return (r.status.value, None if r.corrected is None else r.corrected.status.value,
                 r.message)
 
@@ -666,8 +696,10 @@ def _assess(claims: Sequence[CollectedClaim], scenarios: Mapping[str, Any], sett
                 outcomes.get((c.spec.id, r.scenario), ()), any_readings=r.scenario in varied))
             for r in results[id(c)]]
     planned = sum(len(p.claim_ids) for p in plans)
+    stopped = sum(1 for found in outcomes.values() for o in found
+                  if o.note.startswith(_robustness.SAFETY_STOPPED))
     return {"readings_tried": len(plans), "reruns_planned": planned, "reruns_made": made,
-            "reruns_left_out": planned - made}
+            "reruns_left_out": planned - made, "reruns_safety_stopped": stopped}
 
 
 def _run_one(
@@ -690,9 +722,10 @@ def _run_one(
             else:
                 result = _recorded(scenario, verdict, runner_evidence)
     except ClaimTimeout:
-        reason = f"time limit of {limit:g} s exceeded"
+        reason = safety_stop_reason(limit)
         result = ClaimResult(
-            scenario, Status.INCONCLUSIVE, reason, evidence={**runner_evidence, "reason": reason}
+            scenario, Status.INCONCLUSIVE, reason,
+            evidence={**runner_evidence, "reason": reason, "stopped_by": SAFETY_STOP},
         )
     except SolverFailure as exc:
         result = ClaimResult(
@@ -837,7 +870,7 @@ def _time_limit(seconds: float) -> Iterator[str | None]:
         return
 
     def on_alarm(signum: int, frame: object) -> None:
-        raise ClaimTimeout(f"time limit of {seconds:g} s exceeded")
+        raise ClaimTimeout(safety_stop_reason(seconds))
 
     previous = signal.signal(signal.SIGALRM, on_alarm)
     signal.setitimer(signal.ITIMER_REAL, seconds)

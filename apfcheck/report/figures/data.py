@@ -33,7 +33,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from apfcheck.errors import InvalidArgument
+from apfcheck.errors import InvalidArgument, SafetyTimeLimit, safety_stop_reason
 
 if TYPE_CHECKING:
     from apfcheck.claims import AuditResult
@@ -64,9 +64,12 @@ __all__ = [
 #: Types a critical point can have (the equilibria JSON, docs/json.md).
 CRITICAL_TYPES = ("minimum", "saddle", "maximum", "degenerate", "undecided")
 
-#: Wall-clock limit of one optional computation (a certification, a simulation) made only to
-#: draw a figure; past it the figure says so instead of stalling the report.
-FIGURE_TIMEOUT_S = 90.0
+#: Safety time limit of one optional computation (a certification, a simulation) made only to
+#: draw a figure.  Every such computation is bounded by work (grid size, boxes, steps); this
+#: sits far above what it needs (the slowest, the paper-code basins, takes about 40 s on an
+#: idle core).  When it fires, :class:`~apfcheck.errors.SafetyTimeLimit` is raised and no
+#: report is written, so a figure never depends on how busy the machine was.
+FIGURE_TIMEOUT_S = 900.0
 
 
 class _FigureTimeout(Exception):
@@ -410,7 +413,8 @@ def _equilibrium_report(scenario: Scenario, goal: Sequence[float], *, timeout_s:
         with _time_limit(timeout_s):
             return find(scenario, tuple(goal), **options)
     except _FigureTimeout:
-        return Unavailable(f"find_critical_points did not finish within {timeout_s:g} s")
+        raise SafetyTimeLimit(
+            f"figure data: find_critical_points {safety_stop_reason(timeout_s)}") from None
     except Exception as exc:
         return Unavailable(f"find_critical_points raised {_describe(exc)}")
 
@@ -452,7 +456,7 @@ def basin_data(scenario: Scenario, goal: Sequence[float], *, n: int = 61,
         with _time_limit(timeout_s):
             result = compute(scenario, tuple(goal), n=n, **options)
     except _FigureTimeout:
-        return Unavailable(f"basins did not finish within {timeout_s:g} s")
+        raise SafetyTimeLimit(f"figure data: basins {safety_stop_reason(timeout_s)}") from None
     except Exception as exc:
         return Unavailable(f"basins raised {_describe(exc)}")
     labels = _first_attr(result, ("labels", "label", "basin", "basins"))
@@ -492,7 +496,7 @@ def sim_data(scenario: Scenario, *, steps: int | None = None,
         with _time_limit(timeout_s):
             result = simulate(scenario, steps=steps, record=True)
     except _FigureTimeout:
-        return Unavailable(f"simulate did not finish within {timeout_s:g} s")
+        raise SafetyTimeLimit(f"figure data: simulate {safety_stop_reason(timeout_s)}") from None
     except Exception as exc:
         return Unavailable(f"simulate raised {_describe(exc)}")
     try:

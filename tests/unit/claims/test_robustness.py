@@ -1,6 +1,7 @@
 """The sensitivity pass: touches are found by computation, verdicts that flip under a reading
 are reading-dependent, and what was not re-run says why."""
 
+import time
 from pathlib import Path
 
 import pytest
@@ -169,12 +170,33 @@ def test_judge(baseline, statuses, expected):
     assert judge(baseline, ("a",) if statuses else (), outcomes).status == expected
 
 
-def test_time_cap_leaves_reruns_not_assessed_with_the_reason():
+def test_the_pass_safety_limit_leaves_reruns_not_assessed_and_exits_3():
     s = loads_scenario(SCENARIO)
     audit = run_claims([collected(reads_dt_same, id="t.same")], {"toy": s},
                        SETTINGS.replace(sensitivity_max_s=1e-9))
     r = audit.claims[0].results[0].robustness
-    assert r.status == "not-assessed" and "time cap" in r.reason
+    assert r.status == "not-assessed"
+    assert "stopped by the safety time limit" in r.reason and "overloaded" in r.reason
+    assert audit.sensitivity["reruns_safety_stopped"] >= 1
+    assert audit.safety_stops()[-1].endswith("sensitivity re-run" + "s" * (
+        audit.sensitivity["reruns_safety_stopped"] != 1))
+    assert audit.exit_code("never") == 3
+
+
+def test_a_rerun_stopped_by_its_safety_limit_is_not_assessed_not_inconclusive():
+    s = loads_scenario(SCENARIO)
+
+    def slow_under_a_reading(ctx):
+        if ctx.scenario.sim.dt != s.sim.dt:
+            time.sleep(5)
+        return Verdict.proved("fine")
+
+    audit = run_claims([collected(slow_under_a_reading, id="t.slow")], {"toy": s},
+                       SETTINGS.replace(sensitivity_run_limit_s=0.2))
+    r = audit.claims[0].results[0].robustness
+    assert r.status == "not-assessed" and "stopped by the safety time limit" in r.reason
+    assert audit.sensitivity["reruns_safety_stopped"] >= 1
+    assert audit.exit_code("never") == 3
 
 
 def test_a_scenario_without_readings_says_there_was_nothing_to_vary():

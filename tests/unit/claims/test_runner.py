@@ -65,7 +65,10 @@ def test_claim_that_raises_is_error_not_refuted(scenarios):
     assert any("crashes" in frame for frame in result.evidence["traceback"])
 
 
-def test_claim_past_its_time_limit_is_inconclusive(scenarios):
+SAFETY_LINE = "stopped by the safety time limit of {} s (machine too slow or overloaded)"
+
+
+def test_claim_past_its_safety_time_limit_is_no_verdict(scenarios):
     def sleeps(ctx):
         time.sleep(5)
         return Verdict.proved("never reached")
@@ -74,8 +77,10 @@ def test_claim_past_its_time_limit_is_inconclusive(scenarios):
     result = run_one(sleeps, scenarios, timeout_s=0.2)
     assert time.perf_counter() - start < 3
     assert result.status is Status.INCONCLUSIVE
-    assert result.message == "time limit of 0.2 s exceeded"
-    assert result.evidence["reason"] == "time limit of 0.2 s exceeded"
+    assert result.message == SAFETY_LINE.format("0.2")
+    assert result.evidence["reason"] == SAFETY_LINE.format("0.2")
+    # Recorded apart from a budget-exhausted INCONCLUSIVE, which carries no such mark.
+    assert result.evidence["stopped_by"] == "safety-time-limit"
     assert 0.15 < result.duration_s < 3
 
 
@@ -85,7 +90,35 @@ def test_profile_time_limit_applies_when_claim_has_none(scenarios):
 
     settings = SETTINGS.replace(claim_timeout_s=0.1)
     audit = run_claims([collected(sleeps)], {"paper": scenarios["paper"]}, settings)
-    assert audit.claims[0].results[0].message == "time limit of 0.1 s exceeded"
+    assert audit.claims[0].results[0].message == SAFETY_LINE.format("0.1")
+
+
+def test_a_safety_stop_exits_3_whatever_fail_on_says(scenarios):
+    def sleeps(ctx):
+        time.sleep(5)
+
+    def budget_out(ctx):
+        return Verdict.inconclusive("ran out", reason="the box budget of 10 was used up")
+
+    settings = SETTINGS.replace(claim_timeout_s=0.1)
+    stopped = run_claims([collected(sleeps)], {"paper": scenarios["paper"]}, settings)
+    assert stopped.safety_stops() == ["t.claim @ paper"]
+    assert [stopped.exit_code(f) for f in ("never", "refuted", "inconclusive")] == [3, 3, 3]
+    # An INCONCLUSIVE that a work budget decided is a verdict of the profile: no exit 3.
+    exhausted = run_claims([collected(budget_out)], {"paper": scenarios["paper"]}, settings)
+    assert exhausted.safety_stops() == []
+    assert exhausted.exit_code("never") == 0 and exhausted.exit_code("inconclusive") == 6
+
+
+def test_every_profile_time_limit_is_a_safety_net_not_a_budget():
+    from apfcheck.settings import PROFILES
+
+    # At least ten times the slowest claim run of the profile on a slow machine (about 60 s
+    # for quick under load 6, where the limit of 60 s used to decide verdicts).
+    for s in PROFILES.values():
+        assert s.claim_timeout_s >= 600
+        assert s.sensitivity_run_limit_s >= 600
+        assert s.sensitivity_max_s >= 10 * 900
 
 
 def test_timer_is_disarmed_after_each_claim(scenarios):

@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 
 from apfcheck.claims import ClaimSpec, CollectedClaim, RecheckResult, Verdict, Witness, run_claims
-from apfcheck.errors import InvalidArgument
+from apfcheck.errors import InvalidArgument, SafetyTimeLimit
 from apfcheck.potential import PotentialModel
 from apfcheck.report.figures import FIGURE_KINDS, build_figures, clear_figure_cache, data
 from apfcheck.scenario import dumps_scenario, load_scenario
@@ -223,8 +223,10 @@ def test_failing_and_slow_subsystems_become_reasons(monkeypatch):
     assert data.sim_data(load_scenario("paper")).reason == \
         "simulate raised RuntimeError: solver exploded"
     started = time.perf_counter()
-    out = data.critical_points(load_scenario("paper"), (0.0, 0.0), timeout_s=0.2)
-    assert out == data.Unavailable("find_critical_points did not finish within 0.2 s")
+    # A figure never depends on the wall clock: past its safety limit no report is drawn.
+    with pytest.raises(SafetyTimeLimit, match="find_critical_points stopped by the safety "
+                       r"time limit of 0.2 s \(machine too slow or overloaded\)"):
+        data.critical_points(load_scenario("paper"), (0.0, 0.0), timeout_s=0.2)
     assert time.perf_counter() - started < 4
 
 

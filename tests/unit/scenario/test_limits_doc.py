@@ -1,5 +1,6 @@
 """docs/limits.md lists every input limit with the value the code enforces, and nothing else."""
 
+import dataclasses
 import re
 from pathlib import Path
 
@@ -26,3 +27,29 @@ def test_every_limit_constant_is_exported():
 def test_readme_links_the_limits_page():
     readme = (DOC.parents[1] / "README.md").read_text("utf-8")
     assert "## Input limits" in readme and "(docs/limits.md)" in readme
+
+
+PROFILE_ROW = re.compile(r"^\| `([a-z_]+)` \| (work budget|safety net) \| ([^|]+) \| ([^|]+) \| "
+                         r"([^|]+) \|", re.M)
+
+
+def test_every_profile_budget_is_documented_with_its_values_and_kind():
+    from apfcheck.settings import PROFILES
+
+    rows = {name: (kind, [float(v) for v in values])
+            for name, kind, *values in PROFILE_ROW.findall(DOC.read_text("utf-8"))}
+    # The seed is no budget: it picks the draws, not how many.
+    numeric = [f.name for f in dataclasses.fields(PROFILES["quick"])
+               if f.type in ("int", "float") and f.name != "seed"]
+    assert sorted(rows) == sorted(numeric)
+    for name, (kind, values) in rows.items():
+        assert values == [float(getattr(PROFILES[p], name)) for p in ("quick", "ci", "deep")]
+        # Only wall-clock limits are safety nets; everything else is counted in work.
+        assert (kind == "safety net") == name.endswith("_s"), name
+
+
+def test_the_figure_safety_limit_is_documented():
+    from apfcheck.report.figures.data import FIGURE_TIMEOUT_S
+
+    assert f"`FIGURE_TIMEOUT_S` in\n`apfcheck/report/figures/data.py`: {FIGURE_TIMEOUT_S:g} s" \
+        in DOC.read_text("utf-8")
