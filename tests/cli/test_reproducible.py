@@ -1,8 +1,10 @@
 """Two ``apfcheck verify`` runs with the same seed write byte-identical report sets; only
 ``--timings`` adds wall-clock data, and all of it sits in ``started_at`` and the per-result
-``timings`` blocks (issue "Hardening", determinism; "newcomer" item 7)."""
+``timings`` blocks; and a machine kept busy by other processes gives the same bytes."""
 
+import contextlib
 import json
+import os
 import subprocess
 import sys
 from pathlib import Path
@@ -71,3 +73,42 @@ def test_timings_holds_every_measured_time(runs):
         for result in claim["results"]:
             del result["timings"]
     assert timed == plain
+
+
+@contextlib.contextmanager
+def busy_loops(count: int = 2):
+    """``count`` processes that each keep one core busy, pinned beside the audit."""
+    cores = sorted(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else []
+    procs = [subprocess.Popen([sys.executable, "-c", "while True: pass"])
+             for _ in range(count)]
+    for i, proc in enumerate(procs):
+        if cores:
+            os.sched_setaffinity(proc.pid, {cores[i % len(cores)]})
+    try:
+        yield procs
+    finally:
+        for proc in procs:
+            proc.kill()
+            proc.wait()
+
+
+def test_a_loaded_machine_gives_the_same_report(tmp_path):
+    # The whole quick audit of the paper preset, sensitivity pass included, once idle and once
+    # with two busy loops on the cores beside it: every budget is counted in work, so the
+    # verdicts, their evidence and the robustness labels do not move.
+    args = ["--format", "json", "--fail-on", "never"]
+    verify_all(tmp_path / "idle", *args)
+    with busy_loops(2) as loops:
+        verify_all(tmp_path / "loaded", *args)
+        assert all(p.poll() is None for p in loops)  # the load was there the whole time
+    idle = (tmp_path / "idle" / "report.json").read_bytes()
+    loaded = (tmp_path / "loaded" / "report.json").read_bytes()
+    assert json.loads(idle)["complete"] is True
+    assert idle == loaded
+
+
+def verify_all(out: Path, *extra: str) -> None:
+    args = [sys.executable, "-m", "apfcheck.cli", "verify", "-s", "paper", "--out", str(out)]
+    proc = subprocess.run([*args, *extra], cwd=ROOT, capture_output=True, text=True,
+                          timeout=3600)
+    assert proc.returncode == 0, proc.stderr
