@@ -22,6 +22,7 @@ if TYPE_CHECKING:
 __all__ = [
     "INLINE_MAX",
     "PAPER_VS_CODE_ID",
+    "REPRODUCIBLE_NOTE",
     "anchor_id",
     "compact",
     "flatten",
@@ -34,6 +35,12 @@ __all__ = [
 
 #: Longest value shown inline; longer ones go into a block of their own.
 INLINE_MAX = 80
+
+#: What the report's bytes are reproducible for (its run table says it).
+REPRODUCIBLE_NOTE = ("the same bytes for the same seed with these library versions (the lock "
+                     "constraints.txt of an apfcheck checkout) on the same kind of CPU; another "
+                     "CPU or a patch release can move the last digits of floats, and chaotic "
+                     "simulated figures with them")
 
 #: Id of the claim whose witness rows form the paper-vs-code table.
 PAPER_VS_CODE_ID = "paper-vs-code"

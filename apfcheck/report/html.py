@@ -20,6 +20,7 @@ from markupsafe import Markup
 
 from apfcheck.claims.witness import to_jsonable
 from apfcheck.report.common import (
+    REPRODUCIBLE_NOTE,
     anchor_id,
     compact,
     flatten,
@@ -218,6 +219,7 @@ def _context(audit: AuditResult, figures: FigureSet | None, figures_dir: str) ->
             ("seed", str(audit.seed)),
             ("started (UTC)", audit.started_at or "not recorded (run with --timings)"),
             ("scenarios", ", ".join(audit.scenarios)),
+            ("reproducible", REPRODUCIBLE_NOTE),
         ],
         "versions": list(audit.versions.items()) or [("libraries", "not recorded")],
         "version": audit.apfcheck_version,

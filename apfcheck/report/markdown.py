@@ -17,6 +17,7 @@ from typing import TYPE_CHECKING, Any
 from apfcheck.claims.witness import to_jsonable
 from apfcheck.report.common import (
     INLINE_MAX,
+    REPRODUCIBLE_NOTE,
     anchor_id,
     compact,
     flatten,
@@ -251,6 +252,7 @@ class MarkdownRenderer:
             ("started (UTC)", audit.started_at or "not recorded (run with --timings)"),
             ("scenarios", ", ".join(audit.scenarios)),
             ("libraries", libraries or "not recorded"),
+            ("reproducible", REPRODUCIBLE_NOTE),
         ]
         return _table(("run", ""), [(escape_cell(k), escape_cell(v)) for k, v in rows])
 
