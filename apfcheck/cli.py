@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import contextlib
 import difflib
+import errno
 import fnmatch
 import os
 import signal
@@ -41,7 +42,8 @@ try:
     import typer
 
     import apfcheck
-    from apfcheck.errors import ClaimCollectionError, InvalidArgument, InvalidScenario
+    from apfcheck.errors import ClaimCollectionError, InvalidArgument, InvalidScenario, OutputError
+    from apfcheck.fileio import STORAGE_ERRNOS
 except KeyboardInterrupt:  # Ctrl-C while the command line itself loads: nothing written yet
     print("apfcheck: interrupted", file=sys.stderr)
     raise SystemExit(2) from None
@@ -55,8 +57,11 @@ EXIT_NO_CLAIMS = 5
 #: Typer turns a KeyboardInterrupt into exit code 130; apfcheck documents 2.
 _TYPER_INTERRUPT = 130
 
-#: Errors that mean the user's input is wrong, not that apfcheck is.
-_INPUT_ERRORS = (InvalidScenario, InvalidArgument, ClaimCollectionError)
+#: Errors that mean the user's input (or machine: a full disk) is wrong, not that apfcheck is.
+_INPUT_ERRORS = (InvalidScenario, InvalidArgument, ClaimCollectionError, OutputError)
+
+#: errno values of an ``OSError`` that means the disk is full, whichever command hit it.
+_FULL_DISK = {e: STORAGE_ERRNOS[e] for e in (errno.ENOSPC, errno.EDQUOT)}
 
 #: The profile every command uses unless ``--profile`` says otherwise.
 DEFAULT_PROFILE = "quick"
@@ -296,19 +301,24 @@ def verify(
     from apfcheck.report.write import OutputLock
 
     lock = OutputLock(out)
-    with lock:
-        try:
-            with limits.forced() if force else contextlib.nullcontext():
-                audit = _run_with_progress(run_claims, collected, scenarios, settings)
-        except (KeyboardInterrupt, Exception) as exc:
-            partial = getattr(exc, "partial_audit", None)
-            if partial is None:
-                lock.remove_if_unused()
-                raise
-            return _write_partial(partial, exc, out, format_names, timings, write_reports)
-        if not timings:
-            audit = audit.without_timings()
-        paths = write_reports(audit, out, format_names, where=where_items)
+    try:
+        with lock:
+            try:
+                with limits.forced() if force else contextlib.nullcontext():
+                    audit = _run_with_progress(run_claims, collected, scenarios, settings)
+            except (KeyboardInterrupt, Exception) as exc:
+                partial = getattr(exc, "partial_audit", None)
+                if partial is None:
+                    raise
+                return _write_partial(partial, exc, out, format_names, timings, write_reports)
+            if not timings:
+                audit = audit.without_timings()
+            paths = write_reports(audit, out, format_names, where=where_items)
+    except BaseException:
+        # Nothing written (a crash, Ctrl-C before any claim finished, a full disk): the
+        # folders this run created go too, once the lock file is gone.
+        lock.remove_if_unused()
+        raise
     _print_summary(audit, paths)
     code = audit.exit_code(fail_on)  # type: ignore[arg-type]
     if code:
@@ -545,7 +555,8 @@ def run(argv: list[str] | None = None) -> int:
     """Run the command line with ``argv`` (default ``sys.argv[1:]``) and return the exit code.
 
     Bad input (an invalid scenario or argument, a claim file that fails to import, a usage
-    error) prints one line ``apfcheck: error: ...`` and returns 4.  An unexpected exception
+    error) prints one line ``apfcheck: error: ...`` and returns 4; so does a write the machine
+    refuses (disk full: ``... no space left on device writing 'PATH'``).  An unexpected exception
     prints one line ``apfcheck: internal error: ...`` and returns 3; set
     ``APFCHECK_DEBUG=1`` to see its traceback.  Ctrl-C (or SIGTERM) at any point prints
     ``apfcheck: interrupted`` and returns 2; ``verify`` first writes the claims that
@@ -575,13 +586,19 @@ def run(argv: list[str] | None = None) -> int:
             return EXIT_USAGE
         except KeyboardInterrupt:
             raise
+        except OSError as exc:
+            if _STATE.signalled:
+                raise KeyboardInterrupt from exc
+            if exc.errno not in _FULL_DISK:
+                return _internal_error(exc)
+            # A write the commands did not name themselves: still the machine's fault.
+            where = f" writing {str(exc.filename)!r}" if exc.filename else ""
+            _say(f"error: {_FULL_DISK[exc.errno]}{where}")
+            return EXIT_USAGE
         except Exception as exc:
             if _STATE.signalled:  # e.g. codac's "initialization failed" after a Ctrl-C
                 raise KeyboardInterrupt from exc
-            if os.environ.get("APFCHECK_DEBUG") == "1":
-                traceback.print_exc()
-            _say(f"internal error: {type(exc).__name__}: {exc}")
-            return EXIT_INTERNAL
+            return _internal_error(exc)
         if rv == _TYPER_INTERRUPT:
             raise KeyboardInterrupt
         return rv if isinstance(rv, int) else 0
@@ -593,6 +610,13 @@ def run(argv: list[str] | None = None) -> int:
         return EXIT_INTERRUPTED
     finally:
         _restore_signal_handlers(previous)
+
+
+def _internal_error(exc: Exception) -> int:
+    if os.environ.get("APFCHECK_DEBUG") == "1":
+        traceback.print_exception(exc)
+    _say(f"internal error: {type(exc).__name__}: {exc}")
+    return EXIT_INTERNAL
 
 
 def main() -> None:

@@ -13,6 +13,7 @@ __all__ = [
     "ClaimTimeout",
     "InvalidArgument",
     "InvalidScenario",
+    "OutputError",
     "SolverFailure",
     "WitnessRejected",
 ]
@@ -44,6 +45,31 @@ class InvalidScenario(ApfcheckError, ValueError):
 
 class InvalidArgument(ApfcheckError, TypeError):
     """A public function received an argument it cannot use."""
+
+
+class OutputError(ApfcheckError, OSError):
+    """An output could not be written: the disk is full, the quota spent, the device failed.
+
+    The message is one line naming the option and the file, e.g. ``out: no space left on
+    device writing 'report/report.html'; the previous report set is unchanged``.  Like bad
+    input it is the environment's fault, not apfcheck's: the CLI exits 4.
+
+    Parameters
+    ----------
+    message
+        The whole one-line message.
+    errno
+        The ``errno`` of the refused write (``errno.ENOSPC`` for a full disk), kept as the
+        ``errno`` attribute.
+    """
+
+    def __new__(cls, message: str, *, errno: int | None = None) -> OutputError:
+        return super().__new__(cls, message)  # OSError.__new__ takes no keywords
+
+    def __init__(self, message: str, *, errno: int | None = None) -> None:
+        super().__init__(message)
+        # Set after construction, so that str() stays the message without "[Errno 28] ".
+        self.errno = errno
 
 
 class ClaimCollectionError(ApfcheckError, ValueError):

@@ -2,8 +2,8 @@
 
 It writes a scenario (``scenario.toml``, with a choice of potential family and a Lyapunov
 candidate), a ``proofs/`` folder with one claim, and a README saying how to run the audit.
-Everything is written into a temporary folder next to ``DIR`` and renamed into place at the
-end, so a failure never leaves a half-written project. It computes nothing.
+Everything is written into a temporary folder and renamed into place at the end, so a
+failure never leaves a half-written project. It computes nothing.
 """
 
 from __future__ import annotations
@@ -14,6 +14,7 @@ import tempfile
 from pathlib import Path
 
 from apfcheck.errors import InvalidArgument
+from apfcheck.fileio import STORAGE_ERRNOS, storage_errors
 
 __all__ = ["FILES", "scaffold"]
 
@@ -123,12 +124,20 @@ FILES = {"scenario.toml": SCENARIO, "proofs/claim_mine.py": CLAIM, "README.md": 
 def scaffold(directory: str | os.PathLike) -> tuple[Path, ...]:
     """Create the audit project in ``directory`` (which must not exist, or be empty).
 
-    Returns the paths written.
+    A new folder is written beside its final place and renamed into it, so it appears whole
+    or not at all.  An existing empty folder (or a symlink to one) is kept, with its owner,
+    mode and any mount on it: the files are written into a hidden folder inside it and moved
+    up; if that fails, what was moved is taken out again.
+
+    Returns the paths written, spelled through ``directory`` as given.
 
     Raises
     ------
     InvalidArgument
-        If ``directory`` exists and is not an empty folder, or its parent does not exist.
+        If ``directory`` exists and is not an empty folder, is a dangling symlink, its parent
+        does not exist or cannot be written.
+    OutputError
+        If the machine refuses a write (disk full); nothing is left behind.
 
     Examples
     --------
@@ -138,21 +147,67 @@ def scaffold(directory: str | os.PathLike) -> tuple[Path, ...]:
     ['README.md', 'claim_mine.py', 'scenario.toml']
     """
     target = Path(directory)
+    if target.is_symlink() and not target.exists():
+        raise InvalidArgument(f"init: {str(target)!r} is a dangling symlink (to "
+                              f"{os.readlink(target)!r}); give a folder to create")
     if target.exists() and (not target.is_dir() or any(target.iterdir())):
         raise InvalidArgument(f"init: {str(target)!r} exists and is not an empty folder")
+    with storage_errors(target, option="init", consequence="nothing was written"):
+        if target.exists():
+            _fill_empty_folder(target)
+        else:
+            _create_folder(target)
+    return tuple(target / rel for rel in FILES)
+
+
+def _write_project(root: Path) -> None:
+    for rel, text in FILES.items():
+        path = root / rel
+        path.parent.mkdir(parents=True, exist_ok=True)
+        path.write_text(text, encoding="utf-8")
+
+
+def _staging_folder(parent: Path, name: str) -> Path:
+    try:
+        return Path(tempfile.mkdtemp(dir=parent, prefix=f".{name}.", suffix=".tmp"))
+    except OSError as exc:
+        if exc.errno in STORAGE_ERRNOS:
+            raise
+        raise InvalidArgument(f"init: cannot create a folder in {str(parent)!r} "
+                              f"({os.strerror(exc.errno or 0).lower()})") from None
+
+
+def _create_folder(target: Path) -> None:
     parent = target.absolute().parent
     if not parent.is_dir():
         raise InvalidArgument(f"init: parent folder does not exist: {str(parent)!r}")
-    tmp = Path(tempfile.mkdtemp(dir=parent, prefix=f".{target.name}.", suffix=".tmp"))
+    tmp = _staging_folder(parent, target.name)
     try:
-        for rel, text in FILES.items():
-            path = tmp / rel
-            path.parent.mkdir(parents=True, exist_ok=True)
-            path.write_text(text, encoding="utf-8")
-        if target.exists():
-            target.rmdir()  # empty, checked above
-        os.replace(tmp, target)
+        _write_project(tmp)
+        os.rename(tmp, target)
     except BaseException:
         shutil.rmtree(tmp, ignore_errors=True)
         raise
-    return tuple(target / rel for rel in FILES)
+
+
+def _fill_empty_folder(target: Path) -> None:
+    # Works through a symlink and for "." alike: the folder itself is never replaced.
+    tmp = _staging_folder(target, "apfcheck-init")
+    moved: list[Path] = []
+    try:
+        _write_project(tmp)
+        for entry in sorted({rel.split("/")[0] for rel in FILES}):
+            destination = target / entry
+            if destination.exists() or destination.is_symlink():  # appeared meanwhile
+                raise InvalidArgument(f"init: {str(target)!r} is no longer empty")
+            os.rename(tmp / entry, destination)
+            moved.append(destination)
+        tmp.rmdir()
+    except BaseException:
+        for path in moved:
+            if path.is_dir() and not path.is_symlink():
+                shutil.rmtree(path, ignore_errors=True)
+            else:
+                path.unlink(missing_ok=True)
+        shutil.rmtree(tmp, ignore_errors=True)
+        raise

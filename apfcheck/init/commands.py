@@ -1,4 +1,7 @@
-"""``apfcheck init``: registered on the CLI through ``register(app)``; imports nothing heavy."""
+"""``apfcheck init``: registered on the CLI through ``register(app)``; imports nothing heavy.
+
+It prints every path through :func:`apfcheck.textsafe.terminal_safe`.
+"""
 
 from __future__ import annotations
 
@@ -19,9 +22,16 @@ def register(app: typer.Typer) -> None:
                                                        "or be empty).")],
     ) -> int:
         """Scaffold an audit project: a scenario, a proofs/ file with one claim, a README."""
-        from apfcheck.init import scaffold
+        import shlex
 
+        from apfcheck.init import scaffold
+        from apfcheck.textsafe import terminal_safe
+
+        # Paths are user text: ESC, U+202E and the like are shown as escapes, never raw (they
+        # could drive the terminal or reorder the line) and never dropped (the path shown
+        # would not be the one written).
         for path in scaffold(directory):
-            typer.echo(f"wrote {path}")
-        typer.echo(f"next: cd {directory} && apfcheck scenario check scenario.toml")
+            typer.echo(f"wrote {terminal_safe(path)}")
+        typer.echo(f"next: cd {terminal_safe(shlex.quote(str(directory)))} && apfcheck "
+                   "scenario check scenario.toml")
         return 0

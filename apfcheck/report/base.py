@@ -7,6 +7,7 @@ else: they never run claims and never touch the file system (``write.py`` does).
 
 from __future__ import annotations
 
+import re
 from collections.abc import Sequence
 from typing import TYPE_CHECKING, Protocol, runtime_checkable
 
@@ -18,6 +19,7 @@ if TYPE_CHECKING:
 __all__ = [
     "PLANNED_FORMATS",
     "RENDERERS",
+    "REPORT_FILENAME",
     "Renderer",
     "get_renderer",
     "parse_formats",
@@ -26,6 +28,11 @@ __all__ = [
 
 #: Formats the CLI documents that may not be registered yet.
 PLANNED_FORMATS = ("html",)
+
+#: The file name every format writes: ``report.<ext>``, lower-case letters and digits.  A fixed
+#: pattern, because apfcheck deletes a stale report file only if its name has this shape
+#: (see :mod:`apfcheck.report.write`): a renderer cannot make it write or delete ``LICENSE``.
+REPORT_FILENAME = re.compile(r"report\.[a-z0-9]{1,16}")
 
 
 @runtime_checkable
@@ -66,15 +73,17 @@ def register_renderer(renderer: Renderer, *, replace: bool = False) -> Renderer:
     ------
     InvalidArgument
         If ``renderer`` does not look like a :class:`Renderer`, its name is taken (and
-        ``replace`` is false), or its file name is used by another format.
+        ``replace`` is false), its file name is not ``report.<ext>``
+        (:data:`REPORT_FILENAME`) or is used by another format.
     """
     if not isinstance(renderer, Renderer):
         raise InvalidArgument(f"renderer needs name, filename and render(), got {renderer!r}")
     name, filename = renderer.name, renderer.filename
     if not isinstance(name, str) or not name.isidentifier() or name != name.lower():
         raise InvalidArgument(f"renderer name must be a lower-case identifier, got {name!r}")
-    if not isinstance(filename, str) or not filename or "/" in filename or "\\" in filename:
-        raise InvalidArgument(f"renderer filename must be a bare file name, got {filename!r}")
+    if not isinstance(filename, str) or not REPORT_FILENAME.fullmatch(filename):
+        raise InvalidArgument("renderer filename must be report.<ext> (<ext> lower-case "
+                              f"letters and digits), got {filename!r}")
     if name in RENDERERS and not replace:
         raise InvalidArgument(f"a renderer for format {name!r} is already registered")
     for other in RENDERERS.values():

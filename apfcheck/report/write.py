@@ -12,9 +12,14 @@ This module owns the file system side of reporting:
   ``.apfcheck-manifest.json`` is written last.  A run that dies after the commit point is
   finished by the next write into that folder, so a torn set is always repaired, and one that
   dies before it leaves the old set untouched;
-- the manifest lists the files apfcheck wrote, with their SHA-256: stale files of an earlier
-  report set (a figure no longer drawn, a format not written this time) are deleted only if
-  they are listed there, unchanged, and regular files (never through a symlink);
+- the manifest lists the files apfcheck wrote, with their SHA-256.  It is a hint, never an
+  authority (anyone may edit it): a stale file of an earlier report set (a figure no longer
+  drawn, a format not written this time) is deleted only if its name is one apfcheck
+  generates (:data:`GENERATED_NAME`: ``report.<ext>`` or ``figures/<key>.svg``), it is listed
+  there, unchanged since, a regular file, and reached through real folders (never through a
+  symlink, neither the file nor its folder);
+- a write the machine refuses (disk full, quota) is :class:`~apfcheck.errors.OutputError`
+  naming the file; the old report set is then untouched;
 - :class:`OutputLock` serialises runs on one folder: a second run exits 4 naming the pid that
   holds it.
 
@@ -27,8 +32,10 @@ import contextlib
 import hashlib
 import json
 import os
+import re
 import shutil
 import signal
+import stat
 import tempfile
 import threading
 from collections.abc import Iterator, Mapping, Sequence
@@ -36,7 +43,8 @@ from pathlib import Path
 from typing import TYPE_CHECKING, ClassVar
 
 from apfcheck.errors import InvalidArgument
-from apfcheck.report.base import get_renderer
+from apfcheck.fileio import STORAGE_ERRNOS, storage_errors
+from apfcheck.report.base import REPORT_FILENAME, get_renderer
 
 try:
     import fcntl
@@ -50,6 +58,7 @@ if TYPE_CHECKING:
 
 __all__ = [
     "FIGURES_DIR",
+    "GENERATED_NAME",
     "LOCK_FILE",
     "MANIFEST_FILE",
     "OutputLock",
@@ -69,6 +78,15 @@ _STAGING_PREFIX = ".apfcheck-staging-"
 #: Written into every SVG figure by :mod:`apfcheck.report.figures.plots`; lets a folder
 #: written before manifests existed have its own stale figures cleaned up.
 _LEGACY_SVG_MARK = "<dc:title>apfcheck</dc:title>"
+#: File name of a figure: its key (lower-case letters, digits, dashes; see
+#: :class:`~apfcheck.report.figures.RenderedFigure`) plus ``.svg``.
+_FIGURE_FILENAME = re.compile(r"[a-z0-9][a-z0-9-]{0,199}\.svg")
+#: The only names apfcheck writes into a report folder, and so the only ones it may delete
+#: there, whatever a manifest lists: ``report.<ext>`` and ``figures/<key>.svg``.
+GENERATED_NAME = re.compile(
+    rf"{REPORT_FILENAME.pattern}|{FIGURES_DIR}/{_FIGURE_FILENAME.pattern}")
+#: Said when a write fails before the commit point.
+_OLD_SET_KEPT = "the previous report set is unchanged"
 
 
 # -- checking a destination up front ---------------------------------------------------------
@@ -169,9 +187,11 @@ def _probe(folder: Path, option: str, shown: str, *, create: bool = False) -> No
     try:
         probe = tempfile.mkdtemp(dir=folder, prefix=".apfcheck-probe-")
         os.rmdir(probe)
-    except OSError:
+    except OSError as exc:
         what = "create a folder in" if create else "write into"
-        raise InvalidArgument(f"{option}: cannot {what} {str(folder)!r}, got {shown}") from None
+        why = f" ({STORAGE_ERRNOS[exc.errno]})" if exc.errno in STORAGE_ERRNOS else ""
+        raise InvalidArgument(
+            f"{option}: cannot {what} {str(folder)!r}{why}, got {shown}") from None
 
 
 # -- the lock ------------------------------------------------------------------------------
@@ -244,6 +264,11 @@ class OutputLock:
 
 
 def _acquire(path: Path, out: Path) -> int:
+    with storage_errors(path, option="out"):
+        return _acquire_once(path, out)
+
+
+def _acquire_once(path: Path, out: Path) -> int:
     while True:
         flags = os.O_RDWR | os.O_CREAT | getattr(os, "O_NOFOLLOW", 0) | getattr(os, "O_CLOEXEC", 0)
         fd = os.open(path, flags, 0o644)
@@ -264,8 +289,12 @@ def _acquire(path: Path, out: Path) -> int:
         if not same:  # the previous holder removed the file between our open and lock
             os.close(fd)
             continue
-        os.ftruncate(fd, 0)
-        os.write(fd, str(os.getpid()).encode("ascii"))
+        try:
+            os.ftruncate(fd, 0)
+            os.write(fd, str(os.getpid()).encode("ascii"))
+        except BaseException:
+            os.close(fd)  # the flock goes with it
+            raise
         return fd
 
 
@@ -316,8 +345,13 @@ def write_reports(
     ------
     InvalidArgument
         If a format is unknown, ``formats`` is empty, ``out_dir`` cannot hold a report
-        (:func:`check_out_dir`) or another run holds its lock.  Nothing is written in that
-        case, nor when a renderer raises.
+        (:func:`check_out_dir`), a figure's key is not lower-case letters, digits and dashes,
+        or another run holds its lock.  Nothing is written in that case, nor when a renderer
+        raises.
+    OutputError
+        If the machine refuses a write (disk full, quota: ``out: no space left on device
+        writing 'DIR/report.html'; the previous report set is unchanged``).  The old report
+        set is untouched.
     """
     if isinstance(formats, str) or not formats:
         raise InvalidArgument(f"formats must be a non-empty sequence of names, got {formats!r}")
@@ -356,6 +390,12 @@ def write_reports(
         for i, d in enumerate(where):
             files[f"{FIGURES_DIR}/{where_file(i)}"] = (
                 where_svg(d, uid=f"where-{i + 1}") + "\n").encode("utf-8")
+    for name in files:
+        # What apfcheck writes it must be able to recognise as its own when it goes stale.
+        if not GENERATED_NAME.fullmatch(name):
+            raise InvalidArgument(
+                f"figures: a figure key must be lower-case letters, digits and dashes, got "
+                f"{name.removeprefix(FIGURES_DIR + '/').removesuffix('.svg')!r}")
 
     with OutputLock(out_dir):
         _install(out_dir, files)
@@ -370,25 +410,32 @@ def _uses_figures(renderer: object) -> bool:
 
 def _install(out: Path, files: Mapping[str, bytes]) -> None:
     """Stage ``files`` (relative path -> bytes) and swap them in as one set (lock held)."""
-    _finish_pending(out)
+    with storage_errors(out / _PENDING, option="out",
+                        consequence="the next run into this folder completes that set"):
+        _finish_pending(out)
     for leftover in out.glob(f"{_STAGING_PREFIX}*"):
         # A run that died before its commit point: its staging folder is garbage.
         if leftover.is_dir() and not leftover.is_symlink():
             shutil.rmtree(leftover, ignore_errors=True)
-    staging = Path(tempfile.mkdtemp(dir=out, prefix=_STAGING_PREFIX))
+    with storage_errors(out, option="out", consequence=_OLD_SET_KEPT):
+        staging = Path(tempfile.mkdtemp(dir=out, prefix=_STAGING_PREFIX))
     try:
         manifest = {name: hashlib.sha256(data).hexdigest() for name, data in files.items()}
-        for name, data in files.items():
-            target = staging / name
-            target.parent.mkdir(exist_ok=True)
-            _write_file(target, data)
-        _write_file(staging / MANIFEST_FILE, _manifest_bytes(manifest))
+        for name, data in {**files, MANIFEST_FILE: _manifest_bytes(manifest)}.items():
+            # Named as the user will find it, not by the hidden staging folder.
+            with storage_errors(out / name, option="out", consequence=_OLD_SET_KEPT):
+                target = staging / name
+                target.parent.mkdir(exist_ok=True)
+                _write_file(target, data)
         os.chmod(staging, 0o755)
         _fsync_dir(staging)
         with _signals_held():
             os.rename(staging, out / _PENDING)  # the commit point
             _fsync_dir(out)
-            _finish_pending(out)
+            with storage_errors(out, option="out", consequence=(
+                    "the new report set is committed and the next run into this folder "
+                    "moves it into place")):
+                _finish_pending(out)
     except BaseException:
         shutil.rmtree(staging, ignore_errors=True)
         raise
@@ -403,7 +450,10 @@ def _finish_pending(out: Path) -> None:
         manifest = _read_manifest(pending / MANIFEST_FILE)
     except (OSError, ValueError):
         manifest = None
-    if manifest is None:  # not ours or damaged: never install it
+    pending_fig = pending / FIGURES_DIR
+    if manifest is None or pending_fig.is_symlink():
+        # Not ours or damaged: never install it (a symlinked figures/ would move files from
+        # elsewhere into the report folder).
         shutil.rmtree(pending, ignore_errors=True)
         return
     old = _old_manifest(out)
@@ -414,11 +464,11 @@ def _finish_pending(out: Path) -> None:
         fig.mkdir(exist_ok=True)
     for name in manifest:
         source = pending / name
-        if source.exists():
+        if source.is_file() and not source.is_symlink():
             os.replace(source, out / name)
     for name, digest in old.items():
         if name not in manifest:
-            _remove_if_ours(out / name, digest)
+            _remove_if_ours(out, name, digest)
     fig = out / FIGURES_DIR
     if fig.is_dir() and not fig.is_symlink() and not any(fig.iterdir()):
         fig.rmdir()
@@ -439,7 +489,8 @@ def _old_manifest(out: Path) -> dict[str, str | None]:
     fig = out / FIGURES_DIR
     if fig.is_dir() and not fig.is_symlink():
         for path in fig.glob("*.svg"):
-            if path.is_file() and not path.is_symlink():
+            if (_FIGURE_FILENAME.fullmatch(path.name) and path.is_file()
+                    and not path.is_symlink()):
                 with contextlib.suppress(OSError), open(path, encoding="utf-8",
                                                         errors="replace") as fh:
                     if _LEGACY_SVG_MARK in fh.read(4096):
@@ -447,17 +498,51 @@ def _old_manifest(out: Path) -> dict[str, str | None]:
     return legacy
 
 
-def _remove_if_ours(path: Path, digest: str | None) -> None:
-    # Only a regular file (lstat: a symlink is never followed) that still holds what
-    # apfcheck wrote; a file a user changed or put there stays.
+_DIR_FD_OK = {os.open, os.stat, os.unlink} <= os.supports_dir_fd and hasattr(os, "O_NOFOLLOW")
+
+
+def _remove_if_ours(out: Path, name: str, digest: str | None) -> None:
+    """Delete ``out/name`` if it is a stale file of apfcheck's; otherwise leave it.
+
+    Only a name apfcheck generates, only a regular file that still holds what apfcheck wrote
+    (``digest``, or None for a legacy SVG already recognised by its content), reached
+    through real folders: each step is opened relative to the last with ``O_NOFOLLOW``, so
+    neither a symlinked ``figures/`` nor one swapped in meanwhile leads outside ``out``.
+    """
+    if not GENERATED_NAME.fullmatch(name) or not _DIR_FD_OK:
+        return  # (without dir_fd support nothing stale is deleted: safe, if untidy)
+    folder, _, leaf = name.rpartition("/")
+    flags = os.O_RDONLY | getattr(os, "O_DIRECTORY", 0) | getattr(os, "O_CLOEXEC", 0)
     try:
-        if not path.is_file() or path.is_symlink():
-            return
-        if digest is not None and hashlib.sha256(path.read_bytes()).hexdigest() != digest:
-            return
-        path.unlink()
+        dir_fd = os.open(out, flags)  # --out itself may be a symlink: the user chose it
     except OSError:
         return
+    try:
+        if folder:
+            sub = os.open(folder, flags | os.O_NOFOLLOW, dir_fd=dir_fd)
+            os.close(dir_fd)
+            dir_fd = sub
+        fd = os.open(leaf, os.O_RDONLY | os.O_NOFOLLOW | getattr(os, "O_NONBLOCK", 0)
+                     | getattr(os, "O_CLOEXEC", 0), dir_fd=dir_fd)
+        try:
+            opened = os.fstat(fd)
+            if not stat.S_ISREG(opened.st_mode):
+                return
+            if digest is not None:
+                sha = hashlib.sha256()
+                while chunk := os.read(fd, 1 << 20):
+                    sha.update(chunk)
+                if sha.hexdigest() != digest:
+                    return  # changed since apfcheck wrote it: the user's now
+        finally:
+            os.close(fd)
+        now = os.stat(leaf, dir_fd=dir_fd, follow_symlinks=False)
+        if (now.st_dev, now.st_ino) == (opened.st_dev, opened.st_ino):
+            os.unlink(leaf, dir_fd=dir_fd)
+    except OSError:  # a symlink (ELOOP), not a folder, gone: nothing of apfcheck's to delete
+        return
+    finally:
+        os.close(dir_fd)
 
 
 def _read_manifest(path: Path) -> dict[str, str] | None:
@@ -467,17 +552,11 @@ def _read_manifest(path: Path) -> dict[str, str] | None:
     files = doc.get("files") if isinstance(doc, dict) else None
     if not isinstance(files, dict):
         return None
-    safe = {}
-    for name, digest in files.items():
-        parts = name.split("/")
-        # Only names apfcheck writes: a report file, or figures/<file>; nothing else is
-        # ever touched, whatever a manifest says.
-        if not isinstance(digest, str) or any(p in ("", ".", "..") for p in parts) or (
-            len(parts) > 2 or (len(parts) == 2 and parts[0] != FIGURES_DIR)
-        ):
-            continue
-        safe[name] = digest
-    return safe
+    # Only names apfcheck generates; nothing else is ever moved or deleted, whatever a
+    # manifest says.
+    return {name: digest for name, digest in files.items()
+            if isinstance(name, str) and GENERATED_NAME.fullmatch(name)
+            and isinstance(digest, str)}
 
 
 def _manifest_bytes(manifest: Mapping[str, str]) -> bytes:
@@ -490,9 +569,13 @@ def _manifest_bytes(manifest: Mapping[str, str]) -> bytes:
     return (json.dumps(doc, indent=2) + "\n").encode("utf-8")
 
 
+def _create(target: Path) -> int:
+    return os.open(target, os.O_WRONLY | os.O_CREAT | os.O_EXCL | getattr(os, "O_NOFOLLOW", 0),
+                   0o644)
+
+
 def _write_file(target: Path, data: bytes) -> None:
-    fd = os.open(target, os.O_WRONLY | os.O_CREAT | os.O_EXCL | getattr(os, "O_NOFOLLOW", 0),
-                 0o644)
+    fd = _create(target)
     with os.fdopen(fd, "wb") as fh:
         fh.write(data)
         fh.flush()

@@ -1,6 +1,10 @@
 """Every command checks where it writes before it computes anything, and exits 4 with one
-line when it cannot write there (issue "Hardening" defects 14, 15; "newcomer" item 2)."""
+line when it cannot write there (issue "Hardening" defects 14, 15; "newcomer" item 2); a
+forged manifest deletes nothing that is not apfcheck's, and a full disk is exit 4 with the old
+report set kept (issue 19, items 2 and 9)."""
 
+import hashlib
+import json
 import os
 import subprocess
 import sys
@@ -144,3 +148,136 @@ def test_a_second_run_on_a_locked_folder_exits_4_naming_the_pid(claims_dir, tmp_
     # Released: the lock file is gone and the folder is free again.
     assert not os.path.lexists(out / ".apfcheck.lock")
     assert verify(claims_dir, out, "--format", "json") == 0
+
+
+# -- issue 19, item 2: a manifest is a hint; it cannot make verify delete a stranger's file --
+
+
+def sha256(path) -> str:
+    return hashlib.sha256(path.read_bytes()).hexdigest()
+
+
+def forge_manifest(out, *paths):
+    """A manifest listing ``paths`` (relative to ``out``) with their true digests."""
+    files = {str(p.relative_to(out)): sha256(p) for p in paths}
+    (out / ".apfcheck-manifest.json").write_text(json.dumps({"files": files}))
+
+
+def test_a_forged_manifest_deletes_no_file_outside_out_nor_a_user_file_in_it(claims_dir,
+                                                                             tmp_path):
+    elsewhere = tmp_path / "elsewhere"
+    elsewhere.mkdir()
+    precious = elsewhere / "precious.txt"
+    precious.write_text("a file outside --out")
+    out = tmp_path / "out"
+    out.mkdir()
+    (out / "figures").symlink_to(elsewhere)
+    licence = out / "LICENSE"
+    licence.write_text("the user's own file")
+    (out / ".apfcheck-manifest.json").write_text(json.dumps({"files": {
+        "figures/precious.txt": sha256(precious), "LICENSE": sha256(licence)}}))
+    assert verify(claims_dir, out, "--format", "json") == 0
+    assert precious.read_text() == "a file outside --out"
+    assert licence.read_text() == "the user's own file"
+    assert (out / "figures").is_symlink()
+
+
+def test_a_generated_name_is_not_deleted_through_a_symlinked_figures_folder(claims_dir,
+                                                                            tmp_path):
+    # Even a name apfcheck does generate: the folder it sits in is somebody else's.
+    elsewhere = tmp_path / "elsewhere"
+    elsewhere.mkdir()
+    svg = elsewhere / "paper-contour.svg"
+    svg.write_text("<svg>someone else's figure</svg>")
+    out = tmp_path / "out"
+    out.mkdir()
+    (out / "figures").symlink_to(elsewhere)
+    (out / ".apfcheck-manifest.json").write_text(json.dumps({"files": {
+        "figures/paper-contour.svg": sha256(svg)}}))
+    assert verify(claims_dir, out, "--format", "json") == 0
+    assert svg.read_text() == "<svg>someone else's figure</svg>"
+
+
+@pytest.mark.parametrize("name", ["LICENSE", "notes.md", "report.json.bak", "figures/mine.txt",
+                                  "figures/Upper.svg", "figures/my figure.svg"])
+def test_only_names_apfcheck_generates_are_deleted(claims_dir, tmp_path, name):
+    out = tmp_path / "out"
+    (out / "figures").mkdir(parents=True)
+    user = out / name
+    user.write_text("the user's")
+    forge_manifest(out, user)
+    assert verify(claims_dir, out, "--format", "json") == 0
+    assert user.read_text() == "the user's"
+    # A stale report of apfcheck's own, unchanged, is still cleaned up.
+    (out / "report.md").write_text("# an old report")
+    forge_manifest(out, out / "report.md")
+    assert verify(claims_dir, out, "--format", "json") == 0
+    assert not (out / "report.md").exists()
+
+
+def test_a_forged_pending_set_moves_no_file_in_from_outside(claims_dir, tmp_path):
+    # A half-finished set (".apfcheck-pending") is completed by the next run; a forged one
+    # whose figures/ is a symlink must not pull files out of the folder it points to.
+    elsewhere = tmp_path / "elsewhere"
+    elsewhere.mkdir()
+    svg = elsewhere / "paper-contour.svg"
+    svg.write_text("<svg>someone else's figure</svg>")
+    out = tmp_path / "out"
+    pending = out / ".apfcheck-pending"
+    pending.mkdir(parents=True)
+    (pending / "figures").symlink_to(elsewhere)
+    (pending / ".apfcheck-manifest.json").write_text(json.dumps({"files": {
+        "figures/paper-contour.svg": sha256(svg)}}))
+    assert verify(claims_dir, out, "--format", "json") == 0
+    assert svg.read_text() == "<svg>someone else's figure</svg>"
+    assert not (out / "figures").exists() and not pending.exists()
+
+
+# -- issue 19, item 9: a full disk is exit 4 naming the file, and the old set stays --------
+
+
+@pytest.fixture
+def full_disk_at(monkeypatch):
+    """``full_disk_at(name)``: the write of ``name`` in the staging folder hits a full disk.
+
+    The file is opened on ``/dev/full``, so the kernel itself answers ENOSPC to the write,
+    as a full file system would; every other open is left alone.
+    """
+    if not os.path.exists("/dev/full"):
+        pytest.skip("needs /dev/full")
+    real_open = os.open
+
+    def arm(name):
+        def open_(path, flags, mode=0o777, *, dir_fd=None):
+            if (dir_fd is None and ".apfcheck-staging-" in str(path)
+                    and os.path.basename(path) == name):
+                return real_open("/dev/full", os.O_WRONLY)
+            return real_open(path, flags, mode, dir_fd=dir_fd)
+
+        monkeypatch.setattr(os, "open", open_)
+
+    return arm
+
+
+@pytest.mark.parametrize("name", ["report.json", ".apfcheck-manifest.json"])
+def test_a_full_disk_is_exit_4_naming_the_file_and_keeps_the_old_set(claims_dir, tmp_path,
+                                                                      capsys, full_disk_at,
+                                                                      name):
+    out = tmp_path / "out"
+    assert verify(claims_dir, out, "--format", "json") == 0
+    before = {p.name: p.read_bytes() for p in out.iterdir()}
+    capsys.readouterr()
+    full_disk_at(name)
+    assert verify(claims_dir, out, "--format", "json") == 4
+    line = error_line(capsys)
+    assert "no space left on device" in line and repr(str(out / name)) in line, line
+    assert "internal error" not in line
+    assert {p.name: p.read_bytes() for p in out.iterdir()} == before
+
+
+def test_a_full_disk_leaves_no_new_folder_behind(claims_dir, tmp_path, capsys, full_disk_at):
+    full_disk_at("report.json")
+    out = tmp_path / "new" / "out"
+    assert verify(claims_dir, out, "--format", "json") == 4
+    assert "no space left on device" in error_line(capsys)
+    assert not (tmp_path / "new").exists()

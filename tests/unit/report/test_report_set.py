@@ -187,3 +187,68 @@ def test_an_incomplete_run_says_so_in_every_format(audits, tmp_path):
     doc = json.loads((tmp_path / "report.json").read_text())
     assert (doc["complete"], doc["incomplete_reason"]) == (
         False, "interrupted after 1 of 2 claim runs")
+
+
+# -- issue 19: only generated names are deleted, never through a symlink; a full disk -------
+
+
+def test_a_legacy_folder_deletes_only_generated_svg_names(audits, tmp_path):
+    # Without a manifest, an SVG is recognised as apfcheck's by its content; its name must
+    # still be one apfcheck generates.
+    fig = tmp_path / "figures"
+    fig.mkdir()
+    mark = "<svg><metadata><dc:title>apfcheck</dc:title></metadata></svg>"
+    (fig / "My Copy.svg").write_text(mark)
+    (fig / "old-contour.svg").write_text(mark)
+    write_reports(audits[0], tmp_path, ["md"], figures=figure_set("paper-a"))
+    assert sorted(p.name for p in fig.iterdir()) == ["My Copy.svg", "paper-a.svg"]
+
+
+def test_a_figure_key_apfcheck_could_not_recognise_later_is_refused(audits, tmp_path):
+    with pytest.raises(InvalidArgument, match=r"figure key must be lower-case.*'Paper A'"):
+        write_reports(audits[0], tmp_path / "out", ["md"], figures=figure_set("Paper A"))
+    assert not (tmp_path / "out").exists()
+
+
+def test_a_renderer_writes_only_report_dot_something():
+    from apfcheck.report import register_renderer
+
+    class Licence:
+        name = "licence"
+        filename = "LICENSE"
+
+        def render(self, audit, *, figures_dir="figures"):
+            return "mine"
+
+    with pytest.raises(InvalidArgument, match=r"report\.<ext>.*'LICENSE'"):
+        register_renderer(Licence())
+
+
+@pytest.mark.parametrize("name", ["report.md", "report.html", "figures/paper-b.svg",
+                                  "report.json", MANIFEST_FILE])
+def test_a_full_disk_while_staging_keeps_the_old_set(audits, tmp_path, monkeypatch, name):
+    import errno
+
+    from apfcheck.errors import OutputError
+
+    first, second = audits
+    write_reports(first, tmp_path, ["md", "html", "json"], figures=figure_set("paper-a"))
+    before = snapshot(tmp_path)
+    real = write_module._write_file
+
+    def full(target, data):
+        if str(target).endswith(name):
+            # What the kernel says when a write finds the disk full.
+            raise OSError(errno.ENOSPC, os.strerror(errno.ENOSPC))
+        real(target, data)
+
+    monkeypatch.setattr(write_module, "_write_file", full)
+    with pytest.raises(OutputError) as caught:
+        write_reports(second, tmp_path, ["md", "html", "json"], figures=figure_set("paper-b"))
+    assert caught.value.errno == errno.ENOSPC
+    assert str(caught.value) == (f"out: no space left on device writing "
+                                 f"{str(tmp_path / name)!r}; the previous report set is "
+                                 "unchanged")
+    assert snapshot(tmp_path) == before
+    assert sorted(p.name for p in tmp_path.iterdir()) == [
+        MANIFEST_FILE, "figures", "report.html", "report.json", "report.md"]
