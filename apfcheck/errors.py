@@ -51,7 +51,7 @@ class OutputError(ApfcheckError, OSError):
     """An output could not be written: the disk is full, the quota spent, the device failed.
 
     The message is one line naming the option and the file, e.g. ``out: no space left on
-    device writing 'report/report.html'; the previous report set is unchanged``.  Like bad
+    device writing 'report/report.html'; the report folder is left as it was``.  Like bad
     input it is the environment's fault, not apfcheck's: the CLI exits 4.
 
     Parameters

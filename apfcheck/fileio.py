@@ -46,7 +46,7 @@ def storage_errors(path: Path | str, *, option: str | None = None,
         Option the path came from (``out``, ``json``), put in front of the message.
     consequence
         What it means for the user, appended after ``"; "``
-        (e.g. ``"the previous report set is unchanged"``).
+        (e.g. ``"the report folder is left as it was"``).
 
     Examples
     --------

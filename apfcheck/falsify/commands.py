@@ -148,4 +148,7 @@ def register(app: typer.Typer) -> None:
         typer.echo(f"counterexample to {property!r}: margin {m.margin:.6g} at step {m.step}, "
                    f"robots {[r + 1 for r in m.robots]} (numbered from 1; "
                    "`apfcheck simulate --json` numbers from 0)")
-        typer.echo(f"wrote {path} (replay: apfcheck simulate --scenario {path})")
+        from apfcheck.textsafe import terminal_safe
+
+        shown = terminal_safe(path)  # user text: never raw on the terminal (docs/limits.md)
+        typer.echo(f"wrote {shown} (replay: apfcheck simulate --scenario {shown})")

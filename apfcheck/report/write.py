@@ -86,7 +86,7 @@ _FIGURE_FILENAME = re.compile(r"[a-z0-9][a-z0-9-]{0,199}\.svg")
 GENERATED_NAME = re.compile(
     rf"{REPORT_FILENAME.pattern}|{FIGURES_DIR}/{_FIGURE_FILENAME.pattern}")
 #: Said when a write fails before the commit point.
-_OLD_SET_KEPT = "the previous report set is unchanged"
+_OLD_SET_KEPT = "the report folder is left as it was"
 
 
 # -- checking a destination up front ---------------------------------------------------------
@@ -350,7 +350,7 @@ def write_reports(
         raises.
     OutputError
         If the machine refuses a write (disk full, quota: ``out: no space left on device
-        writing 'DIR/report.html'; the previous report set is unchanged``).  The old report
+        writing 'DIR/report.html'; the report folder is left as it was``).  The old report
         set is untouched.
     """
     if isinstance(formats, str) or not formats:

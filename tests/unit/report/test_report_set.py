@@ -247,8 +247,8 @@ def test_a_full_disk_while_staging_keeps_the_old_set(audits, tmp_path, monkeypat
         write_reports(second, tmp_path, ["md", "html", "json"], figures=figure_set("paper-b"))
     assert caught.value.errno == errno.ENOSPC
     assert str(caught.value) == (f"out: no space left on device writing "
-                                 f"{str(tmp_path / name)!r}; the previous report set is "
-                                 "unchanged")
+                                 f"{str(tmp_path / name)!r}; the report folder is left "
+                                 "as it was")
     assert snapshot(tmp_path) == before
     assert sorted(p.name for p in tmp_path.iterdir()) == [
         MANIFEST_FILE, "figures", "report.html", "report.json", "report.md"]
