@@ -41,7 +41,12 @@ try:
     import typer
 
     import apfcheck
-    from apfcheck.errors import ClaimCollectionError, InvalidArgument, InvalidScenario
+    from apfcheck.errors import (
+        ClaimCollectionError,
+        InvalidArgument,
+        InvalidScenario,
+        InvalidTrace,
+    )
 except KeyboardInterrupt:  # Ctrl-C while the command line itself loads: nothing written yet
     print("apfcheck: interrupted", file=sys.stderr)
     raise SystemExit(2) from None
@@ -56,7 +61,7 @@ EXIT_NO_CLAIMS = 5
 _TYPER_INTERRUPT = 130
 
 #: Errors that mean the user's input is wrong, not that apfcheck is.
-_INPUT_ERRORS = (InvalidScenario, InvalidArgument, ClaimCollectionError)
+_INPUT_ERRORS = (InvalidScenario, InvalidArgument, InvalidTrace, ClaimCollectionError)
 
 #: The profile every command uses unless ``--profile`` says otherwise.
 DEFAULT_PROFILE = "quick"

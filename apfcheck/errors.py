@@ -13,6 +13,7 @@ __all__ = [
     "ClaimTimeout",
     "InvalidArgument",
     "InvalidScenario",
+    "InvalidTrace",
     "SolverFailure",
     "WitnessRejected",
 ]
@@ -40,6 +41,28 @@ class InvalidScenario(ApfcheckError, ValueError):
         self.key = key
         self.detail = message
         super().__init__(f"{key}: {message}" if key else message)
+
+
+class InvalidTrace(ApfcheckError, ValueError):
+    """A recorded trajectory (``apfcheck monitor --trace``) is malformed or does not fit the
+    scenario.
+
+    The message is one line that names the array, column or option at fault and what it got,
+    e.g. ``poses: expected shape (states, 3, robots) (rows x, y, theta) or (states, 2, robots),
+    got (10, 4, 5)``.
+
+    Parameters
+    ----------
+    field
+        The array, column or option at fault (``"trace"`` for the file itself).
+    message
+        What is wrong with it, including the value that was received.
+    """
+
+    def __init__(self, field: str, message: str) -> None:
+        self.field = field
+        self.detail = message
+        super().__init__(f"trace: {message}" if field == "trace" else f"trace {field}: {message}")
 
 
 class InvalidArgument(ApfcheckError, TypeError):

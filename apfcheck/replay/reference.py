@@ -28,10 +28,18 @@ One step ``t -> t + 1``:
    arithmetic: ``v = cos(th) u_x + sin(th) u_y``, ``w = (1 / l) (-sin(th) u_x + cos(th) u_y)``
    clipped to ``max_angular_speed``, then every step the wheel round trip (``v, w`` to wheel
    speeds ``1 / (2 r) (2 v -+ b w)``, each clipped to ``max_wheel_speed``, and back,
-   ``v = r / 2 (L + R)``, ``w = r / b (R - L)``), Euler ``x + dt cos(th) v``, heading wrapped
-   with ``atan2``;
+   ``v = r / 2 (L + R)``, ``w = r / b (R - L)``; skipped with ``robots.wheel_round_trip =
+   false``), Euler ``x + dt cos(th) v``, heading wrapped with ``atan2``;
 5. battery decay and costs, low crossing, recharge in the dock;
 6. fire reduction by robots within the fire radius.
+
+Three scoring rules follow the scenario's keys, as documented for its format: the fire-zone and
+dock tests use the control points after the motion (``sim.zone_test = "post-step"``) or those
+the step started from (``"pre-step"``); a low robot in the dock is recharged before the fire
+update (``energy.recharge_order = "before-fires"``) or after it (``"after-fires"``, so the
+extinguish freeze of that step still counts it as low); and every burning fire with robots in
+its radius burns down (``fire.burn = "every"``) or only the first fire still burning, in list
+order (``"current"``).
 
 Initial headings and start-up targets are the scenario's ``robots.headings`` (unicycles only)
 and ``sim.startup_targets`` when it lists them.  Otherwise they follow the scenario format's
@@ -403,11 +411,19 @@ def _unicycle_step(x: float, y: float, th: float, ux: float, uy: float, rob, dt:
     r, b, cap = rob.wheel_radius, rob.base_length, rob.max_wheel_speed
     left = 1.0 / (2.0 * r) * (2.0 * v - b * w)
     right = 1.0 / (2.0 * r) * (2.0 * v + b * w)
-    left, right = min(max(left, -cap), cap), min(max(right, -cap), cap)
-    v = r / 2.0 * (left + right)
-    w = r / b * (right - left)
+    if getattr(rob, "wheel_round_trip", True):
+        left, right = min(max(left, -cap), cap), min(max(right, -cap), cap)
+        v = r / 2.0 * (left + right)
+        w = r / b * (right - left)
     th = th + dt * w
     return x + dt * c * v, y + dt * sn * v, math.atan2(math.sin(th), math.cos(th))
+
+
+def _recharge(s, batt: np.ndarray, i: int, point: np.ndarray) -> None:
+    """A low robot whose zone-test point is within the dock radius is set to ``recharge_to``."""
+    en = s.energy
+    if batt[i] < en.low_threshold and math.dist(point, s.dock.center) <= s.dock.radius:
+        batt[i] = en.recharge_to
 
 
 def reference_run(s, *, steps: int | None = None, idle: str | None = None,
@@ -448,6 +464,9 @@ def reference_run(s, *, steps: int | None = None, idle: str | None = None,
     uni = rob.dynamics == "unicycle"
     lp = rob.projection_distance if uni else 0.0
     idle_rule = idle if idle is not None else getattr(s.sim, "idle", "stop")
+    zone_rule = getattr(s.sim, "zone_test", "post-step")
+    recharge_rule = getattr(en, "recharge_order", "before-fires")
+    burn_rule = getattr(fr, "burn", "every")
     alloc = allocation if allocation is not None else s.sim.allocation
     if idle_rule not in ("stop", "avoid"):
         raise InvalidArgument(f"idle must be 'stop' or 'avoid', got idle={idle_rule!r}")
@@ -532,6 +551,8 @@ def reference_run(s, *, steps: int | None = None, idle: str | None = None,
                     pos[i, 0], pos[i, 1], head[i], u[i, 0], u[i, 1], rob, dt)
             else:
                 pos[i] = pos[i] + dt * u[i]
+        # The zone and dock tests read the points the step started from, or the new ones.
+        zone_pts = cps if zone_rule == "pre-step" else cp_of(pos, head)
         cps = cp_of(pos, head)
         if not startup:
             for i in range(n):
@@ -540,21 +561,25 @@ def reference_run(s, *, steps: int | None = None, idle: str | None = None,
                         math.dist(pos[i], tr.center) < s.potential.rho0 for tr in s.trees):
                     cost += en.obstacle_cost
                 batt[i] = max(batt[i] - cost, 0.0)
-                if batt[i] < en.low_threshold and math.dist(cps[i], s.dock.center) <= \
-                        s.dock.radius:
-                    batt[i] = en.recharge_to
+                if recharge_rule == "before-fires":
+                    _recharge(s, batt, i, zone_pts[i])
             frozen = fr.pause_when_any_low and bool(np.any(batt < en.low_threshold))
             if not frozen:
-                for f, fire in enumerate(s.fires):
-                    if inten[f] <= fr.threshold:
-                        continue
+                burn = [f for f in range(nf) if inten[f] > fr.threshold]
+                if burn_rule == "current":
+                    burn = burn[:1]  # only the current fire: the first still burning
+                for f in burn:
+                    fire = s.fires[f]
                     near = [i for i in range(n) if batt[i] > 0
-                            and math.dist(cps[i], fire.center) <= fire.radius]
+                            and math.dist(zone_pts[i], fire.center) <= fire.radius]
                     for i in near:
                         if en.extinguish_cost > 0:
                             batt[i] = max(batt[i] - en.extinguish_cost, 0.0)
                     if near:
                         inten[f] = max(inten[f] - fr.reduction_rate * len(near), 0.0)
+            if recharge_rule == "after-fires":
+                for i in range(n):
+                    _recharge(s, batt, i, zone_pts[i])
         t += 1
         rows["pos"].append(pos.copy())
         rows["head"].append(head.copy())

@@ -27,7 +27,10 @@ from apfcheck.scenario.model import (
     DYNAMICS,
     ENGINES,
     FILTERS,
+    FIRE_BURN_RULES,
     IDLE_RULES,
+    RECHARGE_ORDERS,
+    ZONE_TESTS,
     Arena,
     Assumption,
     Cbf,
@@ -384,6 +387,7 @@ def _parse_robots(raw: Any) -> Robots:
         max_wheel_speed=t.get("max_wheel_speed", d.max_wheel_speed, _positive),
         wheel_radius=t.get("wheel_radius", d.wheel_radius, _positive),
         base_length=t.get("base_length", d.base_length, _positive),
+        wheel_round_trip=t.get("wheel_round_trip", d.wheel_round_trip, _boolean),
     )
 
 
@@ -398,6 +402,7 @@ def _parse_energy(raw: Any) -> Energy:
         distance_cost=t.get("distance_cost", d.distance_cost, _nonnegative),
         obstacle_cost=t.get("obstacle_cost", d.obstacle_cost, _nonnegative),
         extinguish_cost=t.get("extinguish_cost", d.extinguish_cost, _nonnegative),
+        recharge_order=t.get("recharge_order", d.recharge_order, _choice(RECHARGE_ORDERS)),
     )
 
 
@@ -408,6 +413,7 @@ def _parse_fire_rules(raw: Any) -> FireRules:
         reduction_rate=t.get("reduction_rate", d.reduction_rate, _positive),
         threshold=t.get("threshold", d.threshold, _nonnegative),
         pause_when_any_low=t.get("pause_when_any_low", d.pause_when_any_low, _boolean),
+        burn=t.get("burn", d.burn, _choice(FIRE_BURN_RULES)),
     )
 
 
@@ -426,6 +432,7 @@ def _parse_sim(raw: Any) -> Sim:
         startup_targets=t.get("startup_targets", None, _array(_point)),
         engine=t.get("engine", d.engine, _choice(ENGINES)),
         idle=t.get("idle", d.idle, _choice(IDLE_RULES)),
+        zone_test=t.get("zone_test", d.zone_test, _choice(ZONE_TESTS)),
     )
 
 

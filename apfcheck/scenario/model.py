@@ -19,9 +19,12 @@ __all__ = [
     "DYNAMICS",
     "ENGINES",
     "FILTERS",
+    "FIRE_BURN_RULES",
     "IDLE_RULES",
     "LYAPUNOV_DYNAMICS",
+    "RECHARGE_ORDERS",
     "REPULSIVE_FAMILIES",
+    "ZONE_TESTS",
     "Arena",
     "Assumption",
     "Cbf",
@@ -51,6 +54,15 @@ ATTRACTIVE_FAMILIES = ("quadratic", "conic", "quadratic-conic")
 REPULSIVE_FAMILIES = ("khatib", "ge-cui", "exponential", "navigation-function", "expression")
 LYAPUNOV_DYNAMICS = ("single-integrator", "unicycle")
 IDLE_RULES = ("stop", "avoid")
+#: Which burning fires lose intensity in a step: every fire with a robot in its radius, or only
+#: the current one (the first still burning, in list order), as the published script does.
+FIRE_BURN_RULES = ("every", "current")
+#: Which control points a step's fire-zone and dock tests use: those it moved the robots to, or
+#: those it started from (the published script tests the points it read before ``r.step()``).
+ZONE_TESTS = ("post-step", "pre-step")
+#: When in a step a low robot at the dock is recharged: before the fires' update (so the
+#: extinguish freeze already sees it recharged) or after it (the published script).
+RECHARGE_ORDERS = ("before-fires", "after-fires")
 
 
 @dataclass(frozen=True)
@@ -211,6 +223,9 @@ class Robots:
     max_wheel_speed: float = 12.5
     wheel_radius: float = 0.016
     base_length: float = 0.105
+    wheel_round_trip: bool = True
+    """Unicycles: every step converts (v, w) to wheel speeds, caps them at
+    ``max_wheel_speed`` and converts back; ``False`` integrates (v, w) as commanded."""
 
 
 @dataclass(frozen=True)
@@ -220,7 +235,8 @@ class Energy:
     ``reference`` is E_ref of eq. (28); ``None`` takes ``low_threshold``, the level a robot is
     meant to return at.  ``distance_cost`` is charged per unit of distance travelled,
     ``obstacle_cost`` per step spent within ``Potential.rho0`` of a tree, ``extinguish_cost`` per
-    step spent extinguishing.
+    step spent extinguishing.  ``recharge_order`` places the dock's recharge before the fires'
+    update of a step (``"before-fires"``) or after it (``"after-fires"``, the published script).
     """
 
     decay_per_step: float = 0.025
@@ -230,16 +246,20 @@ class Energy:
     distance_cost: float = 0.0
     obstacle_cost: float = 0.0
     extinguish_cost: float = 0.0
+    recharge_order: str = "before-fires"
 
 
 @dataclass(frozen=True)
 class FireRules:
     """How fires burn down. ``pause_when_any_low`` is the published script's freeze:
-    no fire shrinks while any robot is below the low-battery threshold."""
+    no fire shrinks while any robot is below the low-battery threshold.  ``burn = "every"``
+    lowers every burning fire with a robot in its radius; ``"current"`` only the first fire
+    still burning, in list order (the published script's ``fires[fire_index]``)."""
 
     reduction_rate: float = 0.001
     threshold: float = 0.01
     pause_when_any_low: bool = False
+    burn: str = "every"
 
 
 @dataclass(frozen=True)
@@ -248,6 +268,9 @@ class Sim:
 
     ``idle = "stop"`` gives an idle robot (no fire to fight) ``u = 0``; ``"avoid"`` keeps the
     repulsive part of its APF force (no attraction).  A depleted robot always holds still.
+    ``zone_test`` says which control points a step's fire-zone and dock tests use: those after
+    the step's motion (``"post-step"``) or those it started from (``"pre-step"``, the
+    published script).
     """
 
     steps: int = 3000
@@ -261,6 +284,7 @@ class Sim:
     """Start-up phase goals, one per robot; ``None`` draws them from ``seed``."""
     engine: str = "apfcheck"
     idle: str = "stop"
+    zone_test: str = "post-step"
 
 
 @dataclass(frozen=True)

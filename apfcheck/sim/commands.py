@@ -1,7 +1,9 @@
-"""``apfcheck simulate``: run one scenario, print a short summary, write JSON and a plot.
+"""``apfcheck simulate`` and ``apfcheck monitor``: run or score one scenario, print a short
+summary, write JSON (and a plot).
 
-Thin: validates options, calls :func:`apfcheck.sim.simulate`, writes files atomically after all
-validation.  Bad input raises InvalidScenario / InvalidArgument (exit 4 in ``cli.run``).
+Thin: validates options, calls :func:`apfcheck.sim.simulate` or
+:func:`apfcheck.sim.recorded.score_trajectory`, writes files atomically after all validation.
+Bad input raises InvalidScenario / InvalidArgument / InvalidTrace (exit 4 in ``cli.run``).
 """
 
 from __future__ import annotations
@@ -16,10 +18,16 @@ from apfcheck.errors import InvalidArgument
 from apfcheck.fileio import write_atomic
 from apfcheck.textsafe import terminal_safe
 
-__all__ = ["SHOWN_ROBOTS", "register", "summary_lines", "write_atomic"]
+__all__ = ["SHOWN_EVENTS", "SHOWN_ROBOTS", "monitor_document", "monitor_lines", "register",
+           "summary_lines", "write_atomic"]
 
 #: Robots listed one by one in the text summary; the rest are aggregated in one line.
 SHOWN_ROBOTS = 8
+#: Events listed one by one in ``apfcheck monitor``'s text output (the JSON has them all).
+SHOWN_EVENTS = 40
+#: The scenario keys that decide how ``apfcheck monitor`` scores a trajectory, shown with it.
+SCORING_KEYS = ("sim.allocation", "fire.burn", "fire.pause_when_any_low", "sim.zone_test",
+                "energy.recharge_order")
 
 
 def _check_out(path: Path | None, option: str, suffixes: tuple[str, ...] = ()) -> None:
@@ -100,6 +108,46 @@ def register(app: typer.Typer) -> None:
         for line in summary_lines(summary, s):
             typer.echo(line)
 
+    @app.command("monitor")
+    def monitor_command(
+        scenario: Annotated[str, typer.Option("--scenario", "-s", metavar="NAME|FILE",
+                                              help="Preset name or scenario TOML file.")],
+        trace: Annotated[Path, typer.Option(
+            "--trace", "-t", metavar="FILE",
+            help="Recorded poses per step: .npz, .csv or .parquet (docs/monitor.md).")],
+        startup_steps: Annotated[int, typer.Option(
+            "--startup-steps", metavar="N",
+            help="The first N recorded steps are the scenario's start-up phase (no battery "
+                 "drawn, no fire burns). Default 0: the trace is the main loop.")] = 0,
+        json_out: Annotated[Path | None, typer.Option("--json", metavar="FILE",
+                                                      help="Write the JSON document.")] = None,
+    ) -> None:
+        """Score a recorded trajectory with the scenario's rules and monitors: events and
+        margins."""
+        from apfcheck.report.write import check_out_file
+
+        _check_out(json_out, "--json")
+        if json_out is not None:
+            check_out_file(json_out, option="--json")
+        if startup_steps < 0:
+            raise InvalidArgument(f"--startup-steps: expected an integer >= 0, got "
+                                  f"{startup_steps}")
+
+        from apfcheck.scenario import load_scenario
+        from apfcheck.sim.monitors import run_monitors
+        from apfcheck.sim.recorded import read_trajectory, score_trajectory
+
+        s = load_scenario(scenario)
+        tr = read_trajectory(trace)
+        result = score_trajectory(s, tr, startup_steps=startup_steps)
+        doc = monitor_document(result, run_monitors(result), scenario=s, trajectory=tr,
+                               startup_steps=startup_steps)
+        if json_out is not None:
+            write_atomic(json_out, (json.dumps(doc, indent=2, allow_nan=False) + "\n")
+                         .encode("utf-8"))
+        for line in monitor_lines(doc):
+            typer.echo(line)
+
 
 def summary_lines(summary: dict, scenario) -> list[str]:
     """The text summary of a run: a few robots one by one, then one aggregate line.
@@ -178,3 +226,119 @@ def _steps(steps: list[int], limit: int = 6) -> str:
     if len(steps) <= limit:
         return str(steps)
     return f"[{', '.join(map(str, steps[:limit]))}, ... {len(steps) - limit} more]"
+
+
+def _dotted(scenario, key: str):
+    node = scenario
+    for part in key.split("."):
+        node = getattr(node, part)
+    return node
+
+
+def monitor_document(result, monitors: dict, *, scenario, trajectory,
+                     startup_steps: int) -> dict:
+    """The JSON document of ``apfcheck monitor`` (docs/json.md): the rules that scored the
+    trajectory, its events (``step``: the state index, ``iteration = step - 1``: the recorded
+    step it happened in), fire-out steps and the monitors' margins.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from apfcheck.scenario import load_scenario
+    >>> from apfcheck.sim.monitors import run_monitors
+    >>> from apfcheck.sim.recorded import Trajectory, score_trajectory
+    >>> s, still = load_scenario("paper"), np.zeros((4, 5, 3))
+    >>> still[:, :, 0] = [-0.6, -0.3, 0.0, 0.3, 0.6]
+    >>> tr = Trajectory(still)
+    >>> r = score_trajectory(s, tr)
+    >>> doc = monitor_document(r, run_monitors(r), scenario=s, trajectory=tr, startup_steps=0)
+    >>> doc["steps"], doc["rules"]["fire.burn"], doc["monitors"]["battery"]["holds"]
+    (3, 'every', True)
+    """
+    import apfcheck
+
+    events = []
+    for e in result.events:
+        # A state check of the initial state happened in no recorded step.
+        events.append({"step": e.step, "iteration": e.step - 1 if e.step > 0 else None,
+                       **e.to_json()})
+    return {
+        "apfcheck_version": apfcheck.__version__,
+        "scenario": scenario.name,
+        "trace": trajectory.source,
+        "robots": trajectory.robots,
+        "steps": trajectory.steps,
+        "startup_steps": startup_steps,
+        "rules": {k: _dotted(scenario, k) for k in SCORING_KEYS},
+        "events": events,
+        "fires_out_step": list(result.fires_out_step),
+        "final_battery": [float(x) for x in result.final_battery],
+        "final_fire_intensity": [float(x) for x in result.final_intensity],
+        "events_dropped": result.events_dropped,
+        "monitors": {k: m.to_json() for k, m in monitors.items()},
+    }
+
+
+_EVENT_TEXT = {
+    "fire_out": lambda e: f"fire {e['fire'] + 1} out ({e['robots_in_range']} robots in range)",
+    "low_battery": lambda e: f"robot {e['robots'][0] + 1} battery below the low threshold "
+                             f"({e['battery']:.3f})",
+    "recharge": lambda e: f"robot {e['robots'][0] + 1} recharged at the dock (from "
+                          f"{e['battery']:.3f})",
+    "depleted": lambda e: f"robot {e['robots'][0] + 1} battery empty",
+}
+
+
+def _event_text(e: dict) -> str:
+    text = _EVENT_TEXT.get(e["kind"])
+    if text is not None:
+        return text(e)
+    who = " and ".join(f"robot {r + 1}" for r in e["robots"])
+    return f"{e['kind'].replace('_', ' ')}: {who}" if who else e["kind"].replace("_", " ")
+
+
+def monitor_lines(doc: dict) -> list[str]:
+    """The text output of ``apfcheck monitor`` from its JSON document.
+
+    Examples
+    --------
+    >>> doc = {"scenario": "s", "trace": "run.csv", "robots": 2, "steps": 9,
+    ...        "startup_steps": 0, "rules": {"fire.burn": "every"},
+    ...        "events": [{"step": 4, "iteration": 3, "kind": "fire_out", "robots": [],
+    ...                    "fire": 0, "robots_in_range": 1}], "fires_out_step": [4],
+    ...        "events_dropped": 0, "monitors": {"battery": {"name": "battery",
+    ...        "holds": True, "margin": 24.5, "step": 9, "robots": [1]}}}
+    >>> print("\\n".join(monitor_lines(doc)[2:]))
+    events (step t: the state after t recorded steps; iteration t - 1: the step it happened in):
+      step 4 (iteration 3): fire 1 out (1 robots in range)
+    monitors (margin >= 0 holds; battery needs > 0):
+      battery             holds     margin 24.5 at step 9 (robot 2)
+    """
+    lines = [f"{terminal_safe(doc['scenario'])}: trace {terminal_safe(doc['trace'])}, "
+             f"{doc['steps']} steps of {doc['robots']} robots (start-up "
+             f"{doc['startup_steps']}); robots and fires are numbered from 1 here, from 0 in "
+             "the JSON",
+             "  rules: " + ", ".join(f"{k} = {json.dumps(v)}" for k, v in doc["rules"].items()),
+             "events (step t: the state after t recorded steps; iteration t - 1: the step it "
+             "happened in):"]
+    events = doc["events"]
+    for e in events[:SHOWN_EVENTS]:
+        it = "" if e["iteration"] is None else f" (iteration {e['iteration']})"
+        lines.append(f"  step {e['step']}{it}: {_event_text(e)}")
+    if len(events) > SHOWN_EVENTS:
+        lines.append(f"  ... and {len(events) - SHOWN_EVENTS} more (all in the JSON)")
+    if not events:
+        lines.append("  none")
+    if doc["events_dropped"]:
+        lines.append(f"  warning: {doc['events_dropped']} events not kept (the log was full)")
+    lines.append("monitors (margin >= 0 holds; battery needs > 0):")
+    for name, m in doc["monitors"].items():
+        margin = "inf" if m["margin"] is None else f"{m['margin']:.6g}"
+        where = ""
+        if m["step"] >= 0:
+            who = ", ".join(str(r + 1) for r in m["robots"])
+            noun = "robots" if len(m["robots"]) > 1 else "robot"
+            where = f" at step {m['step']}" + (f" ({noun} {who})" if who else "")
+        lines.append(f"  {name:<19} {'holds' if m['holds'] else 'VIOLATED':<9} "
+                     f"margin {margin}{where}")
+    return lines

@@ -18,7 +18,10 @@ Order of one step ``t -> t + 1`` (documented because the published script fixes 
 5. battery: decay plus optional distance/obstacle costs; low-battery crossing; a low robot
    whose control point is within the dock radius is set to ``recharge_to``;
 6. fires: each robot within a burning fire's radius lowers it by ``reduction_rate`` (paused
-   while any robot is low when ``fire.pause_when_any_low``); out at ``<= threshold``;
+   while any robot is low when ``fire.pause_when_any_low``); out at ``<= threshold``.
+   ``fire.burn = "current"`` lowers only the first fire still burning; with
+   ``energy.recharge_order = "after-fires"`` the recharge of step 5 comes after this one; with
+   ``sim.zone_test = "pre-step"`` the zone and dock tests use the control points at ``t``;
 7. checks at ``t + 1``: Robotarium collision, body overlap, trees, bounds, stuck.
 
 A robot whose APF force is not finite at ``t`` (it sits on a pole) is held still and logged
@@ -127,7 +130,8 @@ N_ACC = 19
 (_K_ATT, _K_REP, _PAIR_RHO0, _PAIR_OFF, _REPEL, _VMAX, _DT, _DECAY, _LOW, _RECH, _DCOST,
  _OCOST, _ECOST, _RED, _FTHR, _PAUSE, _UNI, _PROJ, _WMAX, _WHEEL, _WR, _BASE, _CDIST, _COFF,
  _CX0, _CX1, _CY0, _CY1, _RR, _DX, _DY, _DR, _AX0, _AX1, _AY0, _AY1, _ORHO, _FIXED, _STARTUP,
- _STOP, _STEPS, _SGAIN, _SLIMIT, _FILTERED, _EXTERNAL, _IDLE_AVOID, _NEAREST) = (int(p) for p in P)
+ _STOP, _STEPS, _SGAIN, _SLIMIT, _FILTERED, _EXTERNAL, _IDLE_AVOID, _NEAREST, _BURN_CURRENT,
+ _ZONES_PRE, _RECH_AFTER, _ROUND_TRIP) = (int(p) for p in P)
 
 
 @_jit
@@ -602,11 +606,32 @@ def _record_one(b, t, par, pos, head, batt, inten, mode_now, target_now, tr_pos,
         tr_int[b, t, f] = inten[b, f]
 
 
+@_jit
+def _dock(b, i, t1, par, batt, mode_now, cps_all, events, ev_val, ev_count):
+    # A low robot whose zone-test point (cps_all, see _apply_one) is within the dock radius is
+    # recharged; the event keeps the level it had.
+    if _norm(cps_all[b, i, 0] - par[b, _DX], cps_all[b, i, 1] - par[b, _DY]) <= par[b, _DR]:
+        level = batt[b, i]
+        batt[b, i] = par[b, _RECH]
+        mode_now[b, i] = _CHG
+        _event(b, t1, _EV_RECH, i, -1, level, events, ev_val, ev_count)
+
+
 @_jit_inline
 def _apply_one(b, u, par, fires, trees, pos, head, batt, inten, step, done, mode_now,
                target_now, flags_robot, stuck_i, stuck_f, minbatt, fire_out, events, ev_val,
                ev_count, cps_all):
-    """Phase B for scenario b: move with velocities u[b], then battery, dock and fires."""
+    """Phase B for scenario b: move with velocities u[b], then battery, dock and fires.
+
+    On entry ``cps_all[b]`` holds the control points the step starts from (the nominal phase
+    wrote them).  The fire-zone and dock tests read ``cps_all[b]``: with ``sim.zone_test =
+    "pre-step"`` it keeps those points, otherwise the motion overwrites it with the new ones.
+    With external motion (the robotarium engine, a replayed trace) the robots have already
+    moved: ``pos``/``head`` hold the new poses and ``u[b]`` the previous centres (for the
+    distance cost).  ``energy.recharge_order = "after-fires"`` recharges after the fires'
+    update, so that step's freeze still sees the robot low; ``fire.burn = "current"`` lowers
+    only the first fire still burning.
+    """
     n = pos.shape[1]
     nf = inten.shape[1]
     t = step[b]
@@ -620,14 +645,15 @@ def _apply_one(b, u, par, fires, trees, pos, head, batt, inten, step, done, mode
     ocost = par[b, _OCOST]
     fthr = par[b, _FTHR]
     external = par[b, _EXTERNAL] > 0.5
+    pre_zones = par[b, _ZONES_PRE] > 0.5
+    recharge_after = par[b, _RECH_AFTER] > 0.5
     for i in range(n):
         ux = u[b, i, 0]
         uy = u[b, i, 1]
-        # With external motion (the robotarium engine) pos/head already hold the new state
-        # and the caller left the previous centres in cps_all (they feed the distance cost).
         x0, y0 = pos[b, i, 0], pos[b, i, 1]
         if external:
-            x0, y0 = cps_all[b, i, 0], cps_all[b, i, 1]
+            # pos/head already hold the new state; u holds the previous centres.
+            x0, y0 = ux, uy
         elif uni:
             # The Robotarium's arithmetic, operation for operation (si_to_uni_dyn, the wheel
             # round trip of its step, Euler): the closed loop amplifies last-digit differences.
@@ -649,10 +675,11 @@ def _apply_one(b, u, par, fires, trees, pos, head, batt, inten, step, done, mode
                 _event(b, t1, _EV_WHEEL, i, -1, max(abs(left), abs(right)), events, ev_val,
                        ev_count)
             flags_robot[b, i, 1] = 1 if over else 0
-            left = min(max(left, -cap), cap)
-            right = min(max(right, -cap), cap)
-            v = wr / 2.0 * (left + right)
-            w = wr / base * (right - left)
+            if par[b, _ROUND_TRIP] > 0.5:
+                left = min(max(left, -cap), cap)
+                right = min(max(right, -cap), cap)
+                v = wr / 2.0 * (left + right)
+                w = wr / base * (right - left)
             pos[b, i, 0] = x0 + dt * c * v
             pos[b, i, 1] = y0 + dt * s * v
             th = th + dt * w
@@ -660,9 +687,10 @@ def _apply_one(b, u, par, fires, trees, pos, head, batt, inten, step, done, mode
         else:
             pos[b, i, 0] = x0 + dt * ux
             pos[b, i, 1] = y0 + dt * uy
-        cx, cy = _control_point(pos, head, par, b, i)
-        cps_all[b, i, 0] = cx
-        cps_all[b, i, 1] = cy
+        if not pre_zones:
+            cx, cy = _control_point(pos, head, par, b, i)
+            cps_all[b, i, 0] = cx
+            cps_all[b, i, 1] = cy
         if not startup:
             cost = decay
             if dcost != 0.0:
@@ -680,11 +708,8 @@ def _apply_one(b, u, par, fires, trees, pos, head, batt, inten, step, done, mode
                 _event(b, t1, _EV_LOW, i, -1, after, events, ev_val, ev_count)
             if before > 0.0 and after <= 0.0:
                 _event(b, t1, _EV_DEPL, i, -1, after, events, ev_val, ev_count)
-            if after < low:
-                if _norm(cx - par[b, _DX], cy - par[b, _DY]) <= par[b, _DR]:
-                    batt[b, i] = par[b, _RECH]
-                    mode_now[b, i] = _CHG
-                    _event(b, t1, _EV_RECH, i, -1, after, events, ev_val, ev_count)
+            if after < low and not recharge_after:
+                _dock(b, i, t1, par, batt, mode_now, cps_all, events, ev_val, ev_count)
     if not startup:
         frozen = False
         if par[b, _PAUSE] > 0.5:
@@ -693,6 +718,7 @@ def _apply_one(b, u, par, fires, trees, pos, head, batt, inten, step, done, mode
                     frozen = True
         if not frozen:
             ecost = par[b, _ECOST]
+            current_only = par[b, _BURN_CURRENT] > 0.5
             for f in range(nf):
                 if inten[b, f] <= fthr:
                     continue
@@ -715,6 +741,12 @@ def _apply_one(b, u, par, fires, trees, pos, head, batt, inten, step, done, mode
                         fire_out[b, f] = t1
                         _event(b, t1, _EV_OUT, f, count, inten[b, f], events, ev_val,
                                ev_count)
+                if current_only:
+                    break  # the first fire still burning is the current one
+        if recharge_after:
+            for i in range(n):
+                if batt[b, i] < low:
+                    _dock(b, i, t1, par, batt, mode_now, cps_all, events, ev_val, ev_count)
     for i in range(n):
         if batt[b, i] < minbatt[b, i, 0]:
             minbatt[b, i, 0] = batt[b, i]
@@ -728,12 +760,15 @@ def _apply_one(b, u, par, fires, trees, pos, head, batt, inten, step, done, mode
         same_goal = stuck_f[b, i, 1] == tx and stuck_f[b, i, 2] == ty
         # The distance to the goal is needed only when a progress window opens or closes.
         if stuck_i[b, i] < 0 or not same_goal:
+            # Progress is measured at the new control points, whatever zone_test says.
+            cx, cy = _control_point(pos, head, par, b, i)
             stuck_i[b, i] = t1
-            stuck_f[b, i, 0] = _norm(cps_all[b, i, 0] - tx, cps_all[b, i, 1] - ty)
+            stuck_f[b, i, 0] = _norm(cx - tx, cy - ty)
             stuck_f[b, i, 1] = tx
             stuck_f[b, i, 2] = ty
         elif t1 - stuck_i[b, i] >= _WINDOW:
-            dist = _norm(cps_all[b, i, 0] - tx, cps_all[b, i, 1] - ty)
+            cx, cy = _control_point(pos, head, par, b, i)
+            dist = _norm(cx - tx, cy - ty)
             progress = stuck_f[b, i, 0] - dist
             if progress < _PROGRESS:
                 _event(b, t1, _EV_STUCK, i, -1, progress, events, ev_val, ev_count)

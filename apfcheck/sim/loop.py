@@ -23,7 +23,7 @@ from apfcheck.sim.controller import apply_filter
 from apfcheck.sim.result import Event, Extremum, SimResult
 from apfcheck.sim.state import MAX_EVENTS, EventKind, P, build_batch
 
-__all__ = ["simulate", "simulate_batch", "with_overrides"]
+__all__ = ["score_poses", "simulate", "simulate_batch", "with_overrides"]
 
 _RPS_KINDS = (int(EventKind.COLLISION), int(EventKind.BOUNDARY), int(EventKind.WHEEL))
 
@@ -171,8 +171,40 @@ def simulate_batch(scenarios: Sequence[Scenario], *, steps: int | None = None,
     return _run(scenarios, st, record, progress)
 
 
+def score_poses(scenario: Scenario, poses: np.ndarray, *, record: bool = False) -> SimResult:
+    """The kernels' bookkeeping on given poses: ``poses`` (S, N, 3) rows ``[x, y, theta]``
+    replace the motion, ``S - 1 = startup_steps + steps`` of ``scenario`` (see
+    :func:`apfcheck.sim.recorded.score_trajectory`, which validates and documents this).
+
+    Examples
+    --------
+    >>> from apfcheck.scenario import load_scenario
+    >>> s = with_overrides(load_scenario("paper"), steps=2)
+    >>> score_poses(s, np.zeros((3, 5, 3)) + [[[0.1 * i, 0.0, 0.0] for i in range(5)]]
+    ...             ).steps_run
+    2
+    """
+    poses = np.asarray(poses, dtype=float)
+    total = scenario.sim.startup_steps + scenario.sim.steps
+    n = scenario.robots.count
+    if poses.shape != (total + 1, n, 3):
+        raise InvalidArgument(f"poses must have shape {(total + 1, n, 3)} (startup_steps + "
+                              f"steps + 1, robots.count, 3), got {poses.shape}")
+    p = scenario.potential
+    reps = len(scenario.trees) + (len(scenario.fires) * len(p.fire_rho0) if p.fires_repel
+                                  else 0)
+    limits.check_sim_budget(robots=n, steps=total, repellers=reps, fires=len(scenario.fires),
+                            record=record)
+    st = build_batch([scenario])
+    st.positions[0] = poses[0, :, :2]
+    st.headings[0] = poses[0, :, 2]
+    (result,) = _run([scenario], st, record, trace=poses)
+    return result
+
+
 def _run(scenarios: list[Scenario], st, record: bool,
-         progress: Callable[[int, int], None] | None = None) -> tuple[SimResult, ...]:
+         progress: Callable[[int, int], None] | None = None, *,
+         trace: np.ndarray | None = None) -> tuple[SimResult, ...]:
     # The kernels compiled with this batch's own potential (the paper's: the module itself).
     from apfcheck.sim.codegen import kernels_for
 
@@ -207,7 +239,8 @@ def _run(scenarios: list[Scenario], st, record: bool,
     # Events one step can log at most (pairs, trees, per-robot kinds, fires): the kernels
     # stop before a step that might not fit, and the buffer grows (to MAX_EVENTS at most).
     room = n * (n - 1) + n * nm + 7 * n + nf + 1
-    grows = scenarios[0].sim.engine != "robotarium" and filt in ("none", "robotarium")
+    grows = (trace is None and scenarios[0].sim.engine != "robotarium"
+             and filt in ("none", "robotarium"))
     cap = min(MAX_EVENTS, max(EVENT_BUFFER_START, room)) if grows else MAX_EVENTS
     events = np.zeros((b, cap, 4), dtype=np.int32)
     ev_val = np.zeros((b, cap))
@@ -253,7 +286,9 @@ def _run(scenarios: list[Scenario], st, record: bool,
         prev_avail[ks] = ((bat >= low[:, None]) & (bat > 0)).astype(np.int8)
         prev_burn[ks] = burning.astype(np.int8)
 
-    if scenarios[0].sim.engine == "robotarium":
+    if trace is not None:
+        _drive_trace(trace, st, locals())
+    elif scenarios[0].sim.engine == "robotarium":
         _drive_robotarium(scenarios[0], st, record, filter_events[0], locals())
     elif filt == "robotarium":
         # The certificate's QP solved exactly inside the kernel; Clarabel only where the
@@ -338,7 +373,11 @@ def _run(scenarios: list[Scenario], st, record: bool,
         t_end = steps_l[k]
         kept = min(count_l[k], events.shape[1])
         rows, vals = events[k, :kept, :4].copy(), ev_val[k, :kept].copy()
-        if s.sim.engine == "robotarium":
+        if trace is not None:
+            # Given poses: the scenario's controller never drove them.
+            keep = rows[:, 1] != int(EventKind.NON_FINITE_FORCE)
+            rows, vals = rows[keep], vals[keep]
+        elif s.sim.engine == "robotarium":
             # rps's own checks decide these kinds there (see robotarium_engine).
             keep = ~np.isin(rows[:, 1], _RPS_KINDS)
             rows, vals = rows[keep], vals[keep]
@@ -369,7 +408,7 @@ def _run(scenarios: list[Scenario], st, record: bool,
             final_battery=batt[k].copy(), final_intensity=inten[k].copy(),
             events_dropped=max(count_l[k] - events.shape[1], 0),
             initial_poses=poses0[k].copy(), startup_targets=st.startup_targets[k].copy(),
-            engine=s.sim.engine,
+            engine="trace" if trace is not None else s.sim.engine,
             **traces))
     return tuple(results)
 
@@ -426,7 +465,9 @@ def _drive_robotarium(s: Scenario, st, record: bool, extra: list[Event], w: dict
             extra.append(Event(t + 1, "filter", tuple(range(n)), {"status": bad}))
         errors = stepper.step(dxi)
         extra.extend(stepper.events(errors, t, t + 1))
-        cp_work[0] = pos[0]  # previous centres, for the distance cost
+        # External motion: u carries the previous centres (the distance cost) and cp_work
+        # keeps the control points the step started from (pre-step zone tests).
+        u[0] = pos[0]
         poses = stepper.poses
         pos[0] = poses[:, :2]
         head[0] = poses[:, 2]
@@ -437,6 +478,34 @@ def _drive_robotarium(s: Scenario, st, record: bool, extra: list[Event], w: dict
                     w["min_barrier"], cp_work, record, *w["tr"])
     # rps checks the state it steps from; the final state gets the same check.
     extra.extend(stepper.events(stepper.check(), int(step[0]), int(step[0])))
+
+
+def _drive_trace(poses: np.ndarray, st, w: dict) -> None:
+    """Run the single scenario of ``st`` on recorded ``poses`` (S, N, 3): the kernels keep the
+    books (targets, battery, dock, fires, checks) while the motion is read, not integrated."""
+    K = w["K"]
+    pos, head = st.positions, st.headings
+    st.params[0, P.EXTERNAL_MOTION] = 1.0
+    step, done, need, u, cp_work = w["step"], w["done"], w["need"], w["u"], w["cp_work"]
+    while not done[0]:
+        # The nominal phase sets targets and modes and leaves the step's starting control
+        # points in cp_work; its velocities are not used.
+        K.nominal_all(st.params, st.rep, st.fires, st.startup_targets, pos, head, st.battery,
+                      st.intensity, st.assign, step, done, w["prev_avail"], w["prev_burn"],
+                      w["mode_now"], w["target_now"], u, need, cp_work, w["flags_robot"],
+                      w["events"], w["ev_val"], w["ev_count"], w["kassign"], w["fw"], w["iw"])
+        if need[0]:
+            w["reassign"](need)
+            continue
+        t = int(step[0])
+        u[0] = pos[0]  # external motion: the previous centres (the distance cost)
+        pos[0] = poses[t + 1, :, :2]
+        head[0] = poses[t + 1, :, 2]
+        K.apply_all(u, st.params, st.fires, st.trees, pos, head, st.battery, st.intensity,
+                    step, done, w["mode_now"], w["target_now"], w["flags_pair"],
+                    w["flags_tree"], w["flags_robot"], w["stuck_i"], w["stuck_f"], w["acc"],
+                    w["minbatt"], w["fire_out"], w["events"], w["ev_val"], w["ev_count"],
+                    w["min_barrier"], cp_work, w["record"], *w["tr"])
 
 
 def filtered_input(filt: str, points: np.ndarray, u_nominal: np.ndarray, scenario: Scenario,

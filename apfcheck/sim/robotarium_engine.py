@@ -16,7 +16,8 @@ Three differences of the PyPI package from the Robotarium the script ran on are 
 without touching the installed package: its ``set_velocities`` limits ``|v| <= 0.2`` and
 ``|w| <= 3.64`` (the engine keeps the commanded velocities, as that version does); its ``step``
 never converts the velocities to wheel speeds and back (the engine applies that round trip,
-with rps's own conversion functions, after rps's checks, as that version's ``step`` does); and
+with rps's own conversion functions, after rps's checks, as that version's ``step`` does,
+unless ``robots.wheel_round_trip = false``); and
 it creates no axes without a figure (the engine never draws).  Battery, docking, fires,
 allocation and every other monitor are the kernels' bookkeeping on the poses rps returns, so
 results have the apfcheck engine's form.
@@ -130,6 +131,7 @@ class RobotariumStepper:
         self.n = rob.count
         self.filter = scenario.sim.filter
         self.max_speed = rob.max_speed
+        self.round_trip = rob.wheel_round_trip
         self.robot = rps.robotarium.Robotarium(
             number_of_robots=self.n, show_figure=False, sim_in_real_time=False,
             initial_conditions=np.array(poses, dtype=float).T.copy())
@@ -198,12 +200,14 @@ class RobotariumStepper:
         r.set_velocities(self.ids, dxu.copy())
         r.velocities = dxu
         errors = self.check()
-        # The Robotarium the script ran on converts every step's velocities to wheel speeds,
-        # caps them and converts back, after its checks; the PyPI step does not.
-        dxdd = r._uni_to_diff(r.velocities)
-        over = np.absolute(dxdd) > r.max_wheel_velocity
-        dxdd[over] = r.max_wheel_velocity * np.sign(dxdd[over])
-        r.velocities = r._diff_to_uni(dxdd)
+        if self.round_trip:
+            # The Robotarium the script was written for converts every step's velocities to
+            # wheel speeds, caps them and converts back, after its checks; the PyPI step does
+            # not (robots.wheel_round_trip = false runs it as it is).
+            dxdd = r._uni_to_diff(r.velocities)
+            over = np.absolute(dxdd) > r.max_wheel_velocity
+            dxdd[over] = r.max_wheel_velocity * np.sign(dxdd[over])
+            r.velocities = r._diff_to_uni(dxdd)
         r.step()
         return errors
 

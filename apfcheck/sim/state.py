@@ -138,6 +138,10 @@ class P(enum.IntEnum):
     EXTERNAL_MOTION = 44
     IDLE_AVOID = 45
     NEAREST = 46
+    BURN_CURRENT = 47
+    ZONES_PRE_STEP = 48
+    RECHARGE_AFTER_FIRES = 49
+    WHEEL_ROUND_TRIP = 50
 
 
 @dataclass(eq=False)
@@ -198,6 +202,12 @@ def _params_row(s: Scenario) -> np.ndarray:
     row[P.EXTERNAL_MOTION] = 0.0
     row[P.IDLE_AVOID] = float(sim.idle == "avoid")
     row[P.NEAREST] = float(sim.allocation == "nearest")
+    # The published script's scoring rules (docs/scenario.md: fire.burn, sim.zone_test,
+    # energy.recharge_order); 0 is the default reading of each.
+    row[P.BURN_CURRENT] = float(fr.burn == "current")
+    row[P.ZONES_PRE_STEP] = float(sim.zone_test == "pre-step")
+    row[P.RECHARGE_AFTER_FIRES] = float(en.recharge_order == "after-fires")
+    row[P.WHEEL_ROUND_TRIP] = float(rob.wheel_round_trip)
     return row
 
 
