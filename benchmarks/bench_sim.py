@@ -166,21 +166,35 @@ def loop_episode(s):
             x[i] = x[i] + s.sim.dt * np.array([c, sn]) * v
             th[i] = math.atan2(math.sin(th[i] + s.sim.dt * w), math.cos(th[i] + s.sim.dt * w))
         if not startup:
+            # The scenario's scoring rules: zones and dock on the points before or after the
+            # step, every fire or only the current one, recharge before or after the fires.
+            if s.sim.zone_test == "post-step":
+                cps = [x[i] + lp * np.array([math.cos(th[i]), math.sin(th[i])])
+                       for i in range(n)]
+
+            def recharge(i, cps=cps):
+                if batt[i] < s.energy.low_threshold and np.linalg.norm(cps[i] - dock) <= \
+                        s.dock.radius:
+                    batt[i] = s.energy.recharge_to
+
             for i in range(n):
                 batt[i] = max(batt[i] - s.energy.decay_per_step, 0.0)
-                p = x[i] + lp * np.array([math.cos(th[i]), math.sin(th[i])])
-                if batt[i] < s.energy.low_threshold and np.linalg.norm(p - dock) <= s.dock.radius:
-                    batt[i] = s.energy.recharge_to
+                if s.energy.recharge_order == "before-fires":
+                    recharge(i)
             if not (s.fire.pause_when_any_low and any(b < s.energy.low_threshold for b in batt)):
                 for k, f in enumerate(s.fires):
                     if inten[k] <= s.fire.threshold:
                         continue
                     for i in range(n):
-                        p = x[i] + lp * np.array([math.cos(th[i]), math.sin(th[i])])
-                        if np.linalg.norm(p - np.asarray(f.center)) <= f.radius:
+                        if np.linalg.norm(cps[i] - np.asarray(f.center)) <= f.radius:
                             inten[k] = max(inten[k] - s.fire.reduction_rate, 0.0)
                     if inten[k] <= s.fire.threshold:
                         out_steps[k] = t + 1
+                    if s.fire.burn == "current":
+                        break
+            if s.energy.recharge_order == "after-fires":
+                for i in range(n):
+                    recharge(i)
         # The Robotarium checks, pair by pair.
         for i in range(n):
             for j in range(i + 1, n):

@@ -52,6 +52,12 @@ _ROWS = (
     ("fire threshold", "§1.5", 0.01, lambda s: s.fire.threshold, ("fire.threshold",)),
     ("extinguishing pauses while any robot is low", "§1.4-1.7 (no such rule)", None,
      lambda s: s.fire.pause_when_any_low, ("fire.pause_when_any_low",)),
+    ("which fires burn down", "§1.4 (intensity decreases when robots are within the fire "
+     "radius)", "every", lambda s: s.fire.burn, ("fire.burn",)),
+    ("fire zones and dock tested on the control points", "§1.4-1.7 (no such rule)", None,
+     lambda s: s.sim.zone_test, ("sim.zone_test",)),
+    ("recharge before or after the fire update (and its freeze)", "§1.4-1.7 (no such rule)",
+     None, lambda s: s.energy.recharge_order, ("energy.recharge_order",)),
     ("k_att", "§1.5", 1.0, lambda s: s.potential.k_att, ("potential.k_att",)),
     ("k_rep", "§1.5", 0.3, lambda s: s.potential.k_rep, ("potential.k_rep",)),
     ("sensing radius rho0", "§1.5", 0.2, lambda s: s.potential.rho0, ("potential.rho0",)),
@@ -154,6 +160,7 @@ def check_paper_vs_code(ctx):
                "fires": lambda: len(doc.get("fires", [])),
                "fire.reduction_rate": lambda: doc["fire"]["reduction_rate"],
                "fire.threshold": lambda: doc["fire"]["threshold"],
+               "fire.burn": lambda: doc["fire"].get("burn", "every"),
                "potential.k_att": lambda: pot["k_att"], "potential.k_rep": lambda: pot["k_rep"],
                "potential.rho0": lambda: pot["rho0"],
                "potential.robots_repel": lambda: sorted(

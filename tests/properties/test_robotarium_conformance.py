@@ -48,10 +48,13 @@ CODE = load_scenario("paper-code")
 TIGHT = {"reltol": 1e-11, "abstol": 1e-11, "feastol": 1e-11, "maxiters": 200}
 #: Event-step tolerance when the two engines differ only by rounding (rps's QP tightened).
 #: The closed loop is sensitive to rounding: the two Robotarium versions, which differ only in
-#: last digits, put the script's fires out 3 to 6 steps apart, and moving one start coordinate
-#: of paper-code by one ulp (16 such runs of the apfcheck engine) moves the fire-out steps by
-#: -10 to +16 and the recharge by -2 to +1.  20 steps covers that band with a little margin.
-ROUNDING_STEPS = 20
+#: last digits, put the script's fires out 3 to 6 steps apart; under the script's own scoring
+#: rules (only the current fire burns, zones tested before the step) moving one start
+#: coordinate of paper-code by one ulp (16 such runs of the apfcheck engine) moves the
+#: fire-out steps by -15 to +3 and the recharge by -2 to 0, and a rounding-level change to
+#: the script itself (its 0.1 clip as u * (0.1 / n)) moves its own fire-out steps by 15 to 25.
+#: 25 steps covers that band.
+ROUNDING_STEPS = 25
 #: With rps's own loose cvxopt solve (relative gap 1e-2) u differs from the exact optimum by
 #: up to ~1e-4 m/s per step, far more than rounding; measured apart by 0, 27 and 14 steps for
 #: the three fires.  The coarse check keeps the order and structure, and 40 steps.

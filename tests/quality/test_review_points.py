@@ -196,3 +196,55 @@ def test_p13_ring_arrival_is_not_called_reaching_the_goal():
     bm = basins(s, tuple(s.fires[2].center), n=9, max_steps=2000)
     assert "pole" in bm.stats["goal_fraction_means"]
     assert "ring" in bm.stats["goal_fraction_means"]
+
+
+# Issue 20 ===================================================================================
+# 8: the published script's own scoring rules -------------------------------------------------
+SCRIPT_TRACE = Path(__file__).resolve().parents[1] / "data" / "script_trace.npz"
+#: The script's events in its own log: (main-loop iteration from 0, kind, fire or robot).
+SCRIPT_EVENTS = [(641, "fire_out", 0), (1200, "low_battery", 3), (1425, "recharge", 3),
+                 (1605, "fire_out", 1), (2274, "fire_out", 2)]
+
+
+def _script_events(result):
+    return [(e.step - 1, e.kind, e.detail["fire"] if e.kind == "fire_out" else e.robots[0])
+            for e in result.events]
+
+
+def test_i20_p08_paper_code_scores_the_scripts_own_trajectory_as_the_script_does():
+    from apfcheck.scenario import dumps_scenario, loads_scenario
+    from apfcheck.sim.recorded import read_trajectory, score_trajectory
+
+    trace = read_trajectory(SCRIPT_TRACE)
+    code = load_scenario("paper-code")
+    assert _script_events(score_trajectory(code, trace)) == SCRIPT_EVENTS
+    # The rules are scenario keys, not the preset's name: a renamed copy scores the same ...
+    renamed = loads_scenario(dumps_scenario(code).replace('name = "paper-code"',
+                                                          'name = "renamed"', 1))
+    assert _script_events(score_trajectory(renamed, trace)) == SCRIPT_EVENTS
+    # ... and the paper's readings of the three keys put fire 2 out 49 steps early.
+    text = dumps_scenario(code)
+    for key, script, paper in (("burn", '"current"', '"every"'),
+                               ("zone_test", '"pre-step"', '"post-step"'),
+                               ("recharge_order", '"after-fires"', '"before-fires"')):
+        text = text.replace(f"{key} = {script}", f"{key} = {paper}", 1)
+    fire2 = score_trajectory(loads_scenario(text), trace).fires_out_step[1] - 1
+    assert fire2 == 1605 - 49
+
+
+def test_i20_p08_robotarium_engine_closed_loop_is_within_1_percent_of_the_script():
+    import dataclasses
+
+    from apfcheck.sim import simulate
+    from apfcheck.sim.robotarium_engine import rps_available
+
+    if not rps_available():
+        pytest.skip("the Robotarium simulator (rps) is not installed")
+    code = load_scenario("paper-code")
+    # The script's logged run was made on PyPI's rps, whose step does no wheel round trip.
+    pypi = dataclasses.replace(code, robots=dataclasses.replace(code.robots,
+                                                                wheel_round_trip=False))
+    r = simulate(pypi, record=False, engine="robotarium")
+    got = [x - code.sim.startup_steps - 1 for x in r.fires_out_step]
+    want = [it for it, kind, _ in SCRIPT_EVENTS if kind == "fire_out"]
+    assert all(abs(g - w) <= 0.01 * w for g, w in zip(got, want, strict=True)), (got, want)
