@@ -86,7 +86,7 @@ def _finite(a: np.ndarray, name: str) -> None:
     if len(bad):
         where = ", ".join(str(int(i)) for i in bad[0])
         raise InvalidTrace(f"{name}[{where}]", f"expected a finite number, got "
-                           f"{a[tuple(bad[0])]!r}")
+                           f"{float(a[tuple(bad[0])])!r}")
 
 
 def read_trajectory(path: str | Path) -> Trajectory:
@@ -116,13 +116,16 @@ def read_trajectory(path: str | Path) -> Trajectory:
     [0.2, 0.3]
     """
     p = Path(path)
-    shown = limits.shown_key(str(path))
+    # repr() quotes the path and shows any control character as an escape.
+    shown = limits.shown_key(repr(str(path)))
     kind = TRACE_FORMATS.get(p.suffix.lower())
     if kind is None:
         raise InvalidTrace("trace", f"expected a {', '.join(sorted(TRACE_FORMATS))} file, got "
-                           f"{shown!r}")
+                           f"{shown}")
+    if not p.exists():
+        raise InvalidTrace("trace", f"no such file: {shown}")
     if not p.is_file():
-        raise InvalidTrace("trace", f"no such file: {shown!r}")
+        raise InvalidTrace("trace", f"not a regular file: {shown}")
     try:
         if kind == "npz":
             poses, heading = _read_npz(p)
@@ -131,13 +134,17 @@ def read_trajectory(path: str | Path) -> Trajectory:
         else:
             poses, heading = _read_parquet(p)
     except OSError as exc:
-        raise InvalidTrace("trace", f"cannot read {shown!r}: {exc.strerror or exc}") from None
+        raise InvalidTrace("trace", f"cannot read {shown}: {exc.strerror or exc}") from None
     return Trajectory(poses, source=str(path), has_heading=heading)
 
 
 def _read_npz(p: Path) -> tuple[np.ndarray, bool]:
     import zipfile
 
+    if not zipfile.is_zipfile(p):
+        # np.load would take anything else for a .npy array or a pickle.
+        raise InvalidTrace("trace", "not an npz archive (the zip of named arrays "
+                           "numpy.savez(file, poses=...) writes)")
     try:
         # No pickles: a trace is numbers, and loading a pickle runs code.
         with np.load(p, allow_pickle=False) as z:
@@ -150,6 +157,9 @@ def _read_npz(p: Path) -> tuple[np.ndarray, bool]:
     except (zipfile.BadZipFile, ValueError, EOFError) as exc:
         if isinstance(exc, InvalidTrace):
             raise
+        if "pickle" in str(exc):
+            raise InvalidTrace("trace", "holds pickled objects, which are never loaded (they "
+                               "can run code); save plain numeric arrays") from None
         raise InvalidTrace("trace", f"not a readable npz file: {exc}") from None
     if post is not None:
         if post.shape != pre.shape:
@@ -260,7 +270,7 @@ def _long_to_poses(cols: dict[str, np.ndarray], unit: str, *, first_row: int
         bad = np.flatnonzero(~np.isfinite(v))
         if len(bad):
             raise InvalidTrace(f"{c} ({unit} {int(bad[0]) + first_row})",
-                               f"expected a finite number, got {v[bad[0]]!r}")
+                               f"expected a finite number, got {float(v[bad[0]])!r}")
     step, robot = cols["step"], cols["robot"]
     if len(step) == 0:
         raise InvalidTrace("trace", "no data rows")
@@ -268,7 +278,7 @@ def _long_to_poses(cols: dict[str, np.ndarray], unit: str, *, first_row: int
         frac = np.flatnonzero(v != np.round(v))
         if len(frac):
             raise InvalidTrace(f"{name} ({unit} {int(frac[0]) + first_row})",
-                               f"expected an integer, got {v[frac[0]]!r}")
+                               f"expected an integer, got {float(v[frac[0]])!r}")
     if robot.min() < 0:
         k = int(np.argmin(robot))
         raise InvalidTrace(f"robot ({unit} {k + first_row})",

@@ -146,9 +146,12 @@ def _npz(tmp_path, **arrays):
 
 @pytest.mark.parametrize(("make", "field", "words"), [
     (lambda d: d / "none.npz", "trace", "no such file"),
+    (lambda d: (d / "dir.npz").mkdir() or d / "dir.npz", "trace", "not a regular file"),
+    (lambda d: np.save(d / "bare.npy", np.zeros((3, 3, 5))) or _file(
+        d, "bare.npz", (d / "bare.npy").read_bytes()), "trace", "not an npz archive"),
     (lambda d: _file(d, "x.txt", "1"), "trace", ".csv"),
     (lambda d: _file(d, "x.npz", b"not a zip"), "trace",
-     "not a readable npz"),
+     "not an npz archive"),
     (lambda d: _npz(d, other=np.zeros((3, 3, 5))), "poses", "missing array"),
     (lambda d: _npz(d, poses=np.zeros((3, 4, 5))), "poses", "expected shape"),
     (lambda d: _npz(d, poses=np.array([[["a"] * 5] * 3] * 3)), "poses", "expected numbers"),
@@ -181,9 +184,8 @@ def test_bad_files_name_the_field(tmp_path, make, field, words):
 def test_a_pickled_npz_is_refused_without_running_it(tmp_path):
     f = tmp_path / "p.npz"
     np.savez(f, poses=np.array([object()], dtype=object))
-    with pytest.raises(InvalidTrace) as err:
+    with pytest.raises(InvalidTrace, match="pickled objects, which are never loaded"):
         read_trajectory(f)
-    assert err.value.field in ("trace", "poses")
 
 
 def test_a_trace_that_does_not_fit_the_scenario_is_refused(script, tmp_path):
@@ -245,3 +247,23 @@ def test_the_paper_preset_keeps_the_texts_rules():
     assert (s.fire.burn, s.sim.zone_test, s.energy.recharge_order) == (
         "every", "post-step", "before-fires")
     assert s.robots.wheel_round_trip is True
+
+
+@pytest.mark.parametrize("name", ["paper", "paper-code"])
+def test_a_simulated_run_scored_as_a_recording_keeps_its_own_books(name):
+    # The monitor is the simulator's bookkeeping with the motion read instead of integrated:
+    # on the simulator's own trajectory it must find the same events, batteries and fires.
+    s = load_scenario(name)
+    from apfcheck.sim import with_overrides
+
+    s = with_overrides(s, steps=900 if name == "paper" else 1700)  # past recharge, fire 2
+    r = simulate(s, record=True)
+    poses = np.concatenate([r.positions, r.headings[:, :, None]], axis=2)
+    got = score_trajectory(s, Trajectory(poses), startup_steps=s.sim.startup_steps,
+                           record=True)
+    own = {"wheel", "non_finite_force", "filter"}  # made by the motion or the controller
+    assert [e for e in got.events if e.kind not in own] == \
+        [e for e in r.events if e.kind not in own]
+    assert np.array_equal(got.battery, r.battery)
+    assert np.array_equal(got.fire_intensity, r.fire_intensity)
+    assert got.fires_out_step == r.fires_out_step
