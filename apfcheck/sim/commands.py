@@ -122,8 +122,7 @@ def register(app: typer.Typer) -> None:
         json_out: Annotated[Path | None, typer.Option("--json", metavar="FILE",
                                                       help="Write the JSON document.")] = None,
     ) -> None:
-        """Score a recorded trajectory with the scenario's rules and monitors: events and
-        margins."""
+        """Score a recorded run (npz, CSV, Parquet poses) with a scenario's rules and monitors."""
         from apfcheck.report.write import check_out_file
 
         _check_out(json_out, "--json")

@@ -126,7 +126,8 @@ class SimResult:
     startup_targets: np.ndarray | None = None
     """(N, 2) goals of the start-up phase (meaningless when ``startup_steps`` is 0)."""
     engine: str = "apfcheck"
-    """Who integrated the motion: ``"apfcheck"`` (compiled kernels) or ``"robotarium"``."""
+    """Who integrated the motion: ``"apfcheck"`` (compiled kernels), ``"robotarium"``, or
+    ``"trace"`` (nobody: recorded poses scored by :mod:`apfcheck.sim.recorded`)."""
 
     def __post_init__(self) -> None:
         for name in ("min_barrier", "final_battery", "final_intensity", "positions", "headings",

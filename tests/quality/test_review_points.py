@@ -240,6 +240,11 @@ def test_i20_p08_robotarium_engine_closed_loop_is_within_1_percent_of_the_script
 
     if not rps_available():
         pytest.skip("the Robotarium simulator (rps) is not installed")
+    # Closed loop this is as close as rounding allows, not a guarantee: moving one start
+    # coordinate by one ulp (8 runs) put fire 1 out -0.3 % to +2.3 % from the script's step
+    # and fire 2 -0.2 % to +1.4 %, so a rounding-level change to the kernels' force can move
+    # this run out of the 1 % band without any rule being wrong (the replay test above is the
+    # exact check).  On main (every fire burns, post-step zones) fire 2 was 2.2 % early.
     code = load_scenario("paper-code")
     # The script's logged run was made on PyPI's rps, whose step does no wheel round trip.
     pypi = dataclasses.replace(code, robots=dataclasses.replace(code.robots,
