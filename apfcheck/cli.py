@@ -46,6 +46,7 @@ try:
         ClaimCollectionError,
         InvalidArgument,
         InvalidScenario,
+        InvalidTrace,
         OutputError,
         SafetyTimeLimit,
     )
@@ -64,7 +65,8 @@ EXIT_NO_CLAIMS = 5
 _TYPER_INTERRUPT = 130
 
 #: Errors that mean the user's input (or machine: a full disk) is wrong, not that apfcheck is.
-_INPUT_ERRORS = (InvalidScenario, InvalidArgument, ClaimCollectionError, OutputError)
+_INPUT_ERRORS = (InvalidScenario, InvalidArgument, InvalidTrace, ClaimCollectionError,
+                 OutputError)
 
 #: errno values of an ``OSError`` that means the disk is full, whichever command hit it.
 _FULL_DISK = {e: STORAGE_ERRNOS[e] for e in (errno.ENOSPC, errno.EDQUOT)}
