@@ -17,6 +17,10 @@ from pathlib import Path
 
 import pytest
 
+# Every test here reads the session's one quick audit: keep them on one xdist worker, so
+# it is computed once.
+pytestmark = pytest.mark.xdist_group("quick-audit")
+
 ROOT = Path(__file__).resolve().parents[2]
 COMMITTED = ROOT / "reports" / "paper"
 REGENERATE = "apfcheck verify --out reports/paper"

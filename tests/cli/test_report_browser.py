@@ -27,6 +27,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+# Every test here reads the session's one quick audit: keep them on one xdist worker, so
+# it is computed once.
+pytestmark = pytest.mark.xdist_group("quick-audit")
+
 CHROMIUM_NAMES = ("chromium", "chromium-browser", "google-chrome")
 CHROMIUM_FLAGS = (
     "--headless", "--no-sandbox", "--disable-gpu", "--disable-background-networking",
