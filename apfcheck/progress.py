@@ -7,7 +7,8 @@ stderr is not a terminal (logs, CI, pipes) it prints one plain line at most ever
 library never prints: it only calls the callbacks the commands hand it.
 
 ``APFCHECK_PROGRESS_INTERVAL`` (seconds, default 10) sets the plain-line interval; 0 prints
-every update; ``APFCHECK_PROGRESS=0`` switches progress output off.
+every update; ``APFCHECK_PROGRESS=0`` switches progress output off. An ETA beyond
+:data:`ETA_HORIZON_S` (a day) is shown as ``unknown``.
 """
 
 from __future__ import annotations
@@ -20,13 +21,17 @@ import time
 from collections.abc import Callable, Iterator
 from typing import TextIO
 
-__all__ = ["Update", "plain_interval", "progress_reporter"]
+__all__ = ["ETA_HORIZON_S", "Update", "format_eta", "plain_interval", "progress_reporter"]
 
 #: ``update(completed, total=None, info="")``: report work done so far (``total`` may change,
 #: e.g. when shrinking starts), with a short free-text ``info`` (best margin, phase).
 Update = Callable[..., None]
 
 _DEFAULT_INTERVAL_S = 10.0
+#: ETAs beyond this many seconds (a day) are shown as "unknown": they extrapolate a rate
+#: measured on a sliver of the work (the first boxes of a paving settle almost no area), and a
+#: number like 137,258,739 s only misleads.
+ETA_HORIZON_S = 86_400.0
 
 
 def plain_interval() -> float:
@@ -49,10 +54,24 @@ def plain_interval() -> float:
     return value if math.isfinite(value) and value >= 0 else _DEFAULT_INTERVAL_S
 
 
+def format_eta(seconds: float | None) -> str:
+    """An ETA for display: whole seconds, or ``"unknown"`` when none is known or it is beyond
+    :data:`ETA_HORIZON_S`.
+
+    Examples
+    --------
+    >>> format_eta(42.4), format_eta(137_258_739.0), format_eta(None)
+    ('42 s', 'unknown', 'unknown')
+    """
+    if seconds is None or not math.isfinite(seconds) or seconds > ETA_HORIZON_S:
+        return "unknown"
+    return f"{max(seconds, 0.0):.0f} s"
+
+
 def _eta(done: float, total: float | None, elapsed: float) -> str:
     if not total or done <= 0 or done >= total:
         return ""
-    return f", ETA {elapsed * (total - done) / done:.0f} s"
+    return f", ETA {format_eta(elapsed * (total - done) / done)}"
 
 
 @contextlib.contextmanager
@@ -143,10 +162,19 @@ def _rich(description: str, total: float | None, unit: str, stream: TextIO) -> I
         TimeElapsedColumn,
         TimeRemainingColumn,
     )
+    from rich.text import Text
+
+    class BoundedTimeRemaining(TimeRemainingColumn):
+        # rich would print a horizon-busting estimate as e.g. "38127:25:39".
+        def render(self, task):
+            remaining = task.time_remaining
+            if remaining is not None and remaining > ETA_HORIZON_S:
+                return Text("unknown", style="progress.remaining")
+            return super().render(task)
 
     columns = [TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(),
-               TextColumn(unit), TimeElapsedColumn(), TextColumn("ETA"), TimeRemainingColumn(),
-               TextColumn("{task.fields[info]}")]
+               TextColumn(unit), TimeElapsedColumn(), TextColumn("ETA"),
+               BoundedTimeRemaining(), TextColumn("{task.fields[info]}")]
     # Only reached for a terminal (or when the caller says so): draw even on a proxy stream.
     console = Console(file=stream, force_terminal=True)
     with Progress(*columns, console=console, transient=True) as bar:

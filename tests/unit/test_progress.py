@@ -82,3 +82,38 @@ def test_equilibria_table_lists_a_bounded_number_of_points(capsys):
 
     rows = [int(m) for m in re.findall(r"^\S\s*(\d+)\s*\S", out, flags=re.M)]
     assert rows == list(range(1, _SHOWN_POINTS + 1))
+
+
+def test_an_eta_beyond_a_day_is_unknown_in_plain_lines(monkeypatch):
+    # Issue 19: equilibria settled a sliver of the arena in 587 s and printed
+    # "ETA 137258739 s"; an estimate past a day says "unknown" instead.
+    now = [0.0]
+    monkeypatch.setattr("apfcheck.progress.time.monotonic", lambda: now[0])
+    out = io.StringIO()
+    with progress_reporter("equilibria", 1.0, unit="% of the arena settled", stream=out,
+                           tty=False, interval_s=1.0) as update:
+        now[0] = 587.0
+        update(4.3e-6, info="73472 boxes")
+        now[0] = 600.0
+        update(0.5)
+    lines = out.getvalue().splitlines()
+    assert "ETA unknown" in lines[0] and "ETA 1" not in lines[0]
+    assert "ETA 600 s" in lines[1]  # half done after 600 s: a day is far off, so a number
+
+
+def test_an_eta_beyond_a_day_is_unknown_on_a_terminal(monkeypatch):
+    import rich.console
+
+    now = [0.0]
+    monkeypatch.setattr(rich.console, "monotonic", lambda: now[0])
+    out = io.StringIO()
+    with progress_reporter("job", 1.0, unit="boxes", stream=out, tty=True) as update:
+        update(1e-7)
+        now[0] = 20.0
+        update(2e-7)  # 1e-7 per 20 s: about 6 years to go
+    import re
+
+    # Without colours, the frame drawn at 20 s says "ETA unknown", not "ETA 2314:48:53".
+    text = re.sub(r"\x1b\[[0-9;?]*[A-Za-z]", "", out.getvalue())
+    assert "0:00:20 ETA unknown" in text, text
+    assert not re.search(r"ETA \d+:\d\d:\d\d", text), text
