@@ -32,7 +32,8 @@ from apfcheck.analysis.radial import radial_profile
 from apfcheck.equilibria._codac import codac, with_interval_rounding
 from apfcheck.equilibria.candidates import newton_candidates, newton_refine, start_points
 from apfcheck.equilibria.index import hole_winding, outer_winding
-from apfcheck.equilibria.intervals import IntervalModel, interval_model_for, sympy_to_codac
+from apfcheck.equilibria.intervals import IntervalModel, sympy_to_codac
+from apfcheck.equilibria.scale_free import critical_point_model_for
 from apfcheck.errors import InvalidArgument
 from apfcheck.potential import exact
 from apfcheck.scenario.tracing import traced_cache
@@ -173,12 +174,14 @@ class EquilibriumReport:
 
 @traced_cache(maxsize=16)  # lru_cache that keeps the scenario keys read (sensitivity pass)
 def _interval_model_cached(scenario, parked: tuple) -> IntervalModel:
-    return interval_model_for(scenario, parked=parked)
+    return critical_point_model_for(scenario, parked=parked)
 
 
 @with_interval_rounding
 def interval_model(scenario, *, parked: Sequence[Sequence[float]] = ()) -> IntervalModel:
-    """The (cached) :class:`IntervalModel` of ``scenario`` with ``parked`` robots."""
+    """The (cached) :class:`IntervalModel` the enumeration certifies on, for ``scenario``
+    with ``parked`` robots: grad U, or for the navigation function its scale-free map
+    (:mod:`apfcheck.equilibria.scale_free`)."""
     key = tuple((float(p[0]), float(p[1])) for p in parked)
     return _interval_model_cached(scenario, key)
 
@@ -702,7 +705,7 @@ def find_critical_points(scenario, goal, *, parked: Sequence[Sequence[float]] = 
     im = interval_model(scenario, parked=parked)
     bounds = scenario.arena.bounds
     xmin, xmax, ymin, ymax = bounds
-    notes: list[str] = list(im.model.notes)
+    notes: list[str] = [*im.model.notes, *im.field_notes]
     if not im.c1_proved:
         notes.append("grad U is not proved continuous across the expression's switching "
                      "sets, so no critical point is certified")
@@ -771,11 +774,12 @@ def find_critical_points(scenario, goal, *, parked: Sequence[Sequence[float]] = 
     # Candidates and their Krawczyk boxes.
     n_grid = int(min(80, max(10, math.sqrt(settings.search_samples) / 5)))
     f = im.model.numpy
+    newton = im.newton_field  # grad U, or the map the model certifies on
     starts = start_points(bounds, im.groups, n_grid=n_grid)
     # Only a budget for proposals: 15 damped steps of at most 0.05 reach every zero from the
     # multistart grid's nearby starts, and the paving below finds (Krawczyk) or leaves
     # undecided anything they miss.
-    cands = newton_candidates(f, starts, goal, bounds, iterations=15)
+    cands = newton_candidates(newton, starts, goal, bounds, iterations=15)
     certified_boxes: list[Box] = []
     zero_boxes: list[Box] = []  # Krawczyk boxes, each proved to hold one zero
     anchors: list[tuple[np.ndarray, Box, np.ndarray]] = []
@@ -816,7 +820,8 @@ def find_critical_points(scenario, goal, *, parked: Sequence[Sequence[float]] = 
         certified_boxes.append(big)
         zero_boxes.append(small)
         try:
-            anchors.append((p.copy(), small, np.linalg.inv(h)))
+            anchors.append((p.copy(), small, np.linalg.inv(
+                h if newton is f else newton.hessian(p, np.asarray(goal)))))
         except np.linalg.LinAlgError:
             pass
         return True
@@ -899,7 +904,7 @@ def find_critical_points(scenario, goal, *, parked: Sequence[Sequence[float]] = 
                 continue
             if status == "unique":
                 m = np.array([(kbox[0][0] + kbox[0][1]) / 2, (kbox[1][0] + kbox[1][1]) / 2])
-                p = newton_refine(f, m[None, :], goal, iterations=8, max_step=w)[0]
+                p = newton_refine(newton, m[None, :], goal, iterations=8, max_step=w)[0]
                 if add_candidate(p):
                     stack.append(b)
                     continue

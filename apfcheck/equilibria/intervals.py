@@ -23,6 +23,7 @@ import math
 from collections.abc import Sequence
 from dataclasses import dataclass
 from functools import cached_property
+from typing import ClassVar
 
 import numpy as np
 import sympy as sp
@@ -277,6 +278,15 @@ class IntervalModel:
         return tuple((g.center, g.offset) for g in self.groups if g.offset > 0)
 
     c1_proved = True  # eq. (2) is C^1 at rho0 (its value and slope vanish there)
+    #: Notes for the report when the enclosures are of a positive multiple of grad U rather
+    #: than grad U itself (:mod:`apfcheck.equilibria.scale_free`); none here.
+    field_notes: ClassVar[tuple[str, ...]] = ()
+
+    @property
+    def newton_field(self):
+        """What the Newton proposals run on: ``.gradient`` and ``.hessian`` of grad U here
+        (the numpy model); a scale-free model substitutes its own map."""
+        return self.model.numpy
 
     @cached_property
     def groups(self) -> tuple[RepellerGroup, ...]:

@@ -44,7 +44,7 @@ from functools import cached_property
 import sympy as sp
 
 __all__ = ["Family", "attractive_term", "navigation_function", "navigation_gradient_clipped",
-           "repulsive_family_term"]
+           "navigation_parts", "navigation_scale_free_map", "repulsive_family_term"]
 
 
 def _exact(value) -> sp.Rational:
@@ -192,13 +192,77 @@ def navigation_function(family: Family, x: sp.Expr, y: sp.Expr, gx: sp.Expr, gy:
     >>> navigation_function(f, x, y, 0, 0).subs({x: 1, y: 0})
     1/2
     """
-    gamma = (x - gx) ** 2 + (y - gy) ** 2
-    (c0x, c0y), r0sq = family.world
-    beta = r0sq - (x - c0x) ** 2 - (y - c0y) ** 2
-    for (cx, cy), r in (*family.obstacles, *extra_obstacles):
-        beta = beta * ((x - cx) ** 2 + (y - cy) ** 2 - r**2)
+    gamma, factors = navigation_parts(family, x, y, gx, gy, extra_obstacles=extra_obstacles)
+    beta = factors[0]
+    for f in factors[1:]:
+        beta = beta * f
     k = family.kappa
     return gamma / (gamma**k + beta) ** (1 / k)
+
+
+def navigation_parts(family: Family, x: sp.Expr, y: sp.Expr, gx: sp.Expr, gy: sp.Expr,
+                     *, extra_obstacles: Sequence = ()) -> tuple[sp.Expr, list[sp.Expr]]:
+    """``(gamma, [beta_0, beta_1, ...])``: the goal term and the sphere factors of the
+    navigation function, whose product is ``beta`` (the world's ``beta_0`` first, then one
+    factor per obstacle). :func:`navigation_function` and
+    :func:`navigation_scale_free_map` are both built from these.
+
+    Examples
+    --------
+    >>> x, y = sp.symbols("x y", real=True)
+    >>> f = Family(repulsive="navigation-function", kappa=sp.Integer(2),
+    ...            world=((0, 0), sp.Integer(4)), obstacles=(((1, 1), sp.Rational(1, 4)),))
+    >>> gamma, factors = navigation_parts(f, x, y, 0, 0)
+    >>> gamma, factors
+    (x**2 + y**2, [-x**2 - y**2 + 4, (x - 1)**2 + (y - 1)**2 - 1/16])
+    """
+    gamma = (x - gx) ** 2 + (y - gy) ** 2
+    (c0x, c0y), r0sq = family.world
+    factors = [r0sq - (x - c0x) ** 2 - (y - c0y) ** 2]
+    factors += [(x - cx) ** 2 + (y - cy) ** 2 - r**2
+                for (cx, cy), r in (*family.obstacles, *extra_obstacles)]
+    return gamma, factors
+
+
+def navigation_scale_free_map(family: Family, x: sp.Expr, y: sp.Expr, gx: sp.Expr,
+                              gy: sp.Expr, *, clipped: bool = False) -> list[sp.Expr]:
+    """The polynomial map ``F = kappa beta grad(gamma) - gamma grad(beta)``, whose zeros on
+    the free space are the navigation function's critical points.
+
+    Differentiating ``U = gamma (gamma^kappa + beta)^(-1/kappa)`` gives
+    ``grad U = (gamma^kappa + beta)^(-1/kappa - 1) / kappa * F``: the ``gamma^kappa`` terms
+    cancel, and on the free space (``beta > 0``) the factor in front is positive, so F and
+    grad U vanish together and point the same way. F does not flatten as kappa grows (kappa
+    is only a coefficient), which is why the enumeration certifies on it.
+
+    With ``clipped``, each sphere factor enters as ``max(beta_i, 0)`` where it multiplies
+    (not in its own gradient): the same map on the free space, and over a box that straddles
+    a sphere an enclosure of F on the box's part in the free space. The product rule is taken
+    by SymPy from :func:`navigation_parts`.
+
+    Examples
+    --------
+    >>> x, y = sp.symbols("x y", real=True)
+    >>> f = Family(repulsive="navigation-function", kappa=sp.Integer(3),
+    ...            world=((0, 0), sp.Integer(4)), obstacles=(((1, 1), sp.Rational(1, 4)),))
+    >>> F = navigation_scale_free_map(f, x, y, 0, 0)
+    >>> U = navigation_function(f, x, y, 0, 0)
+    >>> gamma, factors = navigation_parts(f, x, y, 0, 0)
+    >>> scale = (gamma**3 + sp.Mul(*factors)) ** sp.Rational(-4, 3) / 3
+    >>> pt = {x: sp.Rational(1, 3), y: sp.Rational(-1, 2)}
+    >>> [sp.simplify((sp.diff(U, v) - scale * c).subs(pt)) for v, c in zip((x, y), F)]
+    [0, 0]
+    """
+    gamma, factors = navigation_parts(family, x, y, gx, gy)
+    bs = sp.symbols(f"beta_0:{len(factors)}", real=True)
+    product = sp.Mul(*bs)
+    values = {b: (sp.Max(f, 0) if clipped else f) for b, f in zip(bs, factors, strict=True)}
+    beta = product.subs(values)
+    k = family.kappa
+    return [k * beta * sp.diff(gamma, v)
+            - gamma * sp.Add(*(sp.diff(product, b).subs(values) * sp.diff(f, v)
+                               for b, f in zip(bs, factors, strict=True)))
+            for v in (x, y)]
 
 
 def navigation_gradient_clipped(family: Family, x: sp.Expr, y: sp.Expr, gx: sp.Expr,
@@ -221,14 +285,11 @@ def navigation_gradient_clipped(family: Family, x: sp.Expr, y: sp.Expr, gx: sp.E
     >>> [sp.simplify((a - b).subs(pt)) for a, b in zip(exact, clipped)]
     [0, 0]
     """
-    (c0x, c0y), r0sq = family.world
-    factors = [r0sq - (x - c0x) ** 2 - (y - c0y) ** 2]
-    factors += [(x - cx) ** 2 + (y - cy) ** 2 - r**2 for (cx, cy), r in family.obstacles]
+    gamma, factors = navigation_parts(family, x, y, gx, gy)
     g = sp.Symbol("gamma_", nonnegative=True)
     bs = sp.symbols(f"beta_0:{len(factors)}", real=True)
     k = family.kappa
     phi = g / (g**k + sp.Mul(*bs)) ** (1 / k)
-    gamma = (x - gx) ** 2 + (y - gy) ** 2
     clip = {g: gamma, **{b: sp.Max(f, 0) for b, f in zip(bs, factors, strict=True)}}
     outer_g = sp.diff(phi, g).subs(clip)
     outer_b = [sp.diff(phi, b).subs(clip) for b in bs]

@@ -37,6 +37,10 @@ def test_sphere_world_has_one_minimum_and_m_saddles(m):
     assert goal_cp is not None and goal_cp.type == "minimum"
     assert rep.index_sum == rep.boundary_winding == 1 - m
     assert any("replaces the sum" in n for n in rep.notes)
+    assert_one_saddle_behind_each_obstacle(rep, m)
+
+
+def assert_one_saddle_behind_each_obstacle(rep, m):
     # Each saddle sits behind its own obstacle as seen from the goal: one per obstacle.
     behind = set()
     for cp in rep.critical_points:
@@ -47,3 +51,20 @@ def test_sphere_world_has_one_minimum_and_m_saddles(m):
                     + (cp.point[1] - c[1]) * (GOAL[1] - c[1])) < 0
             behind.add(k)
     assert behind == set(range(m))
+
+
+def test_high_kappa_sphere_world_is_complete_on_the_scale_free_map():
+    # Issue 19: at kappa = 10 the enclosures of grad U flatten with every power of kappa, and
+    # the paving settled 0 % of the arena in 73,472 boxes. On the polynomial map
+    # kappa beta grad(gamma) - gamma grad(beta) (same zeros, types and windings) it needs
+    # about 1,300 boxes; 3,000 leaves room, and before the fix this budget ran out with
+    # undecided boxes.
+    rep = find_critical_points(sphere_world(3, 10), GOAL, revalidate=True, max_boxes=3_000)
+    assert rep.complete, rep.notes
+    assert sorted(cp.type for cp in rep.critical_points) == ["minimum"] + ["saddle"] * 3
+    assert all(cp.certified and cp.revalidated for cp in rep.critical_points)
+    assert rep.at_goal() is not None and rep.at_goal().type == "minimum"
+    assert rep.index_sum == rep.boundary_winding == -2
+    assert [cp.index for cp in rep.critical_points if cp.type == "saddle"] == [-1] * 3
+    assert any("scale-free polynomial map" in n for n in rep.notes)
+    assert_one_saddle_behind_each_obstacle(rep, 3)
