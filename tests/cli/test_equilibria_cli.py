@@ -40,3 +40,33 @@ def test_json_into_missing_directory_is_usage_error(tmp_path, capsys):
 def test_xy_goal_and_help(capsys):
     assert run(["equilibria", "--help"]) == 0
     assert "--goal" in capsys.readouterr().out
+
+
+def test_navigation_function_at_kappa_10_is_complete_and_its_etas_are_sane(tmp_path):
+    # Issue 19: `equilibria` on the example with kappa = 10 settled 0 % of the arena in 587 s
+    # and printed "ETA 137258739 s". On the scale-free map it completes (default budget).
+    import os
+    import re
+    from pathlib import Path
+
+    example = Path(__file__).resolve().parents[2] / "examples" / "navigation-function"
+    text = (example / "scenario.toml").read_text()
+    assert "kappa = 2\n" in text
+    scenario = tmp_path / "kappa10.toml"
+    scenario.write_text(text.replace("kappa = 2\n", "kappa = 10\n"))
+    out = tmp_path / "eq.json"
+    env = {**os.environ, "APFCHECK_PROGRESS_INTERVAL": "0"}
+    env.pop("APFCHECK_PROGRESS", None)
+    proc = subprocess.run([sys.executable, "-m", "apfcheck.cli", "equilibria", "--scenario",
+                           str(scenario), "--goal", "dock", "--json", str(out)],
+                          capture_output=True, text=True, timeout=900, env=env)
+    assert proc.returncode == 0, proc.stderr
+    assert "complete: true" in proc.stdout
+    d = json.loads(out.read_text())
+    assert d["complete"] is True and d["index_sum"] == d["boundary_winding"] == -2
+    assert sorted(cp["type"] for cp in d["critical_points"]) == ["minimum"] + ["saddle"] * 3
+    assert all(cp["certified"] and cp["revalidated"] for cp in d["critical_points"])
+    assert any("scale-free polynomial map" in n for n in d["notes"])
+    # Every ETA printed is a number of seconds within a day, or "unknown".
+    etas = re.findall(r"ETA (\S+)", proc.stderr)
+    assert all(e == "unknown" or float(e) <= 86_400 for e in etas), etas
