@@ -32,6 +32,10 @@ def check_goal_minimum(ctx):
     model = PotentialModel.from_scenario(scenario)
     im = interval_model(scenario)
     evidence: dict = {"family": model.family.describe()}
+    if im.field_notes:
+        # A navigation function is certified on its scale-free map (a positive multiple of
+        # grad U whose Jacobian at the goal is a positive multiple of the Hessian).
+        evidence["certified_on"] = list(im.field_notes)
     bad = []
     unknown = []
     poles: list[str] = []
@@ -103,6 +107,9 @@ def check_goal_minimum(ctx):
         return Verdict.inconclusive("every goal is a repeller's pole", reason="no goal is in "
                                     "the domain of U", evidence=evidence)
     skipped = f" ({', '.join(poles)}: the goal is a repeller's pole)" if poles else ""
+    hessian = ("interval Jacobian of the scale-free map kappa beta grad(gamma) - gamma "
+               "grad(beta) (at the goal a positive multiple of the Hessian of U)"
+               if im.field_notes else "interval Hessian")
     return Verdict.proved(f"grad U = 0 exactly at the {checked} goal(s){skipped}, and a "
-                          "Krawczyk box with a positive definite interval Hessian proves each "
-                          "a strict local minimum", evidence=evidence)
+                          f"Krawczyk box with a positive definite {hessian} proves each a "
+                          "strict local minimum", evidence=evidence)

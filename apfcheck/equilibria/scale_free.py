@@ -100,8 +100,9 @@ class NavigationFieldModel(CartesianIntervalModel):
     ``gradient``, ``directional`` and ``hessian`` (the methods the enumeration calls) enclose
     F, ``d . F`` and DF, not grad U and Hess U: the module docstring proves that F = c grad U
     with c > 0 on the free space, so the zeros, their types and indices, and the windings are
-    the same. Use :func:`~apfcheck.equilibria.intervals.interval_model_for` for enclosures of
-    grad U itself.
+    the same. Away from a zero, DF says nothing about the sign of Hess U: these enclosures are
+    for locating zeros and typing them, not for bounds on U's curvature over a box. Use
+    :func:`~apfcheck.equilibria.intervals.interval_model_for` for enclosures of grad U itself.
 
     Examples
     --------
