@@ -1,7 +1,11 @@
 """Fuzz the scenario loader with N seeded mutated files, in process, under time and memory limits.
 
 Every file goes through :func:`apfcheck.scenario.load_scenario` exactly as ``apfcheck scenario
-check`` reads it.  Per file, a time limit stops a slow parse (``--clock cpu``, the default,
+check`` reads it.  The sweep classes (:mod:`apfcheck.sweep.mutations`: sweep folders, pavings
+and sweep cache entries with forged statuses, markup in every string field, NaN and huge
+numbers, wrong types, tables outside the folder, FIFOs) go through
+:func:`apfcheck.sweep.mutations.exercise`: ``apfcheck where``'s loaders and renderers, or the
+``--resume`` cache reader.  Per file, a time limit stops a slow parse (``--clock cpu``, the default,
 counts this process's CPU time with ITIMER_PROF, so other load on a shared machine does not
 count against a file; ``--clock wall`` uses SIGALRM on wall-clock time), and the process runs
 under an RLIMIT_AS guard so that a runaway allocation becomes a MemoryError (counted as
@@ -9,14 +13,16 @@ uncaught) instead of taking the machine down.  The baseline is the median time t
 ``paper`` preset file, timed in the same run.
 
 Targets (``--check`` exits 1 when one is missed): 0 uncaught exceptions, 0 files over the time
-limit, peak RSS under 1 GiB, and every rejection naming its key or its line and column.
+limit, peak RSS under 1 GiB, every rejection naming its key or its line and column (for the
+sweep classes: its file or field), and 0 injections (markup from a sweep or paving file that an
+HTML parser finds live in the rendered section, or a cache entry accepted though edited).
 
 Usage::
 
     python benchmarks/fuzz_scenarios.py --files 10000 --check
 
 The last line of output is a JSON object with ``files``, ``uncaught``, ``over_time``,
-``peak_rss_mb`` and ``unnamed_key_messages`` (plus per-class counts).
+``peak_rss_mb``, ``unnamed_key_messages`` and ``injected`` (plus per-class counts).
 """
 
 from __future__ import annotations
@@ -26,6 +32,7 @@ import json
 import random
 import re
 import resource
+import shutil
 import signal
 import statistics
 import sys
@@ -38,6 +45,14 @@ from pathlib import Path
 from apfcheck.errors import InvalidScenario
 from apfcheck.scenario import load_scenario
 from apfcheck.scenario.mutations import KINDS, materialize, mutate
+from apfcheck.sweep import mutations as sweep_mutations
+
+#: Every class, scenario files first; file ``i`` is of class ``ALL_KINDS[i % len(ALL_KINDS)]``.
+ALL_KINDS = (*KINDS, *sweep_mutations.KINDS)
+#: What :func:`apfcheck.sweep.mutations.exercise` says, as this script counts it.
+_SWEEP_OUTCOMES = {"loaded": "loaded", "accepted": "loaded", "rejected": "rejected",
+                   "refused": "rejected", "unnamed": "unnamed", "injected": "injected",
+                   "forged": "injected"}
 
 _POSITION = re.compile(r"line \d+, column \d+")
 RSS_TARGET_MB = 1024.0
@@ -83,10 +98,37 @@ def _guard_memory(limit_mb: float) -> None:
     resource.setrlimit(resource.RLIMIT_AS, (limit, hard))
 
 
+def _warm_sweep_readers() -> None:
+    """Import what the sweep classes use (pyarrow, codac) before the memory guard is set."""
+    with tempfile.TemporaryDirectory(prefix="apfcheck-fuzz-") as tmp:
+        for k, kind in enumerate(sweep_mutations.KINDS):
+            m = sweep_mutations.mutate(random.Random(f"warm:{k}"), kind)
+            folder = Path(tmp) / str(k)
+            folder.mkdir()
+            try:
+                sweep_mutations.exercise(m, sweep_mutations.materialize(m, folder))
+            except Exception:  # counted when the real run meets it
+                pass
+
+
+def _one(i: int, seed: int, tmp: str) -> tuple[str, object, Path, Path]:
+    """File ``i``: its class, its mutation, its folder and the path to read."""
+    rng = random.Random(f"{seed}:{i}")
+    kind = ALL_KINDS[i % len(ALL_KINDS)]
+    folder = Path(tmp) / str(i)
+    folder.mkdir()
+    if kind in sweep_mutations.KINDS:
+        m = sweep_mutations.mutate(rng, kind)
+        return kind, m, folder, sweep_mutations.materialize(m, folder)
+    m = mutate(rng, kind)
+    return kind, m, folder, materialize(m, folder)
+
+
 def run(n_files: int, *, seed: int, time_limit: float, memory_mb: float,
         clock: str = "cpu") -> dict:
     timer, signum, now = _CLOCKS[clock]
     baseline = _baseline(now)
+    _warm_sweep_readers()
     _guard_memory(memory_mb)
     per_kind: dict[str, Counter] = defaultdict(Counter)
     slowest: dict[str, float] = defaultdict(float)
@@ -97,28 +139,29 @@ def run(n_files: int, *, seed: int, time_limit: float, memory_mb: float,
     try:
         with tempfile.TemporaryDirectory(prefix="apfcheck-fuzz-") as tmp:
             for i in range(n_files):
-                rng = random.Random(f"{seed}:{i}")
-                m = mutate(rng, KINDS[i % len(KINDS)])
-                folder = Path(tmp) / str(i)
-                folder.mkdir()
-                path = materialize(m, folder)
-                c = per_kind[m.kind]
+                kind, m, folder, path = _one(i, seed, tmp)
+                c = per_kind[kind]
                 c["files"] += 1
                 t, t_wall = now(), time.perf_counter()
                 signal.setitimer(timer, time_limit)
                 try:
-                    load_scenario(path)
-                    outcome = "loaded"
+                    if kind in sweep_mutations.KINDS:
+                        outcome = _SWEEP_OUTCOMES[sweep_mutations.exercise(m, path)]
+                        if outcome in ("unnamed", "injected") and len(examples) < 10:
+                            examples.append(f"{kind} #{i}: {outcome}")
+                    else:
+                        load_scenario(path)
+                        outcome = "loaded"
                 except InvalidScenario as err:
                     outcome = "rejected" if _named(err) else "unnamed"
                     if outcome == "unnamed" and len(examples) < 10:
-                        examples.append(f"{m.kind} #{i}: {err}"[:300])
+                        examples.append(f"{kind} #{i}: {err}"[:300])
                 except _OverTime:
                     outcome = "over_time"
                 except (Exception, RecursionError, MemoryError) as exc:  # the finding itself
                     outcome = "uncaught"
                     if len(examples) < 10:
-                        examples.append(f"{m.kind} #{i}: {type(exc).__name__}: {exc}"[:300])
+                        examples.append(f"{kind} #{i}: {type(exc).__name__}: {exc}"[:300])
                 finally:
                     signal.setitimer(timer, 0)
                 dt = now() - t
@@ -126,7 +169,10 @@ def run(n_files: int, *, seed: int, time_limit: float, memory_mb: float,
                 if dt > time_limit and outcome != "over_time":
                     outcome = "over_time"  # finished, but late
                 c[outcome] += 1
-                slowest[m.kind] = max(slowest[m.kind], dt)
+                slowest[kind] = max(slowest[kind], dt)
+                if kind in sweep_mutations.KINDS:
+                    shutil.rmtree(folder)  # symlinks inside are removed, never followed
+                    continue
                 if path.is_relative_to(folder):
                     if path.is_dir() and not path.is_symlink():
                         path.rmdir()
@@ -148,6 +194,7 @@ def run(n_files: int, *, seed: int, time_limit: float, memory_mb: float,
         "over_time": total["over_time"],
         "peak_rss_mb": round(peak_mb, 1),
         "unnamed_key_messages": total["unnamed"],
+        "injected": total["injected"],
         "seconds": round(time.perf_counter() - started, 2),
         "slowest_file_s": round(worst, 4),
         "slowest_file_wall_s": round(slowest_wall, 4),
@@ -157,7 +204,7 @@ def run(n_files: int, *, seed: int, time_limit: float, memory_mb: float,
         "time_limit_s": time_limit,
         "seed": seed,
         "per_class": {k: dict(per_kind[k]) | {"slowest_s": round(slowest[k], 4)}
-                      for k in KINDS if k in per_kind},
+                      for k in ALL_KINDS if k in per_kind},
         "examples": examples,
     }
 
@@ -173,6 +220,9 @@ def _targets_met(r: dict) -> list[str]:
     if r["unnamed_key_messages"]:
         missed.append(f"{r['unnamed_key_messages']} rejections name no key or position "
                       "(target 0)")
+    if r["injected"]:
+        missed.append(f"{r['injected']} sweep, paving or cache files got through: live markup "
+                      "in the rendered section, or an edited cache entry accepted (target 0)")
     return missed
 
 
@@ -196,13 +246,13 @@ def main(argv: list[str] | None = None) -> int:
     r = run(args.files, seed=args.seed, time_limit=args.time_limit, memory_mb=args.memory_mb,
             clock=args.clock)
     head = f"{'class':<20}{'files':>7}{'loaded':>8}{'rejected':>10}{'uncaught':>10}" \
-           f"{'over':>6}{'unnamed':>9}{'slowest s':>11}"
+           f"{'over':>6}{'unnamed':>9}{'injected':>10}{'slowest s':>11}"
     print(head)
     print("-" * len(head))
     for kind, c in r["per_class"].items():
         print(f"{kind:<20}{c.get('files', 0):>7}{c.get('loaded', 0):>8}"
               f"{c.get('rejected', 0):>10}{c.get('uncaught', 0):>10}{c.get('over_time', 0):>6}"
-              f"{c.get('unnamed', 0):>9}{c['slowest_s']:>11.4f}")
+              f"{c.get('unnamed', 0):>9}{c.get('injected', 0):>10}{c['slowest_s']:>11.4f}")
     print("-" * len(head))
     print(f"{r['files']} files in {r['seconds']} s; peak RSS {r['peak_rss_mb']} MB; slowest "
           f"file {r['slowest_file_s']} s ({clock_name(r)}) = {r['slowest_over_baseline']}x the "

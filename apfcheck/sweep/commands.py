@@ -2,22 +2,171 @@
 
 Thin: validates every option against the base scenario (bad input exits 4 before any cluster
 starts), then hands the points to :func:`apfcheck.sweep.run.run_sweep`. Dask is imported only
-when a sweep actually runs, so ``apfcheck --help`` stays fast.
+when a sweep actually runs, so ``apfcheck --help`` stays fast. A ``--scheduler`` address is
+checked before Dask sees it (:func:`check_scheduler`): Dask itself retries a refused
+connection for 30 s and waits forever on a port that accepts but never answers.
 """
 
 from __future__ import annotations
 
 import os
+import socket
 import sys
+import threading
 import time
 from pathlib import Path
 from typing import Annotated
+from urllib.parse import urlsplit
 
 import typer
 
 from apfcheck.errors import InvalidArgument
+from apfcheck.sweep.limits import SCHEDULER_TIMEOUT_S
 
-__all__ = ["register", "start_client"]
+__all__ = ["SCHEDULER_SCHEMES", "check_scheduler", "check_workers", "register", "start_client",
+           "usable_cores"]
+
+#: Protocols of a ``--scheduler`` address (``HOST:PORT`` alone means ``tcp://``).
+SCHEDULER_SCHEMES = ("tcp", "tls", "ws", "wss")
+
+
+def usable_cores() -> int:
+    """Cores this process may run on (its CPU affinity where the system tells it).
+
+    Examples
+    --------
+    >>> usable_cores() >= 1
+    True
+    """
+    try:
+        return max(1, len(os.sched_getaffinity(0)))
+    except (AttributeError, OSError):
+        return max(1, os.cpu_count() or 1)
+
+
+def check_workers(workers: int | None, *, force: bool = False) -> None:
+    """Refuse ``--workers`` below 1, or above the usable cores unless ``force``.
+
+    Each worker is a process; a million of them would exhaust the machine before the first
+    point runs.
+
+    Examples
+    --------
+    >>> check_workers(10**6)  # doctest: +ELLIPSIS
+    Traceback (most recent call last):
+    ...
+    apfcheck.errors.InvalidArgument: workers: 1000000 worker processes, more than the ... cores ...
+    >>> check_workers(10**6, force=True)
+    """
+    if workers is None:
+        return
+    if workers < 1:
+        raise InvalidArgument(f"workers: expected an integer >= 1, got {workers}")
+    cores = usable_cores()
+    if workers > cores and not force:
+        raise InvalidArgument(f"workers: {workers} worker processes, more than the {cores} "
+                              "cores of this machine; pass --force to start them anyway")
+
+
+def _split_address(address: str) -> tuple[str, str, int]:
+    """``(address with its protocol, host, port)``, or InvalidArgument for a malformed one."""
+    text = address.strip()
+    if "://" not in text:
+        text = "tcp://" + text  # Dask's own default
+    scheme = text.split("://", 1)[0].lower()
+    if scheme not in SCHEDULER_SCHEMES:
+        raise InvalidArgument(f"scheduler: unknown protocol {scheme!r} in {address!r}; "
+                              f"expected {'://, '.join(SCHEDULER_SCHEMES)}:// followed by "
+                              "HOST:PORT")
+    try:
+        parts = urlsplit(text)
+        host, port = parts.hostname, parts.port
+    except ValueError:
+        host = port = None
+    if not host or port is None or parts.path not in ("", "/") or parts.query:
+        raise InvalidArgument(f"scheduler: expected {scheme}://HOST:PORT, got {address!r}")
+    return text, host, port
+
+
+def _tcp_reachable(host: str, port: int, timeout: float) -> str | None:
+    """None when ``host:port`` accepts a TCP connection within ``timeout`` s, else why not.
+
+    The name lookup runs in the same daemon thread, so a resolver that hangs cannot hold the
+    command past ``timeout`` either.
+    """
+    outcome: list[str | None] = []
+
+    def attempt() -> None:
+        try:
+            socket.create_connection((host, port), timeout=timeout).close()
+            outcome.append(None)
+        except ConnectionRefusedError:
+            outcome.append("connection refused (no Dask scheduler listens there)")
+        except socket.gaierror as exc:
+            outcome.append(f"cannot resolve host {host!r} ({exc.strerror})")
+        except TimeoutError:
+            outcome.append(f"no answer within {timeout:g} s (SCHEDULER_TIMEOUT_S); is the host "
+                           "reachable?")
+        except OSError as exc:
+            outcome.append(exc.strerror or type(exc).__name__)
+
+    t = threading.Thread(target=attempt, name="apfcheck-scheduler-probe", daemon=True)
+    t.start()
+    t.join(timeout + 1.0)
+    if not outcome:
+        return f"no answer within {timeout:g} s (SCHEDULER_TIMEOUT_S); is the host reachable?"
+    return outcome[0]
+
+
+def _dask_handshake(address: str, timeout: float) -> str | None:
+    """None when ``address`` answers Dask's greeting within ``timeout`` s, else why not."""
+    import asyncio
+
+    from distributed.comm import connect
+
+    async def greet() -> None:
+        comm = await asyncio.wait_for(connect(address, timeout=timeout), timeout)
+        await comm.close()
+
+    try:
+        asyncio.run(greet())
+    except TimeoutError:
+        return (f"accepted the connection but did not answer as a Dask scheduler within "
+                f"{timeout:g} s (SCHEDULER_TIMEOUT_S)")
+    except Exception as exc:  # a TLS error, a reset, a garbled greeting: not a scheduler
+        return f"did not answer as a Dask scheduler ({type(exc).__name__}: {exc})"
+    return None
+
+
+def check_scheduler(address: str, *, timeout: float | None = None) -> str:
+    """Check that ``address`` is a Dask scheduler that answers; return it as Dask wants it.
+
+    The protocol must be one of :data:`SCHEDULER_SCHEMES` and a port given. A refused
+    connection fails at once; an unresolvable or unreachable host, or a port that accepts but
+    does not speak Dask, fails after at most ``timeout`` s (default ``SCHEDULER_TIMEOUT_S``)
+    for the connection and as much for Dask's greeting.
+
+    Raises
+    ------
+    InvalidArgument
+        ``scheduler: ...`` naming the address and what went wrong.
+
+    Examples
+    --------
+    >>> check_scheduler("garbage://x")
+    Traceback (most recent call last):
+    ...
+    apfcheck.errors.InvalidArgument: scheduler: unknown protocol 'garbage' in 'garbage://x'; \
+expected tcp://, tls://, ws://, wss:// followed by HOST:PORT
+    """
+    timeout = SCHEDULER_TIMEOUT_S if timeout is None else timeout
+    full, host, port = _split_address(address)
+    why = _tcp_reachable(host, port, timeout)
+    if why is None:
+        why = _dask_handshake(full, timeout)
+    if why is not None:
+        raise InvalidArgument(f"scheduler {address!r}: {why}")
+    return full
 
 
 def start_client(*, scheduler: str | None, workers: int | None):
@@ -25,15 +174,21 @@ def start_client(*, scheduler: str | None, workers: int | None):
 
     The LocalCluster has one process per core (or ``workers``) and one thread per worker:
     claims are CPU-bound Python, and one thread per process avoids the GIL and keeps codac's
-    per-thread rounding mode simple. Returns ``(client, cluster_or_None)``.
+    per-thread rounding mode simple. A scheduler address goes through
+    :func:`check_scheduler` first. Returns ``(client, cluster_or_None)``.
     """
     import logging
 
     from distributed import Client, LocalCluster
 
     if scheduler:
-        return Client(scheduler), None
-    n = workers or os.cpu_count() or 1
+        address = check_scheduler(scheduler)
+        try:
+            return Client(address, timeout=SCHEDULER_TIMEOUT_S), None
+        except (OSError, TimeoutError) as exc:  # it answered the probe, then went away
+            raise InvalidArgument(f"scheduler {scheduler!r}: {type(exc).__name__}: "
+                                  f"{exc}") from None
+    n = workers or usable_cores()
     cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True,
                            dashboard_address=":0", silence_logs=logging.ERROR)
     return Client(cluster), cluster
@@ -74,6 +229,10 @@ def _progress_printer():
     return plain, lambda: None
 
 
+_REFUSAL_WORDS = {"damaged": "edited or damaged", "other-code": "from other apfcheck code",
+                  "schema": "outside the schema"}
+
+
 def register(app: typer.Typer) -> None:
     """Add ``sweep`` to the apfcheck command line."""
 
@@ -108,6 +267,8 @@ def register(app: typer.Typer) -> None:
             "--profile", metavar="quick|ci|deep", help="Budget profile.")] = "quick",
         seed: Annotated[int, typer.Option(
             "--seed", metavar="N", help="Seed of lhs/random sampling.")] = 0,
+        force: Annotated[bool, typer.Option(
+            "--force", help="Allow more --workers than the machine has cores.")] = False,
     ) -> int:
         """Check claims or measure a scenario over a grid or sample of its numeric keys."""
         from apfcheck.report.write import check_out_dir
@@ -118,11 +279,14 @@ def register(app: typer.Typer) -> None:
         from apfcheck.sweep.params import parse_param, parse_sample, sample_points
 
         settings = get_profile(profile)
-        if workers is not None and workers < 1:
-            raise InvalidArgument(f"workers: expected an integer >= 1, got {workers}")
+        check_workers(workers, force=force)
         if scheduler is not None and workers is not None:
             raise InvalidArgument("workers: --workers sizes a LocalCluster; with --scheduler "
                                   "the cluster's own workers run the sweep")
+        if scheduler is not None:
+            _split_address(scheduler)  # a malformed address exits before anything loads
+        if seed < 0:
+            raise InvalidArgument(f"seed: expected an integer >= 0, got {seed}")
         base = load_scenario(scenario)
         doc = _to_document(base)
         ranges = [parse_param(p, doc) for p in param]
@@ -158,8 +322,14 @@ def register(app: typer.Typer) -> None:
             client.close()
             if cluster is not None:
                 cluster.close()
+        refused = ""
+        if resume:
+            n = sum(result.refused.values())
+            why = ", ".join(f"{k} {_REFUSAL_WORDS[r]}" for r, k in result.refused.items())
+            refused = (f", {n} cache {'entry' if n == 1 else 'entries'} refused and recomputed"
+                       + (f" ({why})" if why else ""))
         print(f"sweep: {result.total} points, {result.computed} computed, {result.cached} "
-              f"from cache, {result.invalid} invalid; wrote {result.table}")
+              f"from cache, {result.invalid} invalid{refused}; wrote {result.table}")
         return 0
 
     @app.command("region")

@@ -65,9 +65,10 @@ def _claim(scenario, claim_id: str, settings) -> dict[str, Any]:
     if result is None:
         na = outcome.not_applicable_for(scenario.name)
         return {"status": "NOT_APPLICABLE", "robustness": "not-assessed",
-                "message": na.reason if na is not None else "not run", "duration_s": 0.0}
+                "message": _plain_text(na.reason if na is not None else "not run", 2000),
+                "duration_s": 0.0}
     rec = {"status": result.status.value, "robustness": robustness_status(result),
-           "message": " ".join(result.message.split())[:300],
+           "message": _plain_text(result.message),
            "duration_s": round(result.duration_s, 6)}
     corrected = getattr(result, "corrected", None)
     if corrected is not None:
@@ -76,21 +77,40 @@ def _claim(scenario, claim_id: str, settings) -> dict[str, Any]:
     return rec
 
 
-def scalar_evidence(evidence: Any) -> dict[str, float]:
+def _plain_text(text: Any, limit: int = 300) -> str:
+    """One line, control characters shown as escapes, at most ``limit`` characters: what a
+    cache record may hold (:func:`apfcheck.sweep.schema.check_record`)."""
+    from apfcheck.textsafe import terminal_safe
+
+    return terminal_safe(" ".join(str(text).split()))[:limit]
+
+
+def scalar_evidence(evidence: Any) -> dict[str, float | None]:
     """The top-level numeric evidence of a result, as ``evidence.KEY`` -> float.
 
     These are the claim's own key measures at the point (e.g. the minimum barrier value of
-    an episode); nested values, strings and booleans stay in the report.
+    an episode); nested values, strings and booleans stay in the report. A value that is not
+    finite (an infinite distance when there is no pair) is None, as in simulate's summary.
 
     Examples
     --------
-    >>> scalar_evidence({"dt": 1, "min_h": -0.5, "note": "x", "ok": True, "d": {"a": 1}})
-    {'evidence.dt': 1.0, 'evidence.min_h': -0.5}
+    >>> scalar_evidence({"dt": 1, "min_h": -0.5, "note": "x", "ok": True, "d": {"a": 1},
+    ...                  "gap": float("inf")})
+    {'evidence.dt': 1.0, 'evidence.min_h': -0.5, 'evidence.gap': None}
     """
+    import math
+
     if not isinstance(evidence, dict):
         return {}
-    return {f"evidence.{k}": float(v) for k, v in evidence.items()
-            if isinstance(v, int | float) and not isinstance(v, bool)}
+    out: dict[str, float | None] = {}
+    for k, v in evidence.items():
+        if isinstance(v, int | float) and not isinstance(v, bool):
+            try:
+                f = float(v)
+            except OverflowError:  # an int past the float range
+                f = math.inf
+            out[f"evidence.{k}"] = f if math.isfinite(f) else None
+    return out
 
 
 def _equilibria(scenario, settings) -> dict[str, Any]:
@@ -190,7 +210,7 @@ def evaluate_point(toml_text: str, items: tuple[str, ...], settings) -> dict[str
             else:
                 rec = _MEASURE_FUNCS[name](scenario, settings)
         except Exception as exc:  # one failing item must not lose the point's other items
-            rec = {"status": "ERROR", "message": f"{type(exc).__name__}: {exc}"[:300]}
+            rec = {"status": "ERROR", "message": _plain_text(f"{type(exc).__name__}: {exc}")}
         rec["duration_s"] = round(time.perf_counter() - t0, 6)
         out[item] = rec
     return out

@@ -18,12 +18,10 @@ from typing import Any
 import numpy as np
 
 from apfcheck.errors import InvalidArgument
+from apfcheck.sweep.limits import MAX_INTEGER_PARAM, MAX_POINTS
 
 __all__ = ["ParamRange", "Sample", "apply_overrides", "parse_param", "parse_sample",
            "point_scenario", "sample_points", "swept_readings"]
-
-#: Largest number of points one sweep may ask for (a typo like ``0:1:1e6`` must not hang).
-MAX_POINTS = 100_000
 
 
 @dataclass(frozen=True)
@@ -44,14 +42,21 @@ class ParamRange:
         """The ``n`` evenly spaced values, ``lo`` and ``hi`` included.
 
         Rounded to 12 significant digits, so ``0.1:0.4:4`` gives 0.3 itself and not
-        0.30000000000000004: a grid point that names a preset's value *is* that value.
+        0.30000000000000004: a grid point that names a preset's value *is* that value. An
+        integer key's values are rounded to integers instead (12 digits would move a seed
+        past 10**12).
 
         Examples
         --------
         >>> ParamRange("k", 0.1, 0.4, 4).grid().tolist()
         [0.1, 0.2, 0.3, 0.4]
+        >>> ParamRange("sim.seed", 0, 2**53, 2, integer=True).grid().tolist()
+        [0.0, 9007199254740992.0]
         """
-        return np.array([float(f"{v:.12g}") for v in np.linspace(self.lo, self.hi, self.n)])
+        values = np.linspace(self.lo, self.hi, self.n)
+        if self.integer:
+            return np.round(values)
+        return np.array([float(f"{v:.12g}") for v in values])
 
     def cast(self, value: float) -> float | int:
         """``value`` as the key's type (rounded for integer keys)."""
@@ -92,6 +97,10 @@ def parse_param(text: str, base_doc: Mapping[str, Any]) -> ParamRange:
     Traceback (most recent call last):
     ...
     apfcheck.errors.InvalidArgument: param: unknown scenario key 'potential.k_ref'
+    >>> parse_param("robots.count=0:1e20:2", doc)  # doctest: +ELLIPSIS
+    Traceback (most recent call last):
+    ...
+    apfcheck.errors.InvalidArgument: param robots.count: an integer key's LO and HI must lie ...
     """
     name, sep, spec = text.partition("=")
     name = name.strip()
@@ -123,7 +132,14 @@ def parse_param(text: str, base_doc: Mapping[str, Any]) -> ParamRange:
     if isinstance(base, bool) or not isinstance(base, int | float):
         raise InvalidArgument(f"param: scenario key {name!r} is not a number "
                               f"(its value is {base!r})")
-    return ParamRange(name, lo, hi, n, integer=isinstance(base, int))
+    integer = isinstance(base, int)
+    if integer and max(abs(lo), abs(hi)) > MAX_INTEGER_PARAM:
+        # Past 2**53 a float no longer holds every integer, and past 2**63 the table's
+        # integer column cannot hold the value at all.
+        raise InvalidArgument(f"param {name}: an integer key's LO and HI must lie in "
+                              f"[-{MAX_INTEGER_PARAM}, {MAX_INTEGER_PARAM}] "
+                              f"(MAX_INTEGER_PARAM), got {spec!r}")
+    return ParamRange(name, lo, hi, n, integer=integer)
 
 
 def parse_sample(text: str) -> Sample:

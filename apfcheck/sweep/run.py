@@ -8,7 +8,14 @@ Layout of the output folder ``DIR``::
 
 A cache key is the SHA-256 of the apfcheck version, the settings profile, the item and the
 point's scenario TOML, so ``--resume`` (or any later sweep that meets the same point) re-runs
-only what is missing, and a new apfcheck version never reuses old results. The table is
+only what is missing, and a new apfcheck version never reuses old results. Each entry is
+sealed (:func:`seal_cache_entry`): it names its key, its item, the apfcheck version and the
+SHA-256 of apfcheck's own source (:func:`code_sha256`), and carries the SHA-256 of all that
+and the record. ``--resume`` refuses, and recomputes, an entry whose seal does not match (an
+edited, truncated or hand-made entry), one written by other apfcheck code, and one whose
+record falls outside :func:`apfcheck.sweep.schema.check_record` (a status outside the verdict
+set, a number that is not finite). The seal is a checksum, not a signature: it stops edits
+and damage, not someone who recomputes it. The table is
 rewritten atomically (temporary file, then ``os.replace``) as points finish, so an interrupted
 sweep leaves a valid table of the points done so far. Tasks go to a ``distributed.Client``;
 this module never schedules anything itself.
@@ -18,18 +25,33 @@ from __future__ import annotations
 
 import hashlib
 import json
+import os
+import stat
 import time
+from collections import Counter
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
+from functools import lru_cache
 from pathlib import Path
 from typing import Any
 
 import apfcheck
 from apfcheck.errors import InvalidScenario
 from apfcheck.fileio import write_atomic
+from apfcheck.sweep.limits import MAX_CACHE_ENTRY_BYTES
 from apfcheck.sweep.params import ParamRange, Sample, _lookup, point_scenario, swept_readings
+from apfcheck.sweep.schema import check_record, loads_strict
 
-__all__ = ["SweepResult", "cache_key", "read_table", "run_sweep", "table_path"]
+__all__ = ["CACHE_FORMAT", "REFUSALS", "SweepResult", "cache_key", "code_sha256",
+           "open_cache_entry", "read_table", "run_sweep", "seal_cache_entry", "sweep_manifest",
+           "table_path"]
+
+#: ``format`` of a sealed cache entry. Entries without it (older apfcheck) are refused.
+CACHE_FORMAT = "apfcheck.sweep-cache/2"
+#: Why ``--resume`` refuses a cache entry: ``damaged`` (unreadable, not strict JSON, not
+#: sealed, or its seal does not match: edited by hand), ``other-code`` (sealed by another
+#: apfcheck version or source), ``schema`` (sealed, but a value is outside the schema).
+REFUSALS = ("damaged", "other-code", "schema")
 
 #: ``progress(done, total)`` after each finished point (cached ones count at the start).
 Progress = Callable[[int, int], None]
@@ -47,6 +69,8 @@ class SweepResult:
     invalid: int
     interrupted: bool = False
     manifest: Mapping[str, Any] = field(default_factory=dict)
+    #: Cache entries ``--resume`` refused (and recomputed), by reason (:data:`REFUSALS`).
+    refused: Mapping[str, int] = field(default_factory=dict)
 
 
 def cache_key(toml_text: str, item: str, profile: str, *, version: str | None = None) -> str:
@@ -64,6 +88,94 @@ def cache_key(toml_text: str, item: str, profile: str, *, version: str | None = 
         h.update(part.encode("utf-8"))
         h.update(b"\0")
     return h.hexdigest()
+
+
+@lru_cache(maxsize=1)
+def code_sha256() -> str:
+    """SHA-256 of apfcheck's own source: every ``.py`` file of the package, by relative path.
+
+    Part of every cache entry's seal, so a sweep after an edit of apfcheck itself (same
+    version number, other code) recomputes instead of reusing what the old code found.
+
+    Examples
+    --------
+    >>> len(code_sha256()), code_sha256() == code_sha256()
+    (64, True)
+    """
+    root = Path(apfcheck.__file__).resolve().parent
+    h = hashlib.sha256()
+    for f in sorted(root.rglob("*.py")):
+        h.update(f.relative_to(root).as_posix().encode("utf-8") + b"\0")
+        h.update(f.read_bytes() + b"\0")
+    return h.hexdigest()
+
+
+def _seal_digest(body: Mapping[str, Any]) -> str:
+    canonical = json.dumps({k: v for k, v in body.items() if k != "sha256"}, sort_keys=True,
+                           separators=(",", ":"), ensure_ascii=True, allow_nan=False)
+    return hashlib.sha256(canonical.encode("ascii")).hexdigest()
+
+
+def seal_cache_entry(key: str, item: str, record: Mapping[str, Any]) -> bytes:
+    """The bytes of a cache entry: ``record`` with its key, item, code version and seal.
+
+    Examples
+    --------
+    >>> import json
+    >>> entry = json.loads(seal_cache_entry("k", "measure:x", {"a": 1}))
+    >>> sorted(entry)
+    ['apfcheck_version', 'code_sha256', 'format', 'item', 'key', 'record', 'sha256']
+    """
+    body = {"format": CACHE_FORMAT, "key": key, "item": item,
+            "apfcheck_version": apfcheck.__version__, "code_sha256": code_sha256(),
+            "record": dict(record)}
+    body["sha256"] = _seal_digest(body)
+    return (json.dumps(body, allow_nan=False) + "\n").encode("utf-8")
+
+
+def open_cache_entry(path: Path, key: str, item: str) -> tuple[dict | None, str | None]:
+    """``(record, None)`` for a sound entry, ``(None, None)`` when there is none, else
+    ``(None, reason)`` with the reason one of :data:`REFUSALS`.
+
+    Only a regular file of at most ``MAX_CACHE_ENTRY_BYTES`` is read (a FIFO or device put in
+    the cache cannot stall the sweep).
+
+    Examples
+    --------
+    >>> import tempfile, pathlib
+    >>> d = pathlib.Path(tempfile.mkdtemp())
+    >>> rec = {"status": "REFUTED", "robustness": "robust", "message": "m"}
+    >>> _ = (d / "k.json").write_bytes(seal_cache_entry("k", "claim:c", rec))
+    >>> open_cache_entry(d / "k.json", "k", "claim:c")[0] == rec
+    True
+    >>> text = (d / "k.json").read_text().replace("REFUTED", "PROVED")
+    >>> _ = (d / "k.json").write_text(text)
+    >>> open_cache_entry(d / "k.json", "k", "claim:c")
+    (None, 'damaged')
+    """
+    try:
+        st = os.stat(path)
+    except FileNotFoundError:
+        return None, None
+    except OSError:
+        return None, "damaged"
+    if not stat.S_ISREG(st.st_mode) or st.st_size > MAX_CACHE_ENTRY_BYTES:
+        return None, "damaged"
+    try:
+        with open(path, "rb") as fh:
+            body = loads_strict(fh.read(MAX_CACHE_ENTRY_BYTES + 1).decode("utf-8"))
+    except (OSError, ValueError, RecursionError):  # unreadable, not UTF-8 or JSON, NaN
+        return None, "damaged"
+    if (not isinstance(body, dict) or body.get("format") != CACHE_FORMAT
+            or body.get("sha256") != _seal_digest(body)
+            or body.get("key") != key or body.get("item") != item):
+        return None, "damaged"
+    if (body.get("apfcheck_version") != apfcheck.__version__
+            or body.get("code_sha256") != code_sha256()):
+        return None, "other-code"
+    if check_record(item, body.get("record")) is not None:
+        return None, "schema"
+    return body["record"], None
 
 
 def _atomic_write_bytes(target: Path, data: bytes) -> None:
@@ -141,6 +253,32 @@ def _row(index: int, values: Mapping[str, Any], items: Sequence[str], results: M
     return row
 
 
+def sweep_manifest(base_doc: Mapping[str, Any], ranges: Sequence[ParamRange],
+                   items: Sequence[str], *, n_points: int, sample: Sample | None, seed: int,
+                   profile: str, base_name: str, table: str) -> dict[str, Any]:
+    """What ``DIR/sweep.json`` holds: what was swept, how, and the table's file name.
+
+    Examples
+    --------
+    >>> m = sweep_manifest({"potential": {"k_rep": 0.3}},
+    ...                    [ParamRange("potential.k_rep", 0.1, 0.4, 4)], ["measure:simulate"],
+    ...                    n_points=4, sample=None, seed=0, profile="quick", base_name="x",
+    ...                    table="sweep.parquet")
+    >>> m["params"][0]["base"], m["table"]
+    (0.3, 'sweep.parquet')
+    """
+    return {
+        "apfcheck_version": apfcheck.__version__, "base_scenario": base_name,
+        "params": [{"path": r.path, "lo": r.lo, "hi": r.hi, "n": r.n, "integer": r.integer,
+                    "base": _lookup(base_doc, r.path)} for r in ranges],
+        "sample": {"kind": sample.kind, "n": sample.n} if sample else None, "seed": seed,
+        "items": list(items), "profile": profile, "points": n_points,
+        # Readings the sweep fixes (dropped at every point; see point_scenario).
+        "readings_fixed_by_sweep": swept_readings(base_doc, [r.path for r in ranges]),
+        "table": table,
+    }
+
+
 def run_sweep(base_doc: Mapping[str, Any], ranges: Sequence[ParamRange],
               points: Sequence[Mapping[str, Any]], items: Sequence[str], out: Path, *,
               client, settings, resume: bool = False, sample: Sample | None = None,
@@ -164,6 +302,8 @@ def run_sweep(base_doc: Mapping[str, Any], ranges: Sequence[ParamRange],
         Budget profile passed to every claim and measure.
     resume
         Reuse cached items (only missing ones run). Without it every item is recomputed.
+        An entry that fails its seal or the schema (:func:`open_cache_entry`) is refused,
+        recomputed and counted in ``SweepResult.refused``.
 
     Returns
     -------
@@ -181,22 +321,15 @@ def run_sweep(base_doc: Mapping[str, Any], ranges: Sequence[ParamRange],
     items = tuple(items)
     profile = settings.profile
 
-    manifest = {
-        "apfcheck_version": apfcheck.__version__, "base_scenario": base_name,
-        "params": [{"path": r.path, "lo": r.lo, "hi": r.hi, "n": r.n, "integer": r.integer,
-                    "base": _lookup(base_doc, r.path)} for r in ranges],
-        "sample": {"kind": sample.kind, "n": sample.n} if sample else None, "seed": seed,
-        "items": list(items), "profile": profile, "points": len(points),
-        # Readings the sweep fixes (dropped at every point; see point_scenario).
-        "readings_fixed_by_sweep": swept_readings(base_doc, [r.path for r in ranges]),
-        "table": path.name,
-    }
+    manifest = sweep_manifest(base_doc, ranges, items, n_points=len(points), sample=sample,
+                              seed=seed, profile=profile, base_name=base_name, table=path.name)
     _atomic_write_bytes(out / "sweep.json",
                         (json.dumps(manifest, indent=2) + "\n").encode("utf-8"))
 
     rows: dict[int, dict[str, Any]] = {}
     pending: dict[int, tuple[str, str, dict[str, dict], tuple[str, ...]]] = {}
     invalid = cached_points = 0
+    refused: Counter[str] = Counter()
     for i, values in enumerate(points):
         try:
             scenario = point_scenario(base_doc, values)
@@ -209,12 +342,12 @@ def run_sweep(base_doc: Mapping[str, Any], ranges: Sequence[ParamRange],
         have: dict[str, dict] = {}
         if resume:
             for item in items:
-                f = cache / f"{cache_key(text, item, profile)}.json"
-                if f.exists():
-                    try:
-                        have[item] = json.loads(f.read_text(encoding="utf-8"))
-                    except (OSError, ValueError):
-                        pass  # a damaged entry is just missing: recompute it
+                key = cache_key(text, item, profile)
+                record, why = open_cache_entry(cache / f"{key}.json", key, item)
+                if record is not None:
+                    have[item] = record
+                elif why is not None:
+                    refused[why] += 1  # recomputed below, like a missing entry
         missing = tuple(item for item in items if item not in have)
         if missing:
             pending[i] = (text, digest, have, missing)
@@ -258,9 +391,11 @@ def run_sweep(base_doc: Mapping[str, Any], ranges: Sequence[ParamRange],
                            for item in missing}
                 for item, rec in got.items():
                     results[item] = rec
-                    if rec.get("status") != "ERROR":
-                        _atomic_write_bytes(cache / f"{cache_key(text, item, profile)}.json",
-                                            json.dumps(rec).encode("utf-8"))
+                    # Only what a later --resume would accept is cached (never an ERROR).
+                    if rec.get("status") != "ERROR" and check_record(item, rec) is None:
+                        key = cache_key(text, item, profile)
+                        _atomic_write_bytes(cache / f"{key}.json",
+                                            seal_cache_entry(key, item, rec))
                 rows[i] = _row(i, points[i], items, results, digest, None)
                 computed += 1
                 if time.monotonic() - last_flush > 1.0:
@@ -276,4 +411,5 @@ def run_sweep(base_doc: Mapping[str, Any], ranges: Sequence[ParamRange],
         finally:
             flush()
     return SweepResult(tuple(rows[k] for k in sorted(rows)), path, total, computed,
-                       cached_points, invalid, interrupted, manifest)
+                       cached_points, invalid, interrupted, manifest,
+                       {r: refused[r] for r in REFUSALS if refused[r]})

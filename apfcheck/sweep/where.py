@@ -5,18 +5,26 @@ plain cells and rectangles; :func:`svg` draws them (self-contained SVG, no JavaS
 :func:`markdown_section` and :func:`html_section` wrap the drawing with the certified region in
 words. Colours follow the verdicts; undecided boxes are hatched; the base scenario's own point
 (the paper's parameters) is a black cross.
+
+Sweep folders and paving files are data from disk, so the loaders trust none of it: each file
+is read only when it is a regular file inside the folder given, and passes the checks of
+:mod:`apfcheck.sweep.schema` (statuses in the verdict set, finite numbers, the right types)
+before anything is drawn; every text and attribute value written into SVG or HTML is escaped.
 """
 
 from __future__ import annotations
 
 import html
-import json
+import os
+import stat
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 from apfcheck.errors import InvalidArgument
+from apfcheck.sweep.limits import MAX_WHERE_FILE_BYTES
+from apfcheck.sweep.schema import check_manifest, check_paving, check_rows, loads_strict
 
 __all__ = ["PhaseData", "html_section", "load_paving", "load_sweep", "load_where",
            "markdown_section", "phase_data", "svg"]
@@ -144,6 +152,11 @@ def _point_words(points, column: str) -> str:
     return f"{len(points)} sampled points of {column}: {what} (verdicts at points, not a region)."
 
 
+def _attr(value: object) -> str:
+    """``value`` safe inside a double- or single-quoted SVG/HTML attribute value."""
+    return html.escape(str(value), quote=True)
+
+
 def svg(d: PhaseData, *, size: int = 360, uid: str = "1") -> str:
     """The phase diagram as standalone SVG text (``uid`` keeps ids unique in one page)."""
     pad = 48
@@ -158,9 +171,10 @@ def svg(d: PhaseData, *, size: int = 360, uid: str = "1") -> str:
     def Y(v: float) -> float:
         return h - pad - (v - y0) * sy
 
+    uid = _attr(uid)
     out = [f'<svg xmlns="http://www.w3.org/2000/svg" id="where-svg-{uid}" width="{w}" '
            f'height="{h}" '
-           f'viewBox="0 0 {w} {h}" role="img" aria-label="{html.escape(d.title)}">',
+           f'viewBox="0 0 {w} {h}" role="img" aria-label="{_attr(d.title)}">',
            f'<defs><pattern id="hatch-{uid}" width="6" height="6" patternUnits="userSpaceOnUse" '
            'patternTransform="rotate(45)"><rect width="6" height="6" fill="#fff3c4"/>'
            '<line x1="0" y1="0" x2="0" y2="6" stroke="#f9a825" stroke-width="2"/></pattern>'
@@ -169,12 +183,14 @@ def svg(d: PhaseData, *, size: int = 360, uid: str = "1") -> str:
            'fill="none" stroke="#555"/>']
     for bx0, bx1, by0, by1, status in d.boxes:
         fill = f"url(#hatch-{uid})" if status == "undecided" else COLOURS.get(status, "#999")
-        out.append(f'<rect class="box {status}" x="{X(bx0):.2f}" y="{Y(by1):.2f}" '
+        out.append(f'<rect class="box {_attr(status)}" x="{X(bx0):.2f}" y="{Y(by1):.2f}" '
                    f'width="{(bx1 - bx0) * sx:.2f}" height="{(by1 - by0) * sy:.2f}" '
-                   f'fill="{fill}" fill-opacity="0.55" stroke="#fff" stroke-width="0.3"/>')
+                   f'fill="{_attr(fill)}" fill-opacity="0.55" stroke="#fff" '
+                   'stroke-width="0.3"/>')
     for px, py, status in d.points:
-        out.append(f'<circle class="point {status}" cx="{X(px):.2f}" cy="{Y(py):.2f}" r="6" '
-                   f'fill="{COLOURS.get(status, "#999")}" stroke="#000" stroke-width="0.5">'
+        out.append(f'<circle class="point {_attr(status)}" cx="{X(px):.2f}" cy="{Y(py):.2f}" '
+                   f'r="6" fill="{_attr(COLOURS.get(status, "#999"))}" stroke="#000" '
+                   'stroke-width="0.5">'
                    f'<title>{html.escape(status)} at {html.escape(d.x)}={_fmt(px)}'
                    + (f", {html.escape(d.y)}={_fmt(py)}" if d.y else "") + '</title></circle>')
     if d.base is not None:
@@ -241,35 +257,125 @@ def html_section(items: Sequence[PhaseData]) -> str:
 
 # -- loading what a sweep or a region wrote ------------------------------------------------
 
+#: The table names ``apfcheck sweep`` writes (``sweep.json`` names one of them).
+TABLE_NAMES = ("sweep.parquet", "sweep.jsonl")
+
+
+def _shown(path: Path | str) -> str:
+    return repr(str(path))
+
+
+def _why(exc: BaseException) -> str:
+    """An exception as one short line (pyarrow's messages span several)."""
+    return " ".join(f"{type(exc).__name__}: {exc}".split())[:300]
+
+
+def _regular_file(path: Path, what: str, *, limit: int | None) -> None:
+    """Refuse anything but a regular file of at most ``limit`` bytes (a FIFO would block)."""
+    try:
+        st = os.stat(path)
+    except OSError as exc:
+        raise InvalidArgument(f"{what}: cannot read {_shown(path)}: {exc.strerror}") from None
+    if not stat.S_ISREG(st.st_mode):
+        raise InvalidArgument(f"{what}: not a regular file: {_shown(path)}")
+    if limit is not None and st.st_size > limit:
+        raise InvalidArgument(f"{what}: {_shown(path)} is {st.st_size} bytes, over the limit "
+                              f"of {limit} (MAX_WHERE_FILE_BYTES)")
+
+
+def _read_json(path: Path, what: str) -> object:
+    _regular_file(path, what, limit=MAX_WHERE_FILE_BYTES)
+    try:
+        with open(path, "rb") as fh:
+            return loads_strict(fh.read(MAX_WHERE_FILE_BYTES + 1).decode("utf-8"))
+    except RecursionError:
+        raise InvalidArgument(f"{what}: {_shown(path)} is nested too deeply") from None
+    except (OSError, ValueError) as exc:  # UnicodeDecodeError and JSONDecodeError included
+        raise InvalidArgument(f"{what}: cannot read {_shown(path)}: {_why(exc)}") from None
+
+
+def _inside(folder: Path, name: str, what: str) -> Path:
+    """``folder / name``, refused unless it stays inside ``folder`` (no ``..``, no absolute
+    path, no symlink out of it)."""
+    if name not in TABLE_NAMES:
+        raise InvalidArgument(f"{what}: table: expected one of {', '.join(TABLE_NAMES)} "
+                              f"(a file of the sweep folder), got {name!r:.80}")
+    path = folder / name
+    root = folder.resolve()
+    if not path.resolve().is_relative_to(root):
+        raise InvalidArgument(f"{what}: table {name!r} leads outside the sweep folder "
+                              f"(a symlink to {str(path.resolve())!r})")
+    return path
+
+
+def _read_rows(path: Path, what: str) -> list:
+    """The rows of a sweep table, refused when unreadable or with more rows than a sweep has."""
+    from apfcheck.sweep.limits import MAX_POINTS
+
+    if path.suffix == ".parquet":
+        _regular_file(path, what, limit=MAX_WHERE_FILE_BYTES)
+        try:
+            import pyarrow as pa
+            import pyarrow.parquet as pq
+        except ImportError:
+            raise InvalidArgument(f"{what}: reading {_shown(path)} needs pyarrow") from None
+        try:
+            pf = pq.ParquetFile(path)
+            if pf.metadata.num_rows > MAX_POINTS:
+                raise InvalidArgument(f"{what}: table has {pf.metadata.num_rows} rows, more "
+                                      f"than a sweep has ({MAX_POINTS}, MAX_POINTS)")
+            return pf.read().to_pylist()
+        except (pa.ArrowException, OSError, ValueError, TypeError, KeyError, IndexError,
+                NotImplementedError, OverflowError) as exc:
+            raise InvalidArgument(f"{what}: cannot read {_shown(path)}: {_why(exc)}") from None
+    _regular_file(path, what, limit=MAX_WHERE_FILE_BYTES)
+    try:
+        lines = [line for line in path.read_bytes().decode("utf-8").splitlines()
+                 if line.strip()]
+        if len(lines) > MAX_POINTS:
+            raise InvalidArgument(f"{what}: table has {len(lines)} rows, more than a sweep "
+                                  f"has ({MAX_POINTS}, MAX_POINTS)")
+        return [loads_strict(line) for line in lines]
+    except RecursionError:
+        raise InvalidArgument(f"{what}: {_shown(path)} is nested too deeply") from None
+    except (OSError, ValueError) as exc:
+        raise InvalidArgument(f"{what}: cannot read {_shown(path)}: {_why(exc)}") from None
+
 
 def load_sweep(folder: Path | str, *, column: str | None = None) -> PhaseData:
     """The diagram of an ``apfcheck sweep`` output folder (its ``sweep.json`` and table).
 
     ``column`` defaults to the first ``*.status`` (or ``equilibria.no_false_minimum``) column.
+    Only the table that ``sweep.json`` names, ``sweep.parquet`` or ``sweep.jsonl`` in the same
+    folder, is read; the manifest and the rows pass
+    :func:`~apfcheck.sweep.schema.check_manifest` and :func:`~apfcheck.sweep.schema.check_rows`.
 
     Raises
     ------
     InvalidArgument
-        No ``sweep.json`` in ``folder``, or ``column`` is not a status column of the table.
+        No ``sweep.json`` in ``folder``; a table outside the folder; a status outside the
+        verdict set, a swept value that is not a finite number, or another malformed field;
+        ``column`` is not a status column of the table.
     """
-    from apfcheck.sweep.run import read_table
-
     folder = Path(folder)
+    what = f"sweep {_shown(folder)}"
     man_path = folder / "sweep.json"
     if not man_path.is_file():
-        raise InvalidArgument(f"sweep: no sweep.json in {str(folder)!r}")
-    try:
-        man = json.loads(man_path.read_text(encoding="utf-8"))
-        rows = read_table(folder / man["table"])
-    except (OSError, ValueError, KeyError, TypeError) as exc:
-        raise InvalidArgument(f"sweep: cannot read {str(folder)!r}: {exc}") from None
+        raise InvalidArgument(f"sweep: no sweep.json in {_shown(folder)}")
+    if not man_path.resolve().is_relative_to(folder.resolve()):
+        raise InvalidArgument(f"{what}: sweep.json leads outside the sweep folder")
+    man = _read_json(man_path, what)
+    check_manifest(man, what)
+    rows = _read_rows(_inside(folder, man["table"], what), what)
     col = column
     if col is None:
-        cands = [c for c in (rows[0] if rows else {}) if c.endswith(".status")
-                 or c == "equilibria.no_false_minimum"]
+        cands = [c for c in (rows[0] if rows and isinstance(rows[0], dict) else {})
+                 if isinstance(c, str) and (c.endswith(".status")
+                                            or c == "equilibria.no_false_minimum")]
         col = cands[0] if cands else None
-    if col is None or (rows and col not in rows[0]):
-        raise InvalidArgument(f"column: {col!r} is not a status column of {str(folder)!r}")
+    if col is None or (rows and isinstance(rows[0], dict) and col not in rows[0]):
+        raise InvalidArgument(f"column: {col!r} is not a status column of {_shown(folder)}")
+    check_rows(rows, man, col, what)
     return phase_data(rows=rows, manifest=man, column=col,
                       title=f"{col} over the sweep of {man['base_scenario']}")
 
@@ -277,23 +383,29 @@ def load_sweep(folder: Path | str, *, column: str | None = None) -> PhaseData:
 def load_paving(path: Path | str) -> PhaseData:
     """The diagram of an ``apfcheck region`` output (a paving JSON file).
 
+    The document passes :func:`~apfcheck.sweep.schema.check_paving` first.
+
     Raises
     ------
     InvalidArgument
-        The file cannot be read or is not an ``apfcheck.paving`` document.
+        The file cannot be read, is not an ``apfcheck.paving`` document, or holds a status
+        outside ``proved``/``refuted``/``undecided``, a number that is not finite, or another
+        malformed field.
     """
-    try:
-        pv = json.loads(Path(path).read_text(encoding="utf-8"))
-    except (OSError, ValueError) as exc:
-        raise InvalidArgument(f"paving: cannot read {str(path)!r}: {exc}") from None
+    path = Path(path)
+    what = f"paving {_shown(path)}"
+    pv = _read_json(path, what)
     if not isinstance(pv, dict) or pv.get("kind") != "apfcheck.paving":
-        raise InvalidArgument(f"paving: {str(path)!r} is not an apfcheck region output")
+        raise InvalidArgument(f"paving: {_shown(path)} is not an apfcheck region output")
+    check_paving(pv, what)
     return phase_data(paving=pv, title=f"certified region of {pv['scenario']}"
                       f" over ({', '.join(pv['params'])}), goals {', '.join(pv['goals'])}")
 
 
 def _is_paving(path: Path) -> bool:
     try:
+        if not stat.S_ISREG(os.stat(path).st_mode):
+            return False
         with open(path, encoding="utf-8") as fh:
             return '"apfcheck.paving"' in fh.read(4096)
     except (OSError, UnicodeDecodeError):
@@ -304,12 +416,14 @@ def load_where(path: Path | str) -> list[PhaseData]:
     """Every diagram under ``path``: a sweep folder and/or the pavings (``*.json``) in it.
 
     ``path`` may also be a paving file itself.  Files are taken in name order, so the same
-    folder always gives the same section.
+    folder always gives the same section. A paving in the folder that is a symlink out of it
+    is refused, as the sweep's table is.
 
     Raises
     ------
     InvalidArgument
-        ``where: ...`` if ``path`` holds neither a sweep nor a paving.
+        ``where: ...`` if ``path`` holds neither a sweep nor a paving, or what it holds is
+        refused by :func:`load_sweep` or :func:`load_paving`.
 
     Examples
     --------
@@ -324,14 +438,18 @@ def load_where(path: Path | str) -> list[PhaseData]:
     if path.is_file():
         return [load_paving(path)]
     if not path.is_dir():
-        raise InvalidArgument(f"where: no such folder or file {str(path)!r}")
+        raise InvalidArgument(f"where: no such folder or file {_shown(path)}")
     items = []
     if (path / "sweep.json").is_file():
         items.append(load_sweep(path))
+    root = path.resolve()
     for f in sorted(path.glob("*.json")):
         if f.name != "sweep.json" and f.is_file() and _is_paving(f):
+            if not f.resolve().is_relative_to(root):
+                raise InvalidArgument(f"where: {_shown(f)} leads outside {_shown(path)} "
+                                      f"(a symlink to {str(f.resolve())!r})")
             items.append(load_paving(f))
     if not items:
-        raise InvalidArgument(f"where: {str(path)!r} holds no sweep.json and no apfcheck "
+        raise InvalidArgument(f"where: {_shown(path)} holds no sweep.json and no apfcheck "
                               "region output")
     return items
