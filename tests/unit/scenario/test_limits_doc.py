@@ -4,13 +4,17 @@ import re
 from pathlib import Path
 
 from apfcheck.scenario import limits
+from apfcheck.sweep import limits as sweep_limits
 
 DOC = Path(__file__).resolve().parents[3] / "docs" / "limits.md"
 ROW = re.compile(r"^\| `([A-Z][A-Z0-9_]+)` \| `(\d+)` \|", re.M)
+#: The modules whose constants the page lists: scenario files, then sweeps and their files.
+MODULES = (limits, sweep_limits)
 
 
-def code_limits() -> dict[str, int]:
-    return {name: value for name, value in vars(limits).items()
+def code_limits(module=None) -> dict[str, int]:
+    return {name: value for m in ((module,) if module else MODULES)
+            for name, value in vars(m).items()
             if name.isupper() and not name.startswith("_") and isinstance(value, int)}
 
 
@@ -20,7 +24,8 @@ def test_every_limit_constant_is_documented_with_its_value():
 
 
 def test_every_limit_constant_is_exported():
-    assert set(code_limits()) <= set(limits.__all__)
+    for m in MODULES:
+        assert set(code_limits(m)) <= set(m.__all__)
 
 
 def test_readme_links_the_limits_page():
