@@ -123,9 +123,15 @@ def _dask_handshake(address: str, timeout: float) -> str | None:
     import asyncio
 
     from distributed.comm import connect
+    from distributed.security import Security
+
+    # The TLS settings a Client would use (Dask's configuration), so a tls:// scheduler that
+    # the Client can reach passes the probe too.
+    connection_args = Security().get_connection_args("client")
 
     async def greet() -> None:
-        comm = await asyncio.wait_for(connect(address, timeout=timeout), timeout)
+        comm = await asyncio.wait_for(connect(address, timeout=timeout, **connection_args),
+                                      timeout)
         await comm.close()
 
     try:
@@ -134,7 +140,8 @@ def _dask_handshake(address: str, timeout: float) -> str | None:
         return (f"accepted the connection but did not answer as a Dask scheduler within "
                 f"{timeout:g} s (SCHEDULER_TIMEOUT_S)")
     except Exception as exc:  # a TLS error, a reset, a garbled greeting: not a scheduler
-        return f"did not answer as a Dask scheduler ({type(exc).__name__}: {exc})"
+        why = " ".join(f"{type(exc).__name__}: {exc}".split())[:200]
+        return f"did not answer as a Dask scheduler ({why})"
     return None
 
 
