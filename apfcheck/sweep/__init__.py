@@ -2,7 +2,9 @@
 
 ``apfcheck sweep`` runs claims and measures at every point of a grid or sample of scenario
 keys (:mod:`apfcheck.sweep.run`, tasks on ``dask.distributed``); :mod:`apfcheck.sweep.region`
-certifies boxes of potential parameters with interval arithmetic.
+certifies boxes of potential parameters with interval arithmetic. What the readers of sweep
+folders, caches and pavings accept is in :mod:`apfcheck.sweep.schema`, their limits in
+:mod:`apfcheck.sweep.limits`.
 """
 
 from apfcheck.sweep.params import (
