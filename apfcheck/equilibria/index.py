@@ -17,7 +17,7 @@ import numpy as np
 
 from apfcheck.equilibria._codac import with_interval_rounding
 
-__all__ = ["hole_winding", "outer_winding", "segment_angle"]
+__all__ = ["domain_cells", "domain_winding", "hole_winding", "outer_winding", "segment_angle"]
 
 
 def _angle(v: np.ndarray) -> float:
@@ -86,6 +86,86 @@ def outer_winding(im, goal, bounds) -> int | None:
     corners = [(xmin, ymin), (xmax, ymin), (xmax, ymax), (xmin, ymax), (xmin, ymin)]
     total = 0.0
     for a, b in itertools.pairwise(corners):
+        piece = segment_angle(im, goal, a, b)
+        if piece is None:
+            return None
+        total += piece
+    turns = total / (2 * math.pi)
+    k = round(turns)
+    return k if abs(turns - k) < 1e-6 else None
+
+
+def _grid(rects):
+    xs = sorted({v for r in rects for v in r[:2]})
+    ys = sorted({v for r in rects for v in r[2:]})
+
+    def inside(i: int, j: int) -> bool:
+        if not (0 <= i < len(xs) - 1 and 0 <= j < len(ys) - 1):
+            return False
+        mx, my = (xs[i] + xs[i + 1]) / 2, (ys[j] + ys[j + 1]) / 2
+        return any(r[0] < mx < r[1] and r[2] < my < r[3] for r in rects)
+
+    return xs, ys, inside
+
+
+def domain_cells(rects) -> list[tuple[tuple[float, float], tuple[float, float]]]:
+    """Disjoint boxes ``((xlo, xhi), (ylo, yhi))`` whose union is the union of ``rects``
+    (each ``(xmin, xmax, ymin, ymax)``): the first rectangle whole, then the cells of the
+    coordinate grid that lie in a later rectangle and outside the earlier ones.
+
+    Examples
+    --------
+    >>> domain_cells([(-1.0, 1.0, -1.0, 1.0)])
+    [((-1.0, 1.0), (-1.0, 1.0))]
+    >>> domain_cells([(-1.0, 1.0, -1.0, 1.0), (-1.5, -0.5, 0.0, 0.5)])
+    [((-1.0, 1.0), (-1.0, 1.0)), ((-1.5, -1.0), (0.0, 0.5))]
+    """
+    first = rects[0]
+    cells = [((first[0], first[1]), (first[2], first[3]))]
+    if len(rects) == 1:
+        return cells
+    xs, ys, inside = _grid(rects)
+    for j, i in itertools.product(range(len(ys) - 1), range(len(xs) - 1)):
+        mx, my = (xs[i] + xs[i + 1]) / 2, (ys[j] + ys[j + 1]) / 2
+        if inside(i, j) and not (first[0] < mx < first[1] and first[2] < my < first[3]):
+            cells.append(((xs[i], xs[i + 1]), (ys[j], ys[j + 1])))
+    return cells
+
+
+@with_interval_rounding
+def domain_winding(im, goal, rects) -> int | None:
+    """Winding number of grad U along the outline of the union of ``rects`` (each
+    ``(xmin, xmax, ymin, ymax)``), counter-clockwise, or None.
+
+    One rectangle is :func:`outer_winding`. For a union the outline is the set of edges of
+    the coordinate grid between a cell inside the union and one outside, each run with the
+    inside on its left; the angle changes along them add up to the winding along the outline.
+    Edges inside the union are never crossed, so a zero of grad U there does no harm.
+
+    Examples
+    --------
+    >>> from apfcheck.scenario import load_scenario
+    >>> from apfcheck.equilibria.intervals import IntervalModel
+    >>> im = IntervalModel.from_scenario(load_scenario("paper"))
+    >>> domain_winding(im, (0.9, -0.9), [(-1.0, 1.0, -1.0, 1.0), (-1.2, -0.8, 0.4, 0.6)])
+    1
+    """
+    if len(rects) == 1:
+        return outer_winding(im, goal, rects[0])
+    xs, ys, inside = _grid(rects)
+    pieces = []
+    for i, j in itertools.product(range(len(xs)), range(len(ys) - 1)):
+        left, right = inside(i - 1, j), inside(i, j)
+        if left != right:  # a vertical edge; going up keeps the left cell on the left
+            a, b = (xs[i], ys[j]), (xs[i], ys[j + 1])
+            pieces.append((a, b) if left else (b, a))
+    for i, j in itertools.product(range(len(xs) - 1), range(len(ys))):
+        below, above = inside(i, j - 1), inside(i, j)
+        if below != above:  # a horizontal edge; going right keeps the cell above on the left
+            a, b = (xs[i], ys[j]), (xs[i + 1], ys[j])
+            pieces.append((a, b) if above else (b, a))
+    total = 0.0
+    for a, b in pieces:
         piece = segment_angle(im, goal, a, b)
         if piece is None:
             return None
