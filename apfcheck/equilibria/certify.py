@@ -5,8 +5,10 @@ for a goal, with codac interval enclosures (:mod:`apfcheck.equilibria.intervals`
 
 * each reported point is the only zero of grad U in its enclosure (Krawczyk test), and its type
   follows from the interval Hessian (the hull of both branches on a switching circle);
-* every other box of the arena holds no zero: 0 is not in the gradient enclosure, or not in
-  ``d . grad U`` for one direction ``d``, or the radial bound near a pole is negative;
+* every other box of the domain (the arena, joined with a square around a ring of critical
+  points that crosses its edge or comes within a margin of it) holds no zero: 0 is not in
+  the gradient enclosure, or not in ``d . grad U`` for one direction ``d``, or the radial
+  bound near a pole is negative;
 * around a pole that is also the goal, U is radial up to the next repeller's reach, so its
   critical set there is a union of circles, found by a 1-D interval Newton on U'(r).
 
@@ -31,7 +33,7 @@ import sympy as sp
 from apfcheck.analysis.radial import radial_profile
 from apfcheck.equilibria._codac import codac, with_interval_rounding
 from apfcheck.equilibria.candidates import newton_candidates, newton_refine, start_points
-from apfcheck.equilibria.index import hole_winding, outer_winding
+from apfcheck.equilibria.index import domain_cells, domain_winding, hole_winding, outer_winding
 from apfcheck.equilibria.intervals import IntervalModel, interval_model_for, sympy_to_codac
 from apfcheck.errors import InvalidArgument
 from apfcheck.potential import exact
@@ -116,8 +118,11 @@ class EquilibriumReport:
 
     ``complete`` is true only when no box stayed undecided, every point is certified with a
     known index, and ``index_sum == boundary_winding``. ``boundary_winding`` is the winding of
-    grad U along the arena boundary minus one per proved hole (None when it could not be
-    certified). ``stats`` records the budget and box counts.
+    grad U along the domain's boundary minus one per proved hole (None when it could not be
+    certified). ``domain`` lists the rectangles ``(xmin, xmax, ymin, ymax)`` whose union is
+    the domain certified: the arena, then the square around each ring of critical points that
+    crosses the arena's edge or comes within a margin of it (see ``notes``). ``stats`` records
+    the budget and box counts.
     """
 
     scenario: str
@@ -131,6 +136,7 @@ class EquilibriumReport:
     holes: tuple[tuple[tuple[float, float], float], ...] = ()
     notes: tuple[str, ...] = ()
     stats: Mapping[str, Any] = field(default_factory=dict)
+    domain: tuple[tuple[float, float, float, float], ...] = ()
 
     def at_goal(self, *, tol: float = 1e-6) -> CriticalPoint | None:
         """The critical point at the goal itself, if there is one."""
@@ -168,6 +174,7 @@ class EquilibriumReport:
             "holes": [{"center": list(c), "radius": r} for c, r in self.holes],
             "notes": list(self.notes),
             "stats": dict(self.stats),
+            "domain": [list(rect) for rect in self.domain],
         }
 
 
@@ -634,6 +641,51 @@ def _body_windings(im, goal, bodies, points, bounds, outer: int, notes: list[str
     return total
 
 
+def _disc_in_rect(center, radius: float, rect) -> bool:
+    xmin, xmax, ymin, ymax = rect
+    return (xmin < center[0] - radius and center[0] + radius < xmax
+            and ymin < center[1] - radius and center[1] + radius < ymax)
+
+
+def _ring_square(center, r_ring: float, r_out: float) -> tuple[float, float, float, float]:
+    """The square around ``center`` circumscribing the disc of radius ``R``, where ``R`` lies
+    past the outermost ring ``r_ring`` by half the room to ``r_out`` (the radial region's
+    edge), and by at most half the ring's radius.
+
+    Its sides stay at distance at least ``R - r_ring`` from every ring, where U'(r) has no
+    zero, so grad U is nonzero (and its winding certifiable) where they run near the ring.
+
+    Examples
+    --------
+    >>> _ring_square((0.0, 0.0), 0.2, 0.3)
+    (-0.25, 0.25, -0.25, 0.25)
+    """
+    radius = r_ring + 0.5 * min(r_out - r_ring, r_ring)
+    return (center[0] - radius, center[0] + radius, center[1] - radius, center[1] + radius)
+
+
+def _domain(bounds, squares, notes: list[str]) -> tuple[tuple[float, float, float, float], ...]:
+    """The rectangles whose union is certified: the arena, then each ring's square that does
+    not lie inside the arena, with a note saying so. ``squares`` holds (pole, outermost ring
+    radius, square) triples."""
+    arena = tuple(float(v) for v in bounds)
+    out = [arena]
+    xmin, xmax, ymin, ymax = arena
+    for c, r_ring, sq in squares:
+        if xmin <= sq[0] and sq[1] <= xmax and ymin <= sq[2] and sq[3] <= ymax:
+            continue
+        out.append(sq)
+        how = ("come closer to the arena's edge than the margin" if _disc_in_rect(c, r_ring, arena)
+               else "cross the arena's edge")
+        notes.append(
+            f"the ring(s) around the pole at {list(c)} {how}, so the "
+            f"enumeration is certified on the arena joined with the square [{sq[0]:.6g}, "
+            f"{sq[1]:.6g}] x [{sq[2]:.6g}, {sq[3]:.6g}] that holds them with a margin (U is "
+            "defined past the edge); the winding is taken along that union's outline and the "
+            "listing holds for the whole union")
+    return tuple(out)
+
+
 def _check_goal(goal) -> tuple[float, float]:
     try:
         gx, gy = (float(v) for v in goal)
@@ -715,12 +767,9 @@ def find_critical_points(scenario, goal, *, parked: Sequence[Sequence[float]] = 
             notes.append(f"no zero-free disc proved around the pole at {list(g.center)}")
         else:
             holes.append((g.center, radius))
-    holes_valid = len(holes) == len(im.groups) and all(
-        xmin < c[0] - r and c[0] + r < xmax and ymin < c[1] - r and c[1] + r < ymax
-        for c, r in holes) and all(
-        math.dist(a[0], b[0]) > a[1] + b[1] for i, a in enumerate(holes) for b in holes[i + 1:])
-    if not holes_valid and im.groups:
-        notes.append("holes overlap, leave the arena or are missing: the index check is off")
+    # Whether the holes lie in the domain is decided once the rings have fixed the domain;
+    # the note keeps its place in the list.
+    hole_note_at = len(notes)
     bodies = list(im.bodies)
 
     # Rings: a pole at the goal makes U radial until the next repeller reaches in.
@@ -728,6 +777,7 @@ def find_critical_points(scenario, goal, *, parked: Sequence[Sequence[float]] = 
     rings: list[_RingRegion] = []
     undecided: list[Box] = []
     arc: _Arc | None = None
+    ring_squares: list[tuple[tuple[float, float], float, tuple[float, float, float, float]]] = []
     for k, g in enumerate(im.groups):
         if math.dist(g.center, goal) > 0 or g.offset > 0:
             continue
@@ -767,6 +817,20 @@ def find_critical_points(scenario, goal, *, parked: Sequence[Sequence[float]] = 
                 ring=Ring(g.center, r, (lo, hi), kind)))
             notes.append(f"U is radial around the pole at {list(g.center)} out to r = "
                          f"{r_out:.4g}: a circle of {kind}s at r = {r:.10g}")
+        if roots:
+            outermost = max(hi for _, hi, _ in roots)
+            ring_squares.append((g.center, outermost, _ring_square(g.center, outermost, r_out)))
+
+    # The domain: the arena, joined with the square around each ring (and a margin) that
+    # reaches past the arena's edge. U is defined past the edge, and a ring cut by the
+    # boundary would put zeros of grad U on it, where no winding can be certified.
+    domain = _domain(bounds, ring_squares, notes)
+    holes_valid = len(holes) == len(im.groups) and all(
+        any(_disc_in_rect(c, r, rect) for rect in domain) for c, r in holes) and all(
+        math.dist(a[0], b[0]) > a[1] + b[1] for i, a in enumerate(holes) for b in holes[i + 1:])
+    if not holes_valid and im.groups:
+        notes.insert(hole_note_at, "holes overlap, leave the arena or are missing: the index "
+                     "check is off")
 
     # Candidates and their Krawczyk boxes.
     n_grid = int(min(80, max(10, math.sqrt(settings.search_samples) / 5)))
@@ -824,12 +888,12 @@ def find_critical_points(scenario, goal, *, parked: Sequence[Sequence[float]] = 
     for p in cands:
         add_candidate(p)
 
-    # Branch and prune over the arena.
-    stack: list[Box] = [((xmin, xmax), (ymin, ymax))]
+    # Branch and prune over the domain.
+    stack: list[Box] = domain_cells(domain)[::-1]  # the arena is popped first
     n_boxes = n_excluded = arc_boxes = 0
     arc_span = (math.inf, -math.inf)
     newton_tries = 0
-    area = (xmax - xmin) * (ymax - ymin)
+    area = sum((q[0][1] - q[0][0]) * (q[1][1] - q[1][0]) for q in stack)
     while stack:
         b = stack.pop()
         n_boxes += 1
@@ -932,14 +996,13 @@ def find_critical_points(scenario, goal, *, parked: Sequence[Sequence[float]] = 
     points.sort(key=lambda cp: (cp.point[0], cp.point[1]))
     indices = [cp.index for cp in points]
     index_sum = None if any(i is None for i in indices) else int(sum(indices))
-    outer = outer_winding(im, goal, bounds)
+    outer = domain_winding(im, goal, domain)
     if outer is None:
-        crossing = [cp for cp in points if cp.ring is not None and not (
-            xmin < cp.ring.center[0] - cp.ring.radius and cp.ring.center[0] + cp.ring.radius
-            < xmax and ymin < cp.ring.center[1] - cp.ring.radius
-            and cp.ring.center[1] + cp.ring.radius < ymax)]
-        notes.append("the winding along the arena boundary could not be certified"
-                     + (": a ring of critical points crosses the arena boundary, so grad U "
+        crossing = [cp for cp in points if cp.ring is not None and not any(
+            _disc_in_rect(cp.ring.center, cp.ring.radius, rect) for rect in domain)]
+        where = "arena boundary" if len(domain) == 1 else "boundary of the domain"
+        notes.append(f"the winding along the {where} could not be certified"
+                     + (f": a ring of critical points crosses the {where}, so grad U "
                         "vanishes on it" if crossing else ""))
     boundary = (outer - hole_winding() * len(holes)) if ((outer is not None and holes_valid)
                                                          or (outer is not None and not im.groups)
@@ -965,7 +1028,7 @@ def find_critical_points(scenario, goal, *, parked: Sequence[Sequence[float]] = 
              "seconds": round(time.perf_counter() - t0, 4)}
     report = EquilibriumReport(scenario.name, goal, tuple(points), index_sum, boundary,
                                complete, tuple(undecided), outer, tuple(holes), tuple(notes),
-                               stats)
+                               stats, domain)
     if revalidate:
         from apfcheck.equilibria.revalidate import revalidate_report
 
