@@ -46,14 +46,23 @@ def _cp_summary(cp) -> dict:
     return d
 
 
+def _enlarged(report) -> bool:
+    """Whether the enumeration's domain is more than the arena (a ring at the arena's edge)."""
+    return len(getattr(report, "domain", ())) > 1
+
+
 def _goal_evidence(entry) -> dict:
     spec, goal, report, flow, disc = entry
-    return {"goal": spec, "position": list(goal), "complete": report.complete,
-            "index_sum": report.index_sum, "boundary_winding": report.boundary_winding,
-            "undecided_boxes": len(report.undecided),
-            "critical_points": [_cp_summary(cp) for cp in report.critical_points],
-            "notes": list(report.notes), "certification_stats": dict(report.stats),
-            "basins_gradient_flow": flow.summary(), "basins_discrete": disc.summary()}
+    out = {"goal": spec, "position": list(goal), "complete": report.complete,
+           "index_sum": report.index_sum, "boundary_winding": report.boundary_winding,
+           "undecided_boxes": len(report.undecided),
+           "critical_points": [_cp_summary(cp) for cp in report.critical_points],
+           "notes": list(report.notes), "certification_stats": dict(report.stats),
+           "basins_gradient_flow": flow.summary(), "basins_discrete": disc.summary()}
+    if _enlarged(report):
+        # Only where it differs from the arena, so the other goals' evidence is as before.
+        out["domain"] = [list(rect) for rect in report.domain]
+    return out
 
 
 def _usable(cp) -> bool:
@@ -388,6 +397,10 @@ def _listing_verdict(analysis, *, evidence=None) -> Verdict:
             f"{', '.join(sorted(set(unvalidated))) or '-'})",
             reason="undecided boxes, failed index check or failed re-validation",
             evidence=evidence)
+    wider = [e[0] for e in analysis if _enlarged(e[2])]
+    where = (f"; {', '.join(wider)} listed on the arena joined with a square around the "
+             "goal's ring, which reaches the arena's edge (U is defined past it)"
+             if wider else "")
     return Verdict.proved(f"complete certified listing of the solutions ({counts}); index sum "
                           "= boundary winding for every goal; every point re-validated in "
-                          "mpmath", evidence=evidence)
+                          f"mpmath{where}", evidence=evidence)
