@@ -196,3 +196,26 @@ def test_p13_ring_arrival_is_not_called_reaching_the_goal():
     bm = basins(s, tuple(s.fires[2].center), n=9, max_steps=2000)
     assert "pole" in bm.stats["goal_fraction_means"]
     assert "ring" in bm.stats["goal_fraction_means"]
+
+
+# Issue 20, point 9 ------------------------------------------------------------------------
+def test_i20_p09_ring_across_the_arena_edge_is_listed_on_a_domain_that_holds_it():
+    # Paper-code's fire 1 ring (r ~ 0.209 around (-0.8, 0.5)) crosses x = -1, so on the arena
+    # alone the winding along its boundary meets zeros of grad U and the listing is never
+    # complete. The domain is the arena joined with a square that holds the whole ring.
+    r = _result("eq24.equilibrium-solutions", "paper-code")
+    assert r.status is Status.PROVED
+    goals = {g["goal"]: g for g in r.evidence["goals"]}
+    assert set(goals) == {"fire:1", "fire:2", "fire:3", "dock"}
+    assert all(g["complete"] and g["boundary_winding"] == g["index_sum"] for g in goals.values())
+    fire1 = goals["fire:1"]
+    (ring,) = [cp for cp in fire1["critical_points"] if "ring_radius" in cp]
+    (cx, cy), rad = ring["ring_center"], ring["ring_radius"]
+    arena, square = fire1["domain"]
+    assert arena == list(load_scenario("paper-code").arena.bounds) and cx - rad < arena[0]
+    assert square[0] < cx - rad and cx + rad < square[1]
+    assert square[2] < cy - rad and cy + rad < square[3]
+    assert any("cross the arena's edge" in n for n in fire1["notes"])
+    assert "fire:1 listed on the arena joined with a square" in r.message
+    # The other rings lie inside the arena: their domain is the arena alone.
+    assert all("domain" not in g for k, g in goals.items() if k != "fire:1")
