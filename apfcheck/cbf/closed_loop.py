@@ -19,6 +19,7 @@ import numpy as np
 from apfcheck.cbf.barriers import all_pairs
 from apfcheck.cbf.filter import _array, _choice, _positive, clip_norm, safety_filter
 from apfcheck.errors import InvalidArgument
+from apfcheck.numerics import row_norms
 
 __all__ = ["ClosedLoopResult", "closed_loop", "unicycle_step"]
 
@@ -201,5 +202,5 @@ def closed_loop(start: object, goals: object, *, steps: int, dt: float, d_min: f
         p = p_next
         pts[k + 1] = p
         barrier[k + 1] = _barrier_min(p, d_min)
-    dist = np.linalg.norm(pts - g[None], axis=2)
+    dist = row_norms(pts - g[None])
     return ClosedLoopResult(pts, hds, inputs, applied, barrier, tuple(statuses), dist)

@@ -22,8 +22,12 @@ import math
 
 import numpy as np
 
+from apfcheck.numerics import norm2, register_with_numba
+
 try:  # numba is optional (as for the simulator's kernels): it only makes the same code fast.
     import numba
+
+    register_with_numba()
 
     try:
         from numba.core.options import DefaultOptions
@@ -116,7 +120,7 @@ def robotarium_qp(pts, u, gamma, radius, A, bb, work, G, mu, x0, x, xs, rhs):
     nv = 2 * n
     for i in range(n):
         ux, uy = u[i, 0], u[i, 1]
-        norm = math.sqrt(ux * ux + uy * uy)
+        norm = norm2(ux, uy)  # sqrt(ux*ux + uy*uy) bit for bit unless the squares overflow
         if norm > MAGNITUDE_LIMIT:
             ux *= MAGNITUDE_LIMIT / norm
             uy *= MAGNITUDE_LIMIT / norm

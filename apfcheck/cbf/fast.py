@@ -40,6 +40,7 @@ import scipy.sparse as sps
 import scipy.sparse.linalg as spla
 
 from apfcheck.cbf.barriers import BarrierRows
+from apfcheck.numerics import row_norms
 
 __all__ = ["QPSolution", "assemble", "polish", "prune_rows", "row_products", "solve_fast",
            "status_name"]
@@ -100,9 +101,7 @@ def status_name(solver_status: str) -> str:
 
 
 def _row_norms(rows: BarrierRows) -> tuple[np.ndarray, np.ndarray]:
-    gi, gj = rows.grad_i, rows.grad_j
-    return (np.sqrt(gi[:, 0] * gi[:, 0] + gi[:, 1] * gi[:, 1]),
-            np.sqrt(gj[:, 0] * gj[:, 0] + gj[:, 1] * gj[:, 1]))
+    return row_norms(rows.grad_i), row_norms(rows.grad_j)
 
 
 def prune_rows(rows: BarrierRows, rhs: np.ndarray, u_nominal: np.ndarray, *,

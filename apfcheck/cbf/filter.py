@@ -32,6 +32,7 @@ from apfcheck.cbf.barriers import (
 )
 from apfcheck.cbf.fast import QPSolution, row_products, solve_fast
 from apfcheck.errors import InvalidArgument
+from apfcheck.numerics import row_norms
 
 __all__ = [
     "ACCEPT_TOL",
@@ -169,7 +170,7 @@ def clip_norm(u: np.ndarray, limit: float) -> np.ndarray:
     ...                  [[0.6, 0.8], [0.1, 0.0]]))
     True
     """
-    norms = np.sqrt(u[:, 0] * u[:, 0] + u[:, 1] * u[:, 1])
+    norms = row_norms(u)  # overflow-safe: a huge u is scaled down, not zeroed
     over = norms > limit
     out = np.array(u, dtype=float)
     if over.any():

@@ -17,6 +17,7 @@ from scipy.optimize import minimize
 
 from apfcheck.cbf.closed_loop import closed_loop
 from apfcheck.errors import InvalidArgument
+from apfcheck.numerics import row_norms
 
 __all__ = ["Deadlock", "Violation", "find_deadlock", "find_invariance_violation",
            "mp_unicycle_barrier", "reference_filter"]
@@ -40,7 +41,7 @@ def reference_filter(points: np.ndarray, u_nominal: np.ndarray, *, d_min: float,
     n = points.shape[0]
     u_nom = np.array(u_nominal, dtype=float)
     if form == "robotarium":
-        norms = np.linalg.norm(u_nom, axis=1)
+        norms = row_norms(u_nom)
         big = norms > 0.2
         u_nom[big] *= (0.2 / norms[big])[:, None]
     pairs = [(i, j) for i in range(n) for j in range(i + 1, n)]
@@ -167,7 +168,7 @@ def find_invariance_violation(*, n_robots: int, episodes: int, steps: int, dt: f
             th = r.headings[k]
             axle = r.points[k] - projection_distance * np.stack([np.cos(th), np.sin(th)], 1)
             u_nom = -k_att * (r.points[k] - goals)
-            norms = np.linalg.norm(u_nom, axis=1)
+            norms = row_norms(u_nom)
             big = norms > nominal_limit
             u_nom[big] *= (nominal_limit / norms[big])[:, None]
             return Violation(e, k, axle, th.copy(), r.inputs[k].copy(), u_nom,
@@ -198,8 +199,8 @@ class Deadlock:
 def stalled(points: np.ndarray, goals: np.ndarray, *, dt: float, window: int,
             speed_tol: float, goal_tol: float) -> tuple[bool, float, float]:
     """Whether a ``(T+1, N, 2)`` trace ends stalled away from ``goals``; speed and gap too."""
-    recent = np.linalg.norm(np.diff(points[-window - 1:], axis=0), axis=2).max() / dt
-    gap = float(np.linalg.norm(points[-1] - goals, axis=1).max())
+    recent = row_norms(np.diff(points[-window - 1:], axis=0)).max() / dt
+    gap = float(row_norms(points[-1] - goals).max())
     return bool(recent < speed_tol and gap > goal_tol), float(recent), gap
 
 

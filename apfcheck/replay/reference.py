@@ -53,6 +53,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from apfcheck.errors import InvalidArgument
+from apfcheck.numerics import norm2, row_norms
 
 __all__ = ["ReferenceTrace", "reference_run"]
 
@@ -239,7 +240,7 @@ def _robotarium_filter(points: np.ndarray, u_nom: np.ndarray) -> np.ndarray:
     from scipy import sparse
 
     gamma, safety, limit = _ROBOTARIUM
-    norms = np.linalg.norm(u_nom, axis=1, keepdims=True)
+    norms = row_norms(u_nom)[:, None]
     scale = np.where(norms > limit, limit / np.where(norms > 0, norms, 1.0), 1.0)
     u0 = (u_nom * scale).ravel()
     n = len(points)
@@ -364,7 +365,7 @@ def _clip_rows(u: np.ndarray, limit: float) -> np.ndarray:
     """
     u = np.array(u, dtype=float)
     for i in range(len(u)):
-        norm = math.sqrt(u[i, 0] * u[i, 0] + u[i, 1] * u[i, 1])
+        norm = norm2(u[i, 0], u[i, 1])
         if norm > limit:
             u[i] *= limit / norm
     return u

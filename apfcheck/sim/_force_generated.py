@@ -5,7 +5,7 @@ Do not edit: regenerate with
 A unit test fails when this file and the SymPy model disagree.
 """
 
-import math
+from apfcheck.numerics import norm2_pow
 
 
 def grad_att(x, y, gx, gy, k_att):
@@ -13,13 +13,13 @@ def grad_att(x, y, gx, gy, k_att):
 
 
 def rep_rho(x, y, cx, cy, offset):
-    return -offset + math.sqrt((-cx + x)**2 + (-cy + y)**2)
+    return -offset + norm2_pow(-cx + x, -cy + y)
 
 
 def grad_rep_inside(x, y, cx, cy, offset, k_rep, rho0, gx, gy):
     t0 = -cx + x
     t1 = -cy + y
-    t2 = math.sqrt(t0**2 + t1**2)
+    t2 = norm2_pow(t0, t1)
     t3 = -offset + t2
     t4 = k_rep*(1/t3 - 1/rho0)/(t2*t3**2)
     return (-t0*t4, -t1*t4)

@@ -28,6 +28,7 @@ import numpy as np
 from scipy.optimize import linear_sum_assignment
 
 from apfcheck.errors import InvalidArgument
+from apfcheck.numerics import norm2, norm_from_squares
 
 __all__ = ["assign_rows", "nearest_energy_assignment"]
 
@@ -98,8 +99,9 @@ def assign_rows(points: list, battery: list, fire_centers: list, burning: list,
         for i in avail:
             x, y = points[i]
             # min() keeps the first of equal distances: ties go to the lower fire index.
-            out[i] = min(fires, key=lambda f: math.sqrt(
-                (x - fire_centers[f][0]) ** 2 + (y - fire_centers[f][1]) ** 2))
+            out[i] = min(fires, key=lambda f: norm_from_squares(
+                (x - fire_centers[f][0]) ** 2 + (y - fire_centers[f][1]) ** 2,
+                x - fire_centers[f][0], y - fire_centers[f][1]))
         return out
     copies = math.ceil(len(avail) / len(fires))
     cols = [f for f in fires for _ in range(copies)]
@@ -108,8 +110,7 @@ def assign_rows(points: list, battery: list, fire_centers: list, burning: list,
     for i in avail:
         x, y = points[i]
         w = recharge_to / battery[i]
-        cost.append([math.sqrt((x - fx) * (x - fx) + (y - fy) * (y - fy)) * w
-                     for fx, fy in centers])
+        cost.append([norm2(x - fx, y - fy) * w for fx, fy in centers])
     rows, picked = linear_sum_assignment(np.array(cost))
     for r, c in zip(rows.tolist(), picked.tolist(), strict=True):
         out[avail[r]] = cols[c]

@@ -41,9 +41,6 @@ Do not edit: regenerate with
 A unit test fails when this file and the SymPy model disagree.
 """
 
-import math
-
-
 '''
 
 
@@ -73,7 +70,9 @@ def generic_terms(family: Family | None = None) -> dict[str, object]:
     if family.replaces_sum:
         grad_att = [sp.diff(model.expr, v) for v in (x, y)]
     else:
-        grad_att = [sp.factor(sp.expand(sp.diff(model.attractive, v))) for v in (x, y)]
+        # factor_terms tidies k_att*(2x - 2gx)/2 to k_att*(x - gx) but, unlike expanding,
+        # keeps a goal distance sqrt((x-gx)^2 + (y-gy)^2) a norm the printer can guard.
+        grad_att = [sp.factor_terms(sp.diff(model.attractive, v)) for v in (x, y)]
     # The same rho as symbolic._rho: centre distance minus the (possibly zero) body offset.
     rho = sp.sqrt((x - cx) ** 2 + (y - cy) ** 2) - offset
     if family.replaces_sum:
@@ -104,10 +103,33 @@ def generic_terms(family: Family | None = None) -> dict[str, object]:
             "finite_reach": cutoff}
 
 
+def _two_squares(base) -> tuple | None:
+    """``(a, b)`` when ``base`` is ``a**2 + b**2``, else None."""
+    if not (isinstance(base, sp.Add) and len(base.args) == 2):
+        return None
+    if all(isinstance(t, sp.Pow) and t.exp == 2 for t in base.args):
+        return tuple(t.base for t in base.args)
+    return None
+
+
+class _ForcePrinter(PythonCodePrinter):
+    """Python's printer, but a norm ``sqrt(a**2 + b**2)`` (or its inverse) becomes
+    :func:`apfcheck.numerics.norm2_pow`: the same squares, sum and root, bit for bit, unless
+    the squares overflow or underflow, where a plain sqrt gave inf or 0 (and Python's
+    ``**`` raised OverflowError)."""
+
+    def _print_Pow(self, expr, rational=False):
+        pair = _two_squares(expr.base)
+        if pair is not None and not rational and expr.exp in (sp.S.Half, -sp.S.Half):
+            a, b = (self._print(e) for e in pair)
+            root = f"norm2_pow({a}, {b})"
+            return root if expr.exp == sp.S.Half else f"1/{root}"
+        return super()._print_Pow(expr, rational=rational)
+
+
 def _function(name: str, args, exprs) -> str:
     replacements, reduced = sp.cse(list(exprs), symbols=sp.numbered_symbols("t"))
-    printer = PythonCodePrinter({"fully_qualified_modules": True,
-                                 "standard": "python3"})
+    printer = _ForcePrinter({"fully_qualified_modules": True, "standard": "python3"})
     lines = [f"def {name}({', '.join(str(a) for a in args)}):"]
     for sym, sub in replacements:
         lines.append(f"    {sym} = {printer.doprint(sub)}")
@@ -137,7 +159,14 @@ def generate_force_source(family: Family | None = None) -> str:
         _function("grad_rep_inside", (x, y, cx, cy, offset, k_rep, rho0, gx, gy),
                   t["grad_rep_inside"]),
     ]
-    return _HEADER + "\n\n".join(parts) + f"\n\nFINITE_REACH = {t['finite_reach']}\n"
+    body = "\n\n".join(parts)
+    # Only the imports the printed code uses (the checked-in module is linted).
+    imports = "\n".join(line for line, used in (
+        ("import math\n", "math." in body),
+        ("from apfcheck.numerics import norm2_pow\n", "norm2_pow(" in body))
+        if used)
+    return (_HEADER + imports + "\n\n" + body
+            + f"\n\nFINITE_REACH = {t['finite_reach']}\n")
 
 
 def force_source_for(scenario) -> str:

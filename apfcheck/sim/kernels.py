@@ -34,6 +34,7 @@ import math
 import numpy as np
 
 from apfcheck.cbf.compiled import robotarium_qp
+from apfcheck.numerics import norm2, norm_from_squares, register_with_numba
 from apfcheck.sim import _force_hook
 from apfcheck.sim.state import (
     MAX_EVENTS,
@@ -59,6 +60,8 @@ try:  # numba is optional: it only makes the same code fast.
     import numba
 
     HAVE_NUMBA = True
+    # The generated force code and the kernels call apfcheck.numerics' norms.
+    register_with_numba()
     _OPTIONS = {"cache": _DEFAULT_FORCE, "nogil": True, "error_model": "numpy"}
     try:
         from numba.core.options import DefaultOptions
@@ -165,8 +168,15 @@ def copy_events(events, ev_val, new_events, new_val, ev_count):
 
 @_jit
 def _norm(dx, dy):
-    # sqrt of the sum of squares (what np.linalg.norm computes), cheaper than hypot.
-    return math.sqrt(dx * dx + dy * dy)
+    # sqrt of the sum of squares (what np.linalg.norm computes), cheaper than hypot; hypot
+    # only where the squares overflow or underflow (k_att = 1e200 froze every robot).
+    return norm2(dx, dy)
+
+
+@_jit
+def _root(d2, dx, dy):
+    # sqrt(d2) of a d2 = dx*dx + dy*dy the caller already has, overflow-safe as _norm.
+    return norm_from_squares(d2, dx, dy)
 
 
 @_jit
@@ -313,7 +323,7 @@ def _assign_one(b, par, fires, pos, batt, inten, assign, fw, iw):
         w = rech / batt[b, i]
         for c in range(nc):
             fx, fy = fires[b, cols[c], 0], fires[b, cols[c], 1]
-            cost[r * nc + c] = math.sqrt((x - fx) * (x - fx) + (y - fy) * (y - fy)) * w
+            cost[r * nc + c] = _norm(x - fx, y - fy) * w
     if not _lsap(na, nc, fw, iw):
         return False
     for i in range(n):
@@ -517,7 +527,7 @@ def _check_one(b, t, par, trees, pos, head, flags_pair, flags_tree, flags_robot,
             if _outside(d2, max(a_pair, contact)):
                 flags_pair[b, i, j, 1] = 0
             else:
-                d = math.sqrt(d2)
+                d = _root(d2, dx, dy)
                 if d < a_pair:
                     a_pair, a_pair_i, a_pair_j = d, i, j
                 over = d < contact
@@ -525,6 +535,7 @@ def _check_one(b, t, par, trees, pos, head, flags_pair, flags_tree, flags_robot,
                     _event(b, t, _EV_OVL, i, j, d, events, ev_val, ev_count)
                 flags_pair[b, i, j, 1] = 1 if over else 0
             c2 = d2
+            ex, ey = dx, dy
             if uni:
                 # Robotarium checks the points ahead of the robots, not their centres.
                 ex = qix - pos[b, j, 0] - coff * math.cos(head[b, j])
@@ -533,7 +544,7 @@ def _check_one(b, t, par, trees, pos, head, flags_pair, flags_tree, flags_robot,
             if _outside(c2, cdist + max(a_coll, 0.0)):
                 flags_pair[b, i, j, 0] = 0
                 continue
-            dc = math.sqrt(c2)
+            dc = _root(c2, ex, ey)
             gap = dc - cdist
             if gap < a_coll:
                 a_coll, a_coll_i, a_coll_j = gap, i, j
@@ -549,7 +560,7 @@ def _check_one(b, t, par, trees, pos, head, flags_pair, flags_tree, flags_robot,
             if _outside(e2, max(a_tree, tr + rr + max(a_gap, 0.0))):
                 flags_tree[b, i, m] = 0
                 continue
-            d = math.sqrt(e2)
+            d = _root(e2, ex, ey)
             if d < a_tree:
                 a_tree, a_tree_i, a_tree_m = d, i, m
             gap = d - tr - rr
@@ -704,7 +715,7 @@ def _apply_one(b, u, par, fires, trees, pos, head, batt, inten, step, done, mode
                     ex = cps_all[b, i, 0] - fx
                     ey = cps_all[b, i, 1] - fy
                     e2 = ex * ex + ey * ey
-                    if _outside(e2, fr) or math.sqrt(e2) > fr:
+                    if _outside(e2, fr) or _root(e2, ex, ey) > fr:
                         continue
                     count += 1
                     if ecost > 0.0:

@@ -16,6 +16,7 @@ from collections.abc import Callable, Sequence
 import numpy as np
 
 from apfcheck.errors import InvalidArgument
+from apfcheck.numerics import row_norms
 from apfcheck.scenario import Scenario, limits
 from apfcheck.scenario.model import ENGINES, FILTERS
 from apfcheck.sim.allocation import assign_rows
@@ -467,7 +468,7 @@ def clip_columns(u: np.ndarray, limit: float) -> np.ndarray:
     [[0.06, 0.08], [0.01, 0.0]]
     """
     u = np.array(u, dtype=float)
-    norms = np.sqrt(u[:, 0] * u[:, 0] + u[:, 1] * u[:, 1])
+    norms = row_norms(u)  # sqrt(x*x + y*y), hypot only where the squares overflow
     for i in np.flatnonzero(norms > limit):
         u[i, 0] *= limit / norms[i]
         u[i, 1] *= limit / norms[i]

@@ -32,6 +32,7 @@ from typing import Any
 import numpy as np
 
 from apfcheck.errors import InvalidArgument
+from apfcheck.numerics import row_norms
 from apfcheck.scenario import Scenario
 from apfcheck.sim.controller import apply_filter
 from apfcheck.sim.result import Event
@@ -165,7 +166,7 @@ class RobotariumStepper:
         return out.u.T.copy(), (out.status if out.status != "optimal" else None)
 
     def _clip(self, dxi: np.ndarray) -> np.ndarray:
-        norms = np.linalg.norm(dxi, axis=0)
+        norms = row_norms(dxi.T)  # np.linalg.norm's bits, without its overflow
         over = norms > self.max_speed
         dxi[:, over] *= self.max_speed / norms[over]
         return dxi
