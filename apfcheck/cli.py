@@ -79,6 +79,8 @@ app = typer.Typer(
     epilog="Environment: APFCHECK_DEBUG=1 prints the traceback of an internal error (exit 3). "
     "Progress goes to stderr: a bar on a terminal, else a line every "
     "APFCHECK_PROGRESS_INTERVAL seconds (default 10); APFCHECK_PROGRESS=0 turns it off. "
+    "Kernels compiled for a scenario's own potential are cached in APFCHECK_CACHE_DIR "
+    "(default $XDG_CACHE_HOME/apfcheck or ~/.cache/apfcheck; empty: no cache). "
     "Scenario keys: docs/scenario.md.",
 )
 scenario_app = typer.Typer(

@@ -9,16 +9,16 @@ and gains as symbols, so one generated function serves trees, fires and other ro
 navigation function (one function, not a sum) the whole gradient is the "attraction" and the
 repeller term is zero.
 
-The source is compiled on first use and cached by its SHA-256 (:func:`kernels_for`). The
-checked-in :mod:`apfcheck.sim._force_generated` is only the cache of the paper's default
-family, so numba can keep its compiled kernels on disk; a unit test regenerates it and fails
-if the two drift apart. Nothing here restates a formula by hand.
+The source is compiled on first use and cached by its SHA-256 (:func:`kernels_for`), in
+memory and, through :mod:`apfcheck.sim.kernel_cache`, on disk. The checked-in
+:mod:`apfcheck.sim._force_generated` is the paper's default family, whose kernels numba
+caches next to the package; a unit test regenerates it and fails if the two drift apart.
+Nothing here restates a formula by hand.
 """
 
 from __future__ import annotations
 
 import hashlib
-import importlib.util
 import threading
 import types
 from collections.abc import Sequence
@@ -220,9 +220,10 @@ def kernels_for(scenarios: Sequence) -> types.ModuleType:
     """The simulator kernels compiled with the force of the batch's potential.
 
     The paper's family uses :mod:`apfcheck.sim.kernels` itself (compiled once and cached on
-    disk by numba). Another family gets its own copy of the kernels, compiled on first use
-    with that family's generated force and kept for the process, keyed by the hash of the
-    force source.
+    disk by numba). Another family gets its own copy of the kernels, built with that family's
+    generated force and kept for the process, keyed by the hash of the force source; its
+    compiled code is cached on disk too, in a folder of its own
+    (:mod:`apfcheck.sim.kernel_cache`), so only the first process pays for compiling it.
 
     Raises
     ------
@@ -244,18 +245,13 @@ def kernels_for(scenarios: Sequence) -> types.ModuleType:
         if mod is not None:
             return mod
     gen = force_module(scenarios[0])
-    from apfcheck.sim import _force_hook, kernels
+    from apfcheck.sim.kernel_cache import load_kernels
 
-    spec = importlib.util.spec_from_file_location(f"apfcheck.sim._kernels_{key}",
-                                                  kernels.__file__)
-    mod = importlib.util.module_from_spec(spec)
     with _LOCK:
-        _force_hook.PENDING = gen
-        try:
-            spec.loader.exec_module(mod)
-        finally:
-            _force_hook.PENDING = None
-        _KERNELS[key] = mod
+        mod = _KERNELS.get(key)
+        if mod is None:
+            mod = load_kernels(source, key, gen)
+            _KERNELS[key] = mod
     return mod
 
 

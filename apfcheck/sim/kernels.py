@@ -51,10 +51,11 @@ __all__ = ["HAVE_NUMBA", "advance", "advance_robotarium", "apply_all", "check_st
            "copy_events", "nominal_all"]
 
 # The force hook: the paper's generated force, or another family's while
-# apfcheck.sim.codegen.kernels_for loads a copy of this module for it. A copy is compiled in
-# memory only: numba's disk cache is keyed by this file, not by the force it was built with.
+# apfcheck.sim.kernel_cache loads a copy of this module for it. numba's disk cache is keyed
+# by the file, not by the force a copy was built with, so a copy is cached only when it was
+# loaded from a file in its own cache folder; else it is compiled in memory.
 _gen = _force_hook.force_module()
-_DEFAULT_FORCE = _gen.__name__ == "apfcheck.sim._force_generated"
+_CACHE = _force_hook.numba_may_cache()
 
 try:  # numba is optional: it only makes the same code fast.
     import numba
@@ -62,7 +63,7 @@ try:  # numba is optional: it only makes the same code fast.
     HAVE_NUMBA = True
     # The generated force code and the kernels call apfcheck.numerics' norms.
     register_with_numba()
-    _OPTIONS = {"cache": _DEFAULT_FORCE, "nogil": True, "error_model": "numpy"}
+    _OPTIONS = {"cache": _CACHE, "nogil": True, "error_model": "numpy"}
     try:
         from numba.core.options import DefaultOptions
 
