@@ -19,7 +19,8 @@ import sys
 
 import numpy as np
 
-__all__ = ["norm2", "norm2_pow", "norm_from_squares", "register_with_numba", "row_norms"]
+__all__ = ["norm2", "norm2_pow", "norm_from_squares", "pair_norms", "register_with_numba",
+           "row_norms"]
 
 _TINY = sys.float_info.min  # smallest normal double: below it the sum has lost precision
 _HUGE = sys.float_info.max
@@ -85,8 +86,8 @@ def norm2_pow(a, b):
 
 
 def row_norms(u) -> np.ndarray:
-    """Norm of every row of ``u`` (N, 2): ``sqrt(x*x + y*y)`` bit for bit where the sum of
-    squares is normal, ``np.hypot`` where it overflowed or underflowed.
+    """Norm of every row of ``u`` (N, 2), or along the last axis of (..., 2): as
+    :func:`pair_norms` of its two columns.
 
     Examples
     --------
@@ -94,7 +95,19 @@ def row_norms(u) -> np.ndarray:
     [5.0, 1e+200, 1e-170]
     """
     u = np.asarray(u, dtype=float)
-    x, y = u[..., 0], u[..., 1]
+    return pair_norms(u[..., 0], u[..., 1])
+
+
+def pair_norms(x, y) -> np.ndarray:
+    """Elementwise norm of arrays ``x`` and ``y``: ``sqrt(x*x + y*y)`` bit for bit where the
+    sum of squares is normal, ``np.hypot`` where it overflowed or underflowed.
+
+    Examples
+    --------
+    >>> pair_norms(np.array([3.0, 1e200]), np.array([4.0, 0.0])).tolist()
+    [5.0, 1e+200]
+    """
+    x, y = np.asarray(x, dtype=float), np.asarray(y, dtype=float)
     with np.errstate(over="ignore", under="ignore"):  # what overflows is redone below
         s = x * x + y * y
         out = np.array(np.sqrt(s))

@@ -36,6 +36,7 @@ __all__ = [
     "MAX_STEPS",
     "MAX_TREES",
     "MAX_VERIFY_REPELLERS",
+    "SIM_BASE_BYTES",
     "SIM_MEMORY_BUDGET_BYTES",
     "SIM_WORK_BUDGET",
     "TOML_MAX_INT_DIGITS",
@@ -50,6 +51,7 @@ __all__ = [
     "read_scenario_bytes",
     "shown_key",
     "sim_cost",
+    "sim_memory_parts",
 ]
 
 #: Largest scenario file read, in bytes (10,000 robots with listed starts take about 0.4 MB).
@@ -72,8 +74,12 @@ MAX_FIRES = 10_000
 #: ``sim.steps`` and ``sim.startup_steps`` upper bound.
 MAX_STEPS = 10_000_000
 
-#: Memory a simulation may allocate for its arrays (estimated before allocating), in bytes.
+#: Peak memory (resident set) a simulation may take, estimated before allocating, in bytes.
 SIM_MEMORY_BUDGET_BYTES = 2 * 1024**3
+#: Resident memory of the process before a simulation allocates anything: Python, numpy,
+#: scipy, numba and the loaded kernels (measured with benchmarks/bench_memory.py: 240 MiB with
+#: the kernels cached, about 330 MiB while numba compiles them; 256 MiB is within 25 % of both).
+SIM_BASE_BYTES = 256 * 1024**2
 #: Force evaluations a simulation may need: steps x robots x (robots + repellers), summed over
 #: the batch.  About 1.5 x 10^8 run per second on one core (measured with 300 robots seeking a
 #: fire), so this is over ten minutes of simulation.
@@ -350,34 +356,85 @@ def _scan_key(text: str, pos: int, start: int, what: str) -> int:
 # ---------------------------------------------------------------- work budgets
 
 def sim_cost(*, robots: int, steps: int, repellers: int, fires: int, batch: int = 1,
-             record: bool = True) -> tuple[int, int]:
+             record: bool = True, allocation: str = "nearest-energy",
+             filter: str = "none") -> tuple[int, int]:
     """Estimated ``(bytes, force evaluations)`` of simulating ``batch`` equal scenarios.
 
-    The bytes count the arrays :func:`apfcheck.sim.simulate_batch` allocates: the pair flags
-    (N^2), the per-step minimum barrier, and the full traces when ``record``.
+    The bytes estimate the peak resident memory of the process, as
+    ``benchmarks/bench_memory.py`` measures it (within 25 % from 100 to 10,000 robots): the
+    sum of :func:`sim_memory_parts`.
 
     Examples
     --------
     >>> sim_cost(robots=5, steps=3000, repellers=2, fires=3)[1]
     105000
+    >>> nbytes = sim_cost(robots=10_000, steps=20, repellers=0, fires=100, record=False)[0]
+    >>> round(nbytes / 2**30, 2)
+    1.19
     """
-    per = (2 * robots * robots            # pair flags
-           + 8 * (steps + 1)              # minimum barrier per step
-           + 8 * 64 * (robots + fires))   # small per-robot tables
+    parts = sim_memory_parts(robots=robots, steps=steps, repellers=repellers, fires=fires,
+                             batch=batch, record=record, allocation=allocation, filter=filter)
+    return sum(parts.values()), batch * steps * robots * (robots + repellers)
+
+
+def sim_memory_parts(*, robots: int, steps: int, repellers: int, fires: int, batch: int = 1,
+                     record: bool = True, allocation: str = "nearest-energy",
+                     filter: str = "none") -> dict[str, int]:
+    """The estimated peak memory of a simulation, in bytes, by what takes it.
+
+    ``process``: SIM_BASE_BYTES. Per scenario of the batch: ``pair flags`` (2 N^2 bytes),
+    ``tables`` (per robot, fire and step), ``traces`` when ``record`` (nine doubles per robot
+    and step, kept twice while the results copy them, then drawn), the ``robotarium QP``'s
+    work arrays (``filter="robotarium"``: its Gram matrix alone is 8 M^2 bytes for M = N (N -
+    1) / 2 rows) or the ``cbf rows``. Once per batch, the ``nearest-energy`` ``assignment``
+    costs (each burning fire offered ceil(N / F) times: about N (N + F) doubles, built one
+    scenario at a time). Fitted to ``benchmarks/bench_memory.py``.
+
+    Examples
+    --------
+    >>> parts = sim_memory_parts(robots=200, steps=10, repellers=0, fires=1, record=False,
+    ...                          filter="robotarium")
+    >>> max(parts, key=parts.get)
+    'robotarium QP'
+    """
+    n = robots
+    parts = {"process": SIM_BASE_BYTES,
+             "pair flags": batch * 2 * n * n,
+             "tables": batch * (n * max(repellers, 1) + 8 * (steps + 1) + 8 * 64 * (n + fires))}
     if record:
-        per += 8 * (steps + 1) * (8 * robots + fires)  # positions, headings, ... per step
-    work = steps * robots * (robots + repellers)
-    return batch * per, batch * work
+        parts["traces"] = batch * (2 * 8 * (steps + 1) * (9 * n + fires) + _PLOT_ROBOT_BYTES * n
+                                   + _PLOT_POINT_BYTES * n * (steps + 1)) + _PLOT_BYTES
+    if filter == "robotarium":
+        m = n * (n - 1) // 2
+        parts["robotarium QP"] = batch * (8 * m * m + 16 * n * m + 32 * m + 64 * n)
+    elif filter == "cbf":
+        parts["cbf rows"] = batch * _CBF_ROW_BYTES * (n * (n - 1) // 2 + n * repellers)
+    if allocation == "nearest-energy" and fires:
+        parts["assignment"] = 8 * n * (n + fires)
+    return parts
+
+
+# Drawing the traces (simulate --plot): matplotlib itself, per robot's lines, per point
+# (least squares over the recorded runs of bench_memory.py).
+_PLOT_BYTES = 36 * 1024**2
+_PLOT_ROBOT_BYTES = 8 * 1024
+_PLOT_POINT_BYTES = 32
+# The linear CBF filter's rows (robot pairs and robot-tree pairs), built in Python each step.
+_CBF_ROW_BYTES = 128
+# The scenario key to name when a part of the memory estimate dominates it.
+_PART_KEYS = {"pair flags": "robots.count", "robotarium QP": "sim.filter",
+              "cbf rows": "sim.filter", "assignment": "sim.allocation"}
 
 
 def check_sim_budget(*, robots: int, steps: int, repellers: int, fires: int, batch: int = 1,
-                     record: bool = True) -> None:
+                     record: bool = True, allocation: str = "nearest-energy",
+                     filter: str = "none") -> None:
     """Refuse a simulation over SIM_MEMORY_BUDGET_BYTES or SIM_WORK_BUDGET, unless forced.
 
     Raises
     ------
     InvalidScenario
-        Naming the limit, the estimate and ``--force``.
+        Naming the limit, the estimate (and what takes most of the memory) and ``--force``.
 
     Examples
     --------
@@ -389,13 +446,17 @@ def check_sim_budget(*, robots: int, steps: int, repellers: int, fires: int, bat
     """
     if is_forced():
         return
+    parts = sim_memory_parts(robots=robots, steps=steps, repellers=repellers, fires=fires,
+                             batch=batch, record=record, allocation=allocation, filter=filter)
     nbytes, work = sim_cost(robots=robots, steps=steps, repellers=repellers, fires=fires,
-                            batch=batch, record=record)
+                            batch=batch, record=record, allocation=allocation, filter=filter)
     what = f"{robots} robots x {steps} steps" + (f" x {batch} scenarios" if batch > 1 else "")
     if nbytes > SIM_MEMORY_BUDGET_BYTES:
-        raise InvalidScenario("sim.steps", f"{what} need about {nbytes:.2g} bytes, over the "
-                              f"budget of {SIM_MEMORY_BUDGET_BYTES} (SIM_MEMORY_BUDGET_BYTES); "
-                              "pass --force to run anyway")
+        top = max(parts, key=parts.get)
+        raise InvalidScenario(_PART_KEYS.get(top, "sim.steps"),
+                              f"{what} need about {nbytes:.2g} bytes ({top} {parts[top]:.2g}), "
+                              f"over the budget of {SIM_MEMORY_BUDGET_BYTES} "
+                              "(SIM_MEMORY_BUDGET_BYTES); pass --force to run anyway")
     if work > SIM_WORK_BUDGET:
         raise InvalidScenario("sim.steps", f"{what} need about {work:.2g} force evaluations, "
                               f"over the budget of {SIM_WORK_BUDGET:.0e} (SIM_WORK_BUDGET); "
@@ -417,7 +478,8 @@ def check_verify_budget(scenario) -> None:  # type: ignore[no-untyped-def]
                               "pass --force to try anyway")
     check_sim_budget(robots=scenario.robots.count,
                      steps=scenario.sim.steps + scenario.sim.startup_steps, repellers=reps,
-                     fires=len(scenario.fires), record=True)
+                     fires=len(scenario.fires), record=True,
+                     allocation=scenario.sim.allocation, filter=scenario.sim.filter)
 
 
 def arena_capacity(bounds: tuple[float, float, float, float], radius: float) -> int:

@@ -28,9 +28,14 @@ import numpy as np
 from scipy.optimize import linear_sum_assignment
 
 from apfcheck.errors import InvalidArgument
-from apfcheck.numerics import norm2, norm_from_squares
+from apfcheck.numerics import norm2, norm_from_squares, pair_norms
 
-__all__ = ["assign_rows", "nearest_energy_assignment"]
+__all__ = ["NUMPY_COST_CELLS", "assign_rows", "nearest_energy_assignment"]
+
+#: Cells of the ``nearest-energy`` cost matrix past which :func:`assign_rows` builds it in
+#: numpy, one row at a time (8 bytes a cell), not as Python lists (about 48 bytes a cell:
+#: 10,000 robots peaked at 5 GB).  Both give the same bits.
+NUMPY_COST_CELLS = 1 << 14
 
 
 def nearest_energy_assignment(points, battery, fire_centers, burning, *, low_threshold: float,
@@ -83,7 +88,8 @@ def assign_rows(points: list, battery: list, fire_centers: list, burning: list,
     """:func:`nearest_energy_assignment` on plain lists, unchecked (the simulator's hot path).
 
     A handful of robots and fires is far cheaper in scalar Python than in small numpy calls;
-    the cost is computed exactly as written above (``sqrt(dx*dx + dy*dy) * recharge_to / e``).
+    the cost is computed exactly as written above (``sqrt(dx*dx + dy*dy) * recharge_to / e``),
+    in numpy rows with the same operations past NUMPY_COST_CELLS cells.
 
     Examples
     --------
@@ -106,12 +112,19 @@ def assign_rows(points: list, battery: list, fire_centers: list, burning: list,
     copies = math.ceil(len(avail) / len(fires))
     cols = [f for f in fires for _ in range(copies)]
     centers = [fire_centers[f] for f in cols]
-    cost = []
-    for i in avail:
-        x, y = points[i]
-        w = recharge_to / battery[i]
-        cost.append([norm2(x - fx, y - fy) * w for fx, fy in centers])
-    rows, picked = linear_sum_assignment(np.array(cost))
+    if len(avail) * len(cols) > NUMPY_COST_CELLS:
+        cost = np.empty((len(avail), len(cols)))
+        cx, cy = (np.array([c[k] for c in centers], dtype=float) for k in (0, 1))
+        for r, i in enumerate(avail):
+            x, y = points[i]
+            cost[r] = pair_norms(x - cx, y - cy) * (recharge_to / battery[i])
+    else:
+        cost = []
+        for i in avail:
+            x, y = points[i]
+            w = recharge_to / battery[i]
+            cost.append([norm2(x - fx, y - fy) * w for fx, fy in centers])
+    rows, picked = linear_sum_assignment(np.asarray(cost))
     for r, c in zip(rows.tolist(), picked.tolist(), strict=True):
         out[avail[r]] = cols[c]
     return out

@@ -159,7 +159,8 @@ def simulate_batch(scenarios: Sequence[Scenario], *, steps: int | None = None,
         limits.check_sim_budget(robots=first.robots.count,
                                 steps=first.sim.steps + first.sim.startup_steps,
                                 repellers=reps, fires=len(first.fires), batch=len(scenarios),
-                                record=record)
+                                record=record, allocation=first.sim.allocation,
+                                filter=first.sim.filter)
     if scenarios and scenarios[0].sim.engine == "robotarium":
         # One Robotarium instance per episode: the scenarios run one after the other.
         from apfcheck.sim.robotarium_engine import check_supported, import_rps
