@@ -125,6 +125,12 @@ def register_with_numba() -> None:
     They stay plain Python functions for Python callers (numba is optional and slow to
     import, so this module does not import it).  Called once by each module that compiles,
     before it compiles; repeated calls do nothing.
+
+    Examples
+    --------
+    >>> register_with_numba()
+    >>> norm2(3.0, 4.0)  # still the plain function here
+    5.0
     """
     from numba.extending import overload, register_jitable
 

@@ -1,6 +1,6 @@
 """The on-disk cache of the simulator kernels compiled for a potential other than the paper's.
 
-numba compiles the kernels of one potential in about 40 s.  The paper's family compiles
+numba compiles the kernels of one potential in 15 to 45 s.  The paper's family compiles
 :mod:`apfcheck.sim.kernels` itself, which numba caches next to the package; every other
 family (``conic``, ``ge-cui``, a user's ``expression``, ...) gets a copy of the kernels built
 around its own generated force, and numba's cache is keyed by the source file, not by the
@@ -110,7 +110,19 @@ def _environment_digest() -> str:
 
 def kernel_folder(source: str) -> Path | None:
     """The cache folder of the kernels for the generated force ``source`` (not created), or
-    None without a cache folder or without numba (nothing to cache then)."""
+    None without a cache folder or without numba (nothing to cache then).
+
+    Examples
+    --------
+    >>> import os
+    >>> old = os.environ.get("APFCHECK_CACHE_DIR")
+    >>> os.environ["APFCHECK_CACHE_DIR"] = "/tmp/apf-cache"
+    >>> folder = kernel_folder("def grad_att(): ...")
+    >>> str(folder.parent), len(folder.name)
+    ('/tmp/apf-cache/kernels', 33)
+    >>> _ = os.environ.pop("APFCHECK_CACHE_DIR") if old is None else os.environ.update(
+    ...     APFCHECK_CACHE_DIR=old)
+    """
     root = cache_root()
     if root is None or importlib.util.find_spec("numba") is None:
         return None
