@@ -37,6 +37,7 @@ import math
 import numpy as np
 
 from apfcheck.cbf.compiled import robotarium_qp
+from apfcheck.numerics import norm2, norm_from_squares, register_with_numba
 from apfcheck.sim import _force_hook
 from apfcheck.sim.state import (
     MAX_EVENTS,
@@ -53,16 +54,19 @@ __all__ = ["HAVE_NUMBA", "advance", "advance_robotarium", "apply_all", "check_st
            "copy_events", "nominal_all"]
 
 # The force hook: the paper's generated force, or another family's while
-# apfcheck.sim.codegen.kernels_for loads a copy of this module for it. A copy is compiled in
-# memory only: numba's disk cache is keyed by this file, not by the force it was built with.
+# apfcheck.sim.kernel_cache loads a copy of this module for it. numba's disk cache is keyed
+# by the file, not by the force a copy was built with, so a copy is cached only when it was
+# loaded from a file in its own cache folder; else it is compiled in memory.
 _gen = _force_hook.force_module()
-_DEFAULT_FORCE = _gen.__name__ == "apfcheck.sim._force_generated"
+_CACHE = _force_hook.numba_may_cache()
 
 try:  # numba is optional: it only makes the same code fast.
     import numba
 
     HAVE_NUMBA = True
-    _OPTIONS = {"cache": _DEFAULT_FORCE, "nogil": True, "error_model": "numpy"}
+    # The generated force code and the kernels call apfcheck.numerics' norms.
+    register_with_numba()
+    _OPTIONS = {"cache": _CACHE, "nogil": True, "error_model": "numpy"}
     try:
         from numba.core.options import DefaultOptions
 
@@ -169,8 +173,15 @@ def copy_events(events, ev_val, new_events, new_val, ev_count):
 
 @_jit
 def _norm(dx, dy):
-    # sqrt of the sum of squares (what np.linalg.norm computes), cheaper than hypot.
-    return math.sqrt(dx * dx + dy * dy)
+    # sqrt of the sum of squares (what np.linalg.norm computes), cheaper than hypot; hypot
+    # only where the squares overflow or underflow (k_att = 1e200 froze every robot).
+    return norm2(dx, dy)
+
+
+@_jit
+def _root(d2, dx, dy):
+    # sqrt(d2) of a d2 = dx*dx + dy*dy the caller already has, overflow-safe as _norm.
+    return norm_from_squares(d2, dx, dy)
 
 
 @_jit
@@ -317,7 +328,7 @@ def _assign_one(b, par, fires, pos, batt, inten, assign, fw, iw):
         w = rech / batt[b, i]
         for c in range(nc):
             fx, fy = fires[b, cols[c], 0], fires[b, cols[c], 1]
-            cost[r * nc + c] = math.sqrt((x - fx) * (x - fx) + (y - fy) * (y - fy)) * w
+            cost[r * nc + c] = _norm(x - fx, y - fy) * w
     if not _lsap(na, nc, fw, iw):
         return False
     for i in range(n):
@@ -521,7 +532,7 @@ def _check_one(b, t, par, trees, pos, head, flags_pair, flags_tree, flags_robot,
             if _outside(d2, max(a_pair, contact)):
                 flags_pair[b, i, j, 1] = 0
             else:
-                d = math.sqrt(d2)
+                d = _root(d2, dx, dy)
                 if d < a_pair:
                     a_pair, a_pair_i, a_pair_j = d, i, j
                 over = d < contact
@@ -529,6 +540,7 @@ def _check_one(b, t, par, trees, pos, head, flags_pair, flags_tree, flags_robot,
                     _event(b, t, _EV_OVL, i, j, d, events, ev_val, ev_count)
                 flags_pair[b, i, j, 1] = 1 if over else 0
             c2 = d2
+            ex, ey = dx, dy
             if uni:
                 # Robotarium checks the points ahead of the robots, not their centres.
                 ex = qix - pos[b, j, 0] - coff * math.cos(head[b, j])
@@ -537,7 +549,7 @@ def _check_one(b, t, par, trees, pos, head, flags_pair, flags_tree, flags_robot,
             if _outside(c2, cdist + max(a_coll, 0.0)):
                 flags_pair[b, i, j, 0] = 0
                 continue
-            dc = math.sqrt(c2)
+            dc = _root(c2, ex, ey)
             gap = dc - cdist
             if gap < a_coll:
                 a_coll, a_coll_i, a_coll_j = gap, i, j
@@ -553,7 +565,7 @@ def _check_one(b, t, par, trees, pos, head, flags_pair, flags_tree, flags_robot,
             if _outside(e2, max(a_tree, tr + rr + max(a_gap, 0.0))):
                 flags_tree[b, i, m] = 0
                 continue
-            d = math.sqrt(e2)
+            d = _root(e2, ex, ey)
             if d < a_tree:
                 a_tree, a_tree_i, a_tree_m = d, i, m
             gap = d - tr - rr
@@ -730,7 +742,7 @@ def _apply_one(b, u, par, fires, trees, pos, head, batt, inten, step, done, mode
                     ex = cps_all[b, i, 0] - fx
                     ey = cps_all[b, i, 1] - fy
                     e2 = ex * ex + ey * ey
-                    if _outside(e2, fr) or math.sqrt(e2) > fr:
+                    if _outside(e2, fr) or _root(e2, ex, ey) > fr:
                         continue
                     count += 1
                     if ecost > 0.0:
