@@ -447,7 +447,8 @@ def _print_summary(audit, paths: list[Path]) -> None:  # type: ignore[no-untyped
                 cells.append(Text(result.status.value, style=_STATUS_STYLE[result.status.value]))
             elif na is not None:
                 # The missing tokens fit a cell; the full reasons follow the table.
-                cells.append(Text(f"n/a ({', '.join(na.missing)})", style="dim"))
+                cells.append(Text(f"n/a ({', '.join(na.missing) or 'premise fails'})",
+                                  style="dim"))
                 skipped.append((outcome.spec.id, na))
             else:
                 cells.append(Text("—", style="dim"))

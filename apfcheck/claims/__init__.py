@@ -39,7 +39,7 @@ from apfcheck.claims.spec import (
     need_tokens,
     unmet_needs,
 )
-from apfcheck.claims.verdict import Corrected, Status, Verdict
+from apfcheck.claims.verdict import Corrected, PremiseFails, Status, Verdict
 from apfcheck.claims.witness import (
     WITNESS_KINDS,
     RecheckResult,
@@ -65,6 +65,7 @@ __all__ = [
     "Corrected",
     "CorrectedResult",
     "NotApplicable",
+    "PremiseFails",
     "ProgressCallback",
     "RecheckResult",
     "Status",

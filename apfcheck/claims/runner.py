@@ -30,7 +30,7 @@ from apfcheck.claims import robustness as _robustness
 from apfcheck.claims.collect import CollectedClaim
 from apfcheck.claims.robustness import Robustness
 from apfcheck.claims.spec import ClaimContext, ClaimSpec
-from apfcheck.claims.verdict import Status, Verdict
+from apfcheck.claims.verdict import PremiseFails, Status, Verdict
 from apfcheck.claims.witness import (
     RecheckResult,
     Witness,
@@ -183,7 +183,9 @@ class ClaimResult:
 
 @dataclass(frozen=True)
 class NotApplicable:
-    """A scenario a claim was not run on, because its content lacks something the claim needs.
+    """A scenario a claim does not apply to: its content lacks something the claim needs (the
+    claim was not run), or the claim ran and returned
+    :class:`~apfcheck.claims.PremiseFails` (a premise of the statement is false there).
 
     Parameters
     ----------
@@ -191,23 +193,39 @@ class NotApplicable:
         Name of the scenario.
     reason
         The missing needs in words, e.g. ``"needs fires: the scenario has none"`` (several are
-        joined with ``"; "``).
+        joined with ``"; "``), or ``"premise fails: <premise>: <why>"``.
     missing
-        The missing ``needs`` tokens, e.g. ``("fires",)``.
+        The missing ``needs`` tokens, e.g. ``("fires",)``; empty for a failed premise.
+    premise
+        The premise that fails, or None when a need is missing.
+    evidence
+        The facts behind a failed premise (empty for a missing need).
 
     Examples
     --------
     >>> NotApplicable("forest", "needs fires: the scenario has none", ("fires",)).to_json_dict()
     {'scenario': 'forest', 'reason': 'needs fires: the scenario has none', 'missing': ['fires']}
+    >>> NotApplicable("code", "premise fails: robots repel: no", premise="robots repel",
+    ...               evidence={"robots_repel": False}).to_json_dict()["premise"]
+    'robots repel'
     """
 
     scenario: str
     reason: str
     missing: tuple[str, ...] = ()
+    _: KW_ONLY
+    premise: str | None = None
+    evidence: Mapping[str, Any] = field(default_factory=dict)
 
     def to_json_dict(self) -> dict[str, Any]:
-        """Return the report.json form of this record."""
-        return {"scenario": self.scenario, "reason": self.reason, "missing": list(self.missing)}
+        """Return the report.json form of this record (``premise`` and ``evidence`` only for
+        a failed premise)."""
+        out: dict[str, Any] = {"scenario": self.scenario, "reason": self.reason,
+                               "missing": list(self.missing)}
+        if self.premise is not None:
+            out["premise"] = self.premise
+            out["evidence"] = to_jsonable(self.evidence)
+        return out
 
 
 @dataclass(frozen=True)
@@ -223,7 +241,8 @@ class ClaimOutcome:
     claims_path
         The claim file, when it is not built in (a reproduce command then needs ``--claims``).
     not_applicable
-        One record per scenario of the run whose content does not meet ``spec.needs``.
+        One record per scenario of the run whose content does not meet ``spec.needs``, or on
+        which the claim returned :class:`~apfcheck.claims.PremiseFails`.
     """
 
     spec: ClaimSpec
@@ -456,7 +475,8 @@ def run_claims(
     """Run every claim on every scenario whose content meets its ``needs``.
 
     A scenario that lacks a need gets a :class:`NotApplicable` record naming it instead of a
-    result (scenario names decide nothing).
+    result (scenario names decide nothing); so does one on which the claim returns
+    :class:`~apfcheck.claims.PremiseFails` (the reason then starts ``premise fails:``).
 
     Each run has a time limit (the claim's ``timeout_s`` or ``settings.claim_timeout_s``),
     enforced with ``SIGALRM`` when called from the main thread; elsewhere the claim runs
@@ -560,7 +580,10 @@ def run_claims(
                 reads[(collected.spec.id, name)] = keys
             else:
                 result = _run_one(collected, name, ctx, settings)
-            results[id(collected)].append(result)
+            if isinstance(result, NotApplicable):
+                skipped[id(collected)].append(result)
+            else:
+                results[id(collected)].append(result)
             finished += 1
         shown = total
         if sensitive:
@@ -598,6 +621,7 @@ def _audit(
     started_at: str,
     sensitivity: Mapping[str, Any],
 ) -> AuditResult:
+    order = {name: k for k, name in enumerate(scenarios)}
     return AuditResult(
         apfcheck_version=apfcheck.__version__,
         profile=settings.profile,
@@ -608,7 +632,10 @@ def _audit(
                 spec=c.spec,
                 results=tuple(results[id(c)]),
                 claims_path=None if c.builtin else str(c.path),
-                not_applicable=tuple(skipped[id(c)]),
+                # Unmet needs are recorded before the run, failed premises during it: list
+                # them in the run's scenario order either way.
+                not_applicable=tuple(sorted(skipped[id(c)],
+                                            key=lambda n: order.get(n.scenario, len(order)))),
             )
             for c in claims
         ),
@@ -620,7 +647,7 @@ def _audit(
 
 
 def _run_traced(collected: CollectedClaim, scenario: str, ctx: ClaimContext,
-                settings: Settings) -> tuple[ClaimResult, frozenset[str]]:
+                settings: Settings) -> tuple[ClaimResult | NotApplicable, frozenset[str]]:
     """:func:`_run_one`, also returning the scenario keys the check (and re-check) read."""
     from apfcheck.scenario.tracing import record_reads
 
@@ -651,6 +678,9 @@ def _assess(claims: Sequence[CollectedClaim], scenarios: Mapping[str, Any], sett
                                                                         timeout_s=own))
         ctx = ClaimContext(scenario=variant, settings=settings, scenarios=variants)
         r = _run_one(rerun, variant.name, ctx, settings)
+        if isinstance(r, NotApplicable):
+            return ("not-applicable", None, f"under this reading the claim does not apply: "
+                    f"{r.reason}")
         return (r.status.value, None if r.corrected is None else r.corrected.status.value,
                 r.message)
 
@@ -672,7 +702,9 @@ def _assess(claims: Sequence[CollectedClaim], scenarios: Mapping[str, Any], sett
 
 def _run_one(
     collected: CollectedClaim, scenario: str, ctx: ClaimContext, settings: Settings
-) -> ClaimResult:
+) -> ClaimResult | NotApplicable:
+    """Run one claim on one scenario: its result, or a :class:`NotApplicable` record when the
+    claim returned :class:`~apfcheck.claims.PremiseFails`."""
     limit = collected.spec.timeout_s or settings.claim_timeout_s
     runner_evidence: dict[str, Any] = {}
     start = time.perf_counter()
@@ -681,10 +713,15 @@ def _run_one(
             if not_enforced:
                 runner_evidence["time_limit"] = f"{limit:g} s not enforced: {not_enforced}"
             verdict = collected.func(ctx)
+            if isinstance(verdict, PremiseFails):
+                # Not a verdict: the statement says nothing where its premise is false.
+                return NotApplicable(scenario, verdict.describe(), premise=verdict.premise,
+                                     evidence={**verdict.evidence, **runner_evidence})
             if not isinstance(verdict, Verdict):
                 result = _error(
                     scenario,
-                    f"claim returned {type(verdict).__name__}, expected a Verdict",
+                    f"claim returned {type(verdict).__name__}, expected a Verdict or "
+                    "PremiseFails",
                     runner_evidence,
                 )
             else:

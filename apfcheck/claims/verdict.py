@@ -1,8 +1,9 @@
 """Verdicts a claim returns: the five statuses and the invariants each one carries.
 
 This module owns what a verdict must state (a witness for REFUTED, a search budget for
-NOT_REFUTED, a reason for INCONCLUSIVE).  It does not re-check witnesses or time claims; the
-runner does that.
+NOT_REFUTED, a reason for INCONCLUSIVE), and :class:`PremiseFails`, what a claim returns
+instead of a verdict when a premise of the claimed statement is false on the scenario.  It
+does not re-check witnesses or time claims; the runner does that.
 """
 
 from __future__ import annotations
@@ -16,7 +17,7 @@ from typing import Any
 from apfcheck.claims.witness import Witness, to_jsonable
 from apfcheck.errors import InvalidArgument
 
-__all__ = ["Corrected", "Status", "Verdict"]
+__all__ = ["Corrected", "PremiseFails", "Status", "Verdict"]
 
 
 class Status(enum.StrEnum):
@@ -190,3 +191,59 @@ class Corrected:
         if self.verdict.corrected is not None:
             # One level keeps the report readable; a correction of a correction is a new claim.
             raise InvalidArgument("a corrected verdict cannot carry a further correction")
+
+
+@dataclass(frozen=True)
+class PremiseFails:
+    """What a claim returns, instead of a :class:`Verdict`, when the scenario's content meets
+    its ``needs`` but a premise of the claimed statement is false there.
+
+    A theorem says nothing where its premise fails, so it is neither proved nor refuted on
+    that scenario: the runner records it as not applicable, with ``"premise fails: <premise>:
+    <reason>"`` as the reason, next to the records of unmet ``needs``.  Use it for premises
+    only a computation can decide (a property of the potential, a configuration); use
+    ``needs`` for what the scenario's content shows at a glance.
+
+    Parameters
+    ----------
+    premise
+        The premise, as the source states it, e.g. ``"robots repel each other (eq. 6)"``.
+    reason
+        Why it is false on this scenario, naming the scenario key or fact that decides it.
+    evidence
+        JSON-able facts behind the decision (copied and made read-only).
+
+    Raises
+    ------
+    InvalidArgument
+        If ``premise`` or ``reason`` is empty, or ``evidence`` is not JSON-able.
+
+    Examples
+    --------
+    >>> p = PremiseFails("robots repel each other (eq. 6)", "potential.robots_repel is false")
+    >>> p.describe()
+    'premise fails: robots repel each other (eq. 6): potential.robots_repel is false'
+    >>> PremiseFails("", "x")
+    Traceback (most recent call last):
+    ...
+    apfcheck.errors.InvalidArgument: premise must be a non-empty str, got premise=''
+    """
+
+    premise: str
+    reason: str
+    _: KW_ONLY
+    evidence: Mapping[str, Any] = field(default_factory=dict)
+
+    def __post_init__(self) -> None:
+        for name in ("premise", "reason"):
+            value = getattr(self, name)
+            if not isinstance(value, str) or not value.strip():
+                raise InvalidArgument(f"{name} must be a non-empty str, got {name}={value!r}")
+        if not isinstance(self.evidence, Mapping):
+            raise InvalidArgument(f"evidence must be a mapping, got evidence={self.evidence!r}")
+        to_jsonable(self.evidence, where="evidence")
+        object.__setattr__(self, "evidence", types.MappingProxyType(dict(self.evidence)))
+
+    def describe(self) -> str:
+        """The not-applicable reason the runner records: ``premise fails: <premise>: <reason>``."""
+        return f"premise fails: {self.premise}: {self.reason}"

@@ -278,7 +278,8 @@ class MarkdownRenderer:
             lines.append(_table(header, rows))
         if audit.claims:
             lines.append(f"{_NOT_APPLICABLE}: the claim does not apply to that scenario; the "
-                         "cell says which need the scenario's content lacks. After each "
+                         "cell says which need the scenario's content lacks, or which premise "
+                         "of the statement fails there. After each "
                          "verdict, its robustness to the other readings of the assumptions its "
                          "check reads:\n\n"
                          + "\n".join(f"- *{label}*: {escape_text(meaning)}"

@@ -10,6 +10,7 @@ from apfcheck.claims import (
     ClaimSpec,
     CollectedClaim,
     Corrected,
+    PremiseFails,
     RecheckResult,
     Status,
     Verdict,
@@ -110,7 +111,7 @@ def test_solver_failure_is_inconclusive_with_its_reason(scenarios):
 def test_returning_something_else_is_error(scenarios):
     result = run_one(lambda ctx: True, scenarios)
     assert result.status is Status.ERROR
-    assert result.message == "claim returned bool, expected a Verdict"
+    assert result.message == "claim returned bool, expected a Verdict or PremiseFails"
 
 
 def test_refuted_with_confirmed_witness_records_revalidation(scenarios):
@@ -216,6 +217,56 @@ def test_claims_run_only_on_scenarios_they_apply_to(scenarios):
     doc = audit.to_json_dict()["claims"][0]
     assert doc["not_applicable"] == [{"scenario": "paper", "reason": na.reason,
                                       "missing": ["preset:paper-code"]}]
+
+
+def test_a_failed_premise_is_not_applicable_not_a_verdict(scenarios):
+    def repel_premise(ctx):
+        if not ctx.scenario.potential.robots_repel:
+            return PremiseFails("robots repel each other (eq. 6)",
+                                "potential.robots_repel is false", evidence={"checked": 1})
+        return Verdict.proved("robots repel")
+
+    audit = run_claims([collected(repel_premise, id="t.premise",
+                                  needs=("dynamics:single_integrator",))],
+                       {"paper-code": scenarios["paper-code"], "paper": scenarios["paper"]},
+                       SETTINGS.replace(sensitivity_runs=0))
+    (outcome,) = audit.claims
+    assert [r.scenario for r in outcome.results] == ["paper"]
+    # Unmet needs and failed premises share one list, in the run's scenario order.
+    (na,) = outcome.not_applicable
+    assert na.scenario == "paper-code"
+    assert na.reason == ("needs dynamics:single_integrator: the scenario's robots.dynamics is "
+                         "'unicycle'")
+    assert audit.summary()["REFUTED"] == 0 and audit.summary()["PROVED"] == 1
+
+    audit = run_claims([collected(repel_premise, id="t.premise")],
+                       {"paper-code": scenarios["paper-code"], "paper": scenarios["paper"]},
+                       SETTINGS.replace(sensitivity_runs=0))
+    (outcome,) = audit.claims
+    assert [r.scenario for r in outcome.results] == ["paper"]
+    na = outcome.not_applicable_for("paper-code")
+    assert na.reason == ("premise fails: robots repel each other (eq. 6): "
+                         "potential.robots_repel is false")
+    assert (na.missing, na.premise, dict(na.evidence)) == ((), "robots repel each other (eq. 6)",
+                                                           {"checked": 1})
+    assert sum(audit.summary().values()) == 1
+    doc = audit.to_json_dict()["claims"][0]["not_applicable"]
+    assert doc == [{"scenario": "paper-code", "reason": na.reason, "missing": [],
+                    "premise": "robots repel each other (eq. 6)", "evidence": {"checked": 1}}]
+
+
+def test_a_premise_that_fails_under_a_reading_is_not_assessed_there(scenarios):
+    def premise_on_radius(ctx):
+        if ctx.scenario.robots.radius > 0.06:
+            return PremiseFails("small robots", "robots.radius > 0.06")
+        return Verdict.proved("small robots")
+
+    audit = run_claims([collected(premise_on_radius, id="t.radius")],
+                       {"paper": scenarios["paper"]}, SETTINGS)
+    (result,) = audit.claims[0].results
+    (reading,) = [o for o in result.robustness.readings if o.assumption == "robot-radius"]
+    assert reading.status == "not-assessed"
+    assert "does not apply" in reading.note and "premise fails: small robots" in reading.note
 
 
 def test_progress_reports_each_run_and_the_end(scenarios):
