@@ -91,6 +91,19 @@ _ROWS = (
 )
 
 
+def _no_pair_repulsion(s) -> str | None:
+    if s.potential.robots_repel:
+        return None
+    return ("the script's potential has no robot-robot term, so the premise of Theorem 2 "
+            "(eq. 6-7: robots repel each other) fails on it and thm2.collision-avoidance does "
+            "not apply there; the script keeps robots apart with its barrier certificate "
+            f"(sim.filter = {s.sim.filter!r}) instead")
+
+
+#: Consequences of a differing row for the paper's theorems: aspect -> note on the code side.
+_NOTES = {"what repels": _no_pair_repulsion}
+
+
 def _same(a, b) -> bool:
     if isinstance(a, float | int) and isinstance(b, float | int):
         return abs(float(a) - float(b)) <= 1e-12 * max(1.0, abs(float(a)))
@@ -107,9 +120,12 @@ def _table(code) -> list[dict]:
                   else "agree" if _same(text, value) else "differ")
         shown = SILENT if text is None else text
         # "paper" / "paper_code" are the columns the reports' paper-vs-code table shows.
-        rows.append({"aspect": aspect, "text": shown, "text_source": section, "code": value,
-                     "status": status, "keys": list(keys), "paper": shown,
-                     "paper_code": value})
+        row = {"aspect": aspect, "text": shown, "text_source": section, "code": value,
+               "status": status, "keys": list(keys), "paper": shown, "paper_code": value}
+        note = _NOTES[aspect](code) if aspect in _NOTES and status == "differ" else None
+        if note:
+            row["note"] = note
+        rows.append(row)
     return rows
 
 
@@ -136,7 +152,9 @@ def check_paper_vs_code(ctx):
     evidence = {"rows": rows, "counts": {"agree": len(agree), "differ": len(differ),
                                          "text silent or ambiguous": len(silent)},
                 "note": "text silent rows are the script's own choices; they are neither "
-                        "agreement nor difference"}
+                        "agreement nor difference",
+                "premises_failing_in_code": [{"aspect": r["aspect"], "note": r["note"]}
+                                             for r in rows if "note" in r]}
     if not differ:
         return Verdict.proved(f"every aspect the text fixes agrees ({len(agree)} rows; "
                               f"{len(silent)} rows where the text is silent)", evidence=evidence)
@@ -194,7 +212,10 @@ def check_paper_vs_code(ctx):
                                  "text_silent": [r["aspect"] for r in silent]}))
     return Verdict.refuted(
         f"text and script differ in {len(differ)} aspects the text fixes: " + "; ".join(
-            f"{r['aspect']} (text {r['text']}, code {r['code']})" for r in differ[:4])
+            f"{r['aspect']} (text {r['text']}, code {r['code']}"
+            + (": no robot-robot repulsion, so Theorem 2's premise fails in the script"
+               if r["aspect"] == "what repels" and "note" in r else "") + ")"
+            for r in differ[:4])
         + (" ..." if len(differ) > 4 else "")
         + f"; the text is silent on (or ambiguous about) {len(silent)} more",
         Witness("comparison", {"rows": differ}, recheck=recheck), evidence=evidence,

@@ -13,7 +13,16 @@ therefore re-measured within +-REPLAY_WINDOW steps of the witness step (same rob
 of violation); the detail names the step found and how far the replay is from the finder's
 state at the witness step.
 
+A message quotes the violation as the independent replay measures it (gap, distance, barrier
+value, step), never the finder's own number.  The witness records both (``finder_value``,
+``finder_step``, ``replay_value``, ``replay_step``); where they differ by more than
+REPLAY_TOLERANCE (or in the step) it is marked ``chaotic``, and the message and the re-check
+say so with both values: the violation reproduces, its size does not.
+
 Step numbers are trace indices (they include the start-up phase of ``paper-code``).
+
+Theorem 2 is not applicable (:class:`~apfcheck.claims.PremiseFails`) on a scenario without
+robot-robot repulsion: its premise is false there.
 
 ``cbf.sampled-safety`` (§2.6 in the simulated loop) runs one episode with the scenario's safety
 filter, or with §2.6's linear CBF where the scenario runs none, and measures the filter's own
@@ -28,7 +37,7 @@ import math
 
 import numpy as np
 
-from apfcheck.claims import Corrected, RecheckResult, Verdict, Witness, claim
+from apfcheck.claims import Corrected, PremiseFails, RecheckResult, Verdict, Witness, claim
 from apfcheck.errors import ApfcheckError
 from apfcheck.replay import ReferenceTrace, reference_run
 from apfcheck.scenario import dumps_scenario, loads_scenario
@@ -148,6 +157,98 @@ def _drift(w: Witness, tr) -> str:
 
 def _result(ok: bool, detail: str) -> RecheckResult:
     return RecheckResult(bool(ok), _METHOD, detail, shares_code_with_finder=False)
+
+
+#: A trajectory witness's value (a gap, a distance, a barrier value, in the quantity's own
+#: units) on the independent replay agrees with the finder's when the two differ by at most
+#: this, relative to max(1, |value|); its step must agree exactly.  Beyond it the closed loop
+#: has amplified rounding into a different trajectory: the witness is marked chaotic, both
+#: values are stated, and the message quotes the replay's.
+REPLAY_TOLERANCE = 1e-6
+
+
+@dataclasses.dataclass(frozen=True)
+class Replayed:
+    """A violation re-measured on the independent replay of a trajectory witness.
+
+    ``ok``: the replay shows the violation; ``value`` and ``step``: what it measures and where
+    (``value`` None when the violation has no size, e.g. a battery at 0); ``detail``: the
+    re-check's words."""
+
+    ok: bool
+    value: float | None
+    step: int | None
+    detail: str
+
+
+def _chaotic(w: Witness, rep: Replayed) -> bool:
+    """Finder and replay disagree beyond REPLAY_TOLERANCE (value) or on the step."""
+    fv, fs = w.data.get("finder_value"), w.data.get("finder_step")
+    if fs is not None and rep.step is not None and int(fs) != int(rep.step):
+        return True
+    return (fv is not None and rep.value is not None
+            and abs(rep.value - fv) > REPLAY_TOLERANCE * max(1.0, abs(fv)))
+
+
+def _chaos_words(w: Witness, rep: Replayed) -> str:
+    fv, fs = w.data.get("finder_value"), w.data.get("finder_step")
+    found = (f"{fv:.6g} at step {fs}" if fv is not None else f"step {fs}")
+    again = (f"{rep.value:.6g} at step {rep.step}" if rep.value is not None
+             else f"step {rep.step}")
+    differ = []
+    if fv is not None and rep.value is not None and abs(rep.value - fv) > REPLAY_TOLERANCE * \
+            max(1.0, abs(fv)):
+        differ.append(f"values {abs(rep.value - fv):.2g} apart, beyond the tolerance "
+                      f"{REPLAY_TOLERANCE:g}")
+    if fs is not None and rep.step is not None and int(fs) != int(rep.step):
+        differ.append(f"steps {abs(int(rep.step) - int(fs))} apart")
+    what = " and ".join(w for w, d in (("its size", "values"), ("its step", "steps"))
+                        if any(x.startswith(d) for x in differ))
+    return (f"chaotic witness: the finder's run measures {found}, the independent replay "
+            f"{again} ({'; '.join(differ)}): the violation reproduces, {what} do"
+            f"{'es' if ' and ' not in what else ''} not")
+
+
+def _replay_check(measure):
+    """The re-check of a witness whose violation ``measure(w) -> Replayed`` re-measures: it
+    confirms the violation on the replay and, where the finder's value is recorded and the
+    replay's differs from it, says the witness is chaotic rather than simply confirmed."""
+    def recheck(w: Witness) -> RecheckResult:
+        rep = measure(w)
+        detail = rep.detail
+        if rep.ok and _chaotic(w, rep):
+            detail = f"{_chaos_words(w, rep)}; {detail}"
+        return _result(rep.ok, detail)
+    return recheck
+
+
+def _replayed_witness(toml: str, step: int, robots, measure, *, finder=None,
+                      finder_value: float | None = None, **extra) -> tuple[Witness, Replayed]:
+    """A trajectory witness re-measured by ``measure`` on the independent replay, and that
+    replay's measurement: what the claim's message quotes.  The witness records both the
+    finder's and the replay's value and step, and ``chaotic`` when they differ."""
+    probe = _witness(toml, step, robots, _replay_check(measure), finder=finder, **extra)
+    probe = Witness("trajectory", {**probe.data, "finder_step": int(step),
+                                   "finder_value": finder_value})
+    rep = measure(probe)
+    data = {**probe.data, "replay_value": rep.value, "replay_step": rep.step,
+            "replay_tolerance": REPLAY_TOLERANCE, "chaotic": bool(rep.ok and _chaotic(probe, rep))}
+    return (Witness("trajectory", data, recheck=_also_on_robotarium(_replay_check(measure))),
+            rep)
+
+
+def _quote(w: Witness, rep: Replayed, fmt: str = ".4g") -> tuple[str, int]:
+    """The value and step a message quotes: the independent replay's when it shows the
+    violation, else the finder's (the runner's re-check then fails the witness)."""
+    if rep.ok and rep.value is not None:
+        return f"{rep.value:{fmt}}", int(rep.step)
+    fv = w.data.get("finder_value")
+    return ("" if fv is None else f"{fv:{fmt}}"), int(w.data["step"] if rep.step is None or
+                                                    not rep.ok else rep.step)
+
+
+def _chaos_note(w: Witness, rep: Replayed) -> str:
+    return f" [{_chaos_words(w, rep)}]" if w.data.get("chaotic") else ""
 
 
 def _witness(toml: str, step: int, robots, recheck, *, finder=None, **extra) -> Witness:
@@ -277,25 +378,33 @@ def _small_dt(s, *, keep_filter: bool = False):
 # Theorem 2
 
 
-def _recheck_overlap(w: Witness) -> RecheckResult:
+def _measure_overlap(w: Witness) -> Replayed:
     tr = _replay(w)
     i, j = w.data["robots"]
     contact = 2 * loads_scenario(w.data["scenario_toml"]).robots.radius
     win = _window(w, tr)
     d = [float(np.hypot(*(tr.positions[t, i] - tr.positions[t, j]))) for t in win]
     k = int(np.argmin(d))
-    return _result(d[k] < contact, f"||p_{i} - p_{j}|| = {d[k]:.6g} at step {win[k]} vs contact "
-                   f"{contact:g}{_drift(w, tr)}")
+    return Replayed(d[k] < contact, d[k], win[k],
+                    f"||p_{i} - p_{j}|| = {d[k]:.6g} at step {win[k]} vs contact "
+                    f"{contact:g}{_drift(w, tr)}")
+
+
+_recheck_overlap = _replay_check(_measure_overlap)
 
 
 def _overlap_verdict(runs, budget, what: str) -> Verdict:
     toml, m = _worst(runs, no_robot_overlap)
     if not m.holds:
+        ftoml = _fixed_toml(toml)
+        w, rep = _replayed_witness(ftoml, m.step, m.robots, _measure_overlap,
+                                   finder=_recorded(ftoml),
+                                   finder_value=float(m.detail["min_distance"]))
+        value, step = _quote(w, rep)
         return Verdict.refuted(
-            f"{what}: robot bodies overlap (centre distance {m.detail['min_distance']:.4g} < "
-            f"2r) at step {m.step}, robots {m.robots[0] + 1} and {m.robots[1] + 1}",
-            _witness(ftoml := _fixed_toml(toml), m.step, m.robots, _recheck_overlap,
-                     finder=_recorded(ftoml)),
+            f"{what}: robot bodies overlap (centre distance {value} < 2r on the independent "
+            f"replay) at step {step}, robots {m.robots[0] + 1} and {m.robots[1] + 1}"
+            f"{_chaos_note(w, rep)}", w,
             evidence={"min_margin": m.margin, "search_budget": budget})
     return Verdict.not_refuted(
         f"{what}: no body overlap; the closest pair stayed {m.margin:.4g} above contact",
@@ -304,8 +413,6 @@ def _overlap_verdict(runs, budget, what: str) -> Verdict:
 
 #: Small-dt episodes behind the sampled-data sub-result of Theorem 2 (seeds from the preset's).
 SMALL_DT_EPISODES = 3
-#: Length of the continuous-time run of Theorem 2 (time units of the flow q' = -grad U).
-FLOW_HORIZON = 60.0
 
 
 def _start_goals(s) -> tuple[np.ndarray, np.ndarray]:
@@ -391,66 +498,6 @@ def _thm2_proof(s) -> Verdict:
                                 f"{residual}, C1 {c1}, U(q0) finite: {finite}", evidence=evidence)
 
 
-def _recheck_flow(w: Witness) -> RecheckResult:
-    from apfcheck.replay.flow import first_contact
-
-    s = loads_scenario(w.data["scenario_toml"])
-    v = w.data
-    c = first_contact(s, v["starts"], v["goals"], t_end=v["t_end"], contact=v["contact"])
-    # Two integrators at tolerances 1e-8 and 1e-9 agree on the event time to far below 0.1 %.
-    ok = (c.robots is not None and tuple(c.robots) == tuple(v["robots"])
-          and abs(c.time - v["time"]) <= 1e-3 * max(v["time"], 1.0))
-    return RecheckResult(bool(ok), f"independent re-integration ({c.method}) of q' = -grad U "
-                         "with the reference force of apfcheck.replay (shares no code with the "
-                         "finder's generated force or integrator)",
-                         f"first contact of robots {c.robots} at t = {c.time} (finder: "
-                         f"{v['robots']} at t = {v['time']:.6g}), centre distance "
-                         f"{c.distance}", shares_code_with_finder=False)
-
-
-def _thm2_flow_witness(s) -> Verdict:
-    """Where robots do not repel: integrate q' = -grad U (generated force, LSODA) and report
-    the first body contact."""
-    from scipy.integrate import solve_ivp
-
-    from apfcheck.sim.controller import apf_force
-
-    starts, goals = _start_goals(s)
-    n, contact = len(starts), 2 * s.robots.radius
-    pairs = [(i, j) for i in range(n) for j in range(i + 1, n)]
-
-    def rhs(_t, y):
-        return apf_force(s, y.reshape(n, 2), goals).ravel()
-
-    def event(i, j):
-        def ev(_t, y):
-            q = y.reshape(n, 2)
-            return float(np.hypot(*(q[i] - q[j]))) - contact
-        ev.terminal, ev.direction = True, -1
-        return ev
-
-    sol = solve_ivp(rhs, (0.0, FLOW_HORIZON), starts.ravel(), method="LSODA", rtol=1e-8,
-                    atol=1e-11, events=[event(i, j) for i, j in pairs])
-    hit = [(float(sol.t_events[k][0]), pairs[k]) for k in range(len(pairs))
-           if len(sol.t_events[k])]
-    budget = {"method": "scipy solve_ivp LSODA of q' = -grad U, goals fixed", "t_end":
-              FLOW_HORIZON, "episodes": 1}
-    if not hit:
-        return Verdict.not_refuted("continuous time: no two robot centres came within 2r",
-                                   budget=budget)
-    t, (i, j) = min(hit)
-    toml = _fixed_toml(dumps_scenario(s))
-    return Verdict.refuted(
-        f"continuous time (q' = -grad U, no filter, goals of the first main-loop step): robots "
-        f"{i + 1} and {j + 1} reach body contact (centre distance 2r = {contact:g}, closing) at "
-        f"t = {t:.4g}; this preset has no robot-robot repulsion, so nothing keeps them apart",
-        Witness("trajectory", {"scenario_toml": toml, "step": 0, "robots": [i, j],
-                               "time": t, "t_end": FLOW_HORIZON, "contact": contact,
-                               "starts": starts.tolist(), "goals": goals.tolist(),
-                               "dynamics": "continuous gradient flow"}, recheck=_recheck_flow),
-        evidence={"search_budget": budget})
-
-
 def _sampled_data(ctx) -> Corrected:
     """The sampled-data sub-result: the preset's own step over every episode of the sweep, and
     dt / SMALL_DT_FACTOR over SMALL_DT_EPISODES seeds (margins in the evidence)."""
@@ -488,25 +535,51 @@ def _sampled_data(ctx) -> Corrected:
 )
 def check_collision_avoidance(ctx):
     s = ctx.scenario
-    # The theorem is about the continuous flow q' = -grad U.  Where robots repel it is proved
-    # (point collisions); where they do not, a continuous-time run refutes it.  The Euler
-    # runs at the preset's dt are a labelled sampled-data sub-result.
-    head = _thm2_proof(s) if s.potential.robots_repel else _thm2_flow_witness(s)
-    premise = ("robots repel each other (eq. 6)" if s.potential.robots_repel else
-               "this scenario's potential has no robot-robot repulsion, so the theorem's premise "
-               "does not hold")
-    kwargs = {"evidence": {**head.evidence, "premise": premise, "time": "continuous"},
+    if not s.potential.robots_repel:
+        return _thm2_premise_fails(ctx)
+    # The theorem is about the continuous flow q' = -grad U, proved here (point collisions);
+    # the Euler runs at the preset's dt are a labelled sampled-data sub-result.
+    head = _thm2_proof(s)
+    kwargs = {"evidence": {**head.evidence, "premise": "robots repel each other (eq. 6)",
+                           "time": "continuous"},
               "corrected": _sampled_data(ctx)}
-    if head.witness is not None:
-        return Verdict.refuted(head.message, head.witness, **kwargs)
     if head.status.value == "PROVED":
         return Verdict.proved(head.message, **kwargs)
-    if head.status.value == "NOT_REFUTED":
-        return Verdict.not_refuted(head.message, budget=head.evidence["search_budget"],
-                                   **{**kwargs, "evidence": {
-                                       k: v for k, v in kwargs["evidence"].items()
-                                       if k != "search_budget"}})
     return Verdict.inconclusive(head.message, reason=head.evidence.get("reason", ""), **kwargs)
+
+
+#: The premise of Theorem 2 that a scenario without robot-robot repulsion lacks.
+THM2_PREMISE = "robots repel each other with the inverse-square pair term of eq. (6)-(7)"
+
+
+def _thm2_premise_fails(ctx) -> PremiseFails:
+    """Theorem 2 on a scenario whose potential has no robot-robot term: not applicable.
+
+    A run of such a flow that brings two robots into contact shows nothing about the theorem
+    (it shows that the premise matters).  What keeps the bodies apart there, if anything, is
+    the scenario's own loop: its episodes are measured for the record, with its safety filter,
+    and the missing term itself is a row of ``paper-vs-code``."""
+    s = ctx.scenario
+    runs, budget = _runs(ctx)
+    _, m = _worst(runs, no_robot_overlap)
+    margin = m.margin if math.isfinite(m.margin) else None
+    many = len(runs) > 1
+    said = (f"its own episode{'s' * many} (filter {s.sim.filter}, dt = {s.sim.dt:g}) "
+            f"keep{'s' * (not many)} the closest pair {m.margin:.4g} above body contact"
+            if m.holds and margin is not None else
+            f"in its own episodes (filter {s.sim.filter}) robot bodies do overlap (centre "
+            f"distance {m.detail.get('min_distance', float('nan')):.4g} < 2r)"
+            if not m.holds else "its own episodes never bring two robots near each other")
+    return PremiseFails(
+        THM2_PREMISE,
+        "this scenario's potential has no robot-robot repulsion (potential.robots_repel = "
+        f"false), so Theorem 2 says nothing about it; {said}"
+        + (", the separation its safety filter provides, not the field"
+           if s.sim.filter != "none" and m.holds else ""),
+        evidence={"potential.robots_repel": False, "filter": s.sim.filter,
+                  "own_episodes": {"holds": bool(m.holds), "min_margin_above_contact": margin,
+                                   "body_contact_distance": 2 * s.robots.radius,
+                                   "search_budget": budget}})
 
 
 # --------------------------------------------------------------------------------------------
@@ -551,15 +624,16 @@ def filtered_episode(s, filt: str) -> SimResult:
     return simulate(s, filter=filt, record=True)
 
 
-def _recheck_sampled_barrier(w: Witness) -> RecheckResult:
+def _measure_sampled_barrier(w: Witness) -> Replayed:
     s = loads_scenario(w.data["scenario_toml"])
     if s.sim.filter == "none" or w.data.get("filter") != s.sim.filter:
-        return _result(False, f"the witness names filter {w.data.get('filter')!r}, its scenario "
-                       f"runs {s.sim.filter!r}")
+        return Replayed(False, None, None, f"the witness names filter {w.data.get('filter')!r}, "
+                        f"its scenario runs {s.sim.filter!r}")
     key, d_min, what = _barrier_of(s, s.sim.filter)
     if w.data.get("d_min") != d_min or w.data.get("barrier_points") != key:
-        return _result(False, f"the witness names barrier {w.data.get('barrier_points')} with "
-                       f"d_min {w.data.get('d_min')}, the scenario's filter uses {what}")
+        return Replayed(False, None, None, f"the witness names barrier "
+                        f"{w.data.get('barrier_points')} with d_min {w.data.get('d_min')}, the "
+                        f"scenario's filter uses {what}")
     tr = _replay(w)
     i, j = w.data["robots"]
     pts = getattr(tr, key)
@@ -570,16 +644,17 @@ def _recheck_sampled_barrier(w: Witness) -> RecheckResult:
             if all(float(np.sum((pts[t, a] - pts[t, b]) ** 2)) - d_min ** 2 >= -H_TOLERANCE
                    for a in range(n) for b in range(a + 1, n))]
     if not safe:
-        return _result(False, f"the replay never has every pair at h >= 0 ({what})")
+        return Replayed(False, None, None, f"the replay never has every pair at h >= 0 ({what})")
     win = [t for t in _window(w, tr) if t > safe[0]]
     if not win:
-        return _result(False, f"no step of the window around {w.data['step']} comes after the "
-                       f"replay enters the safe set (step {safe[0]})")
+        return Replayed(False, None, None, f"no step of the window around {w.data['step']} "
+                        f"comes after the replay enters the safe set (step {safe[0]})")
     h = [float(np.sum((pts[t, i] - pts[t, j]) ** 2)) - d_min ** 2 for t in win]
     k = int(np.argmin(h))
-    return _result(h[k] < -H_TOLERANCE, f"h = ||p_{i} - p_{j}||^2 - d_min^2 = {h[k]:.6g} "
-                   f"(< -{H_TOLERANCE:g} needed) at step {win[k]}, after every pair had h >= 0 "
-                   f"at step {safe[0]} ({what}, filter {s.sim.filter}){_drift(w, tr)}")
+    return Replayed(h[k] < -H_TOLERANCE, h[k], win[k],
+                    f"h = ||p_{i} - p_{j}||^2 - d_min^2 = {h[k]:.6g} (< -{H_TOLERANCE:g} "
+                    f"needed) at step {win[k]}, after every pair had h >= 0 at step {safe[0]} "
+                    f"({what}, filter {s.sim.filter}){_drift(w, tr)}")
 
 
 def _sampled_corrected(s, a: float) -> Corrected:
@@ -699,14 +774,16 @@ def check_sampled_safety(ctx):
                      _cubic_corrected(s, dt))
         # The filter written into the file and the starts fixed: the witness replays alone.
         toml = _fixed_toml(dumps_scenario(with_overrides(s, filter=filt)))
+        w, rep = _replayed_witness(toml, t, (i, j), _measure_sampled_barrier, finder=r,
+                                   finder_value=float(h[t, k]), h=float(h[t, k]),
+                                   d_min=d_min, barrier_points=key, filter=filt)
+        value, step = _quote(w, rep)
         return Verdict.refuted(
             f"with the {filt} filter ({form}, dt = {dt:g}) robots {i + 1} and {j + 1} come "
-            f"closer than allowed at step {t}: h = {h[t, k]:.4g} < 0 ({what}); "
-            f"{len(bad_rows)} of {h.shape[0] - 1 - t0} steps end with some h < 0, the smallest "
-            f"{checked.min():.4g}{late}",
-            _witness(toml, t, (i, j), _recheck_sampled_barrier, finder=r, h=float(h[t, k]),
-                     d_min=d_min, barrier_points=key, filter=filt),
-            evidence={**evidence, "first_violation_step": t, "search_budget": budget},
+            f"closer than allowed at step {step}: h = {value} < 0 on the independent replay "
+            f"({what}); in the finder's run {len(bad_rows)} of {h.shape[0] - 1 - t0} steps end "
+            f"with some h < 0, the smallest {checked.min():.4g}{late}{_chaos_note(w, rep)}",
+            w, evidence={**evidence, "first_violation_step": t, "search_budget": budget},
             corrected=corrected)
     return Verdict.not_refuted(
         f"with the {filt} filter ({form}, dt = {dt:g}) every pair kept h >= 0 (to "
@@ -719,23 +796,23 @@ def check_sampled_safety(ctx):
 # Energy
 
 
-def _recheck_depleted(w: Witness) -> RecheckResult:
+def _measure_depleted(w: Witness) -> Replayed:
     s = loads_scenario(w.data["scenario_toml"])
     tr = _replay(w)
     (i,) = w.data["robots"]
     flat = [t for t in _window(w, tr) if tr.battery[t, i] <= 0.0]
     if not flat:
-        return _result(False, f"robot {i + 1}'s battery stays above 0 near step "
-                       f"{w.data['step']} in the reference replay")
+        return Replayed(False, None, None, f"robot {i + 1}'s battery stays above 0 near step "
+                        f"{w.data['step']} in the reference replay")
     t = flat[0]
     # Between the low crossing and step t the control point never came within the dock radius.
     low = np.flatnonzero(tr.battery[: t + 1, i] < s.energy.low_threshold)
     first_low = int(low[0]) if low.size else t
     dock_d = np.hypot(*(tr.control_points[first_low: t + 1, i] - np.asarray(s.dock.center)).T)
     ok = bool(np.all(dock_d > s.dock.radius))
-    return _result(ok, f"battery of robot {i + 1} is 0 at step {t}; closest approach to the dock "
-                   f"after going low (step {first_low}) = {float(dock_d.min()):.4g} > "
-                   f"{s.dock.radius:g}{_drift(w, tr)}")
+    return Replayed(ok, None, t, f"battery of robot {i + 1} is 0 at step {t}; closest approach "
+                    f"to the dock after going low (step {first_low}) = {float(dock_d.min()):.4g}"
+                    f" > {s.dock.radius:g}{_drift(w, tr)}")
 
 
 @claim(
@@ -750,10 +827,13 @@ def check_never_depleted(ctx):
     if not m.holds:
         ftoml = _fixed_toml(toml)
         idle = _idle_reading(ftoml, _depleted_in)
+        w, rep = _replayed_witness(ftoml, m.step, m.robots, _measure_depleted,
+                                   finder=_recorded(ftoml))
+        _, step = _quote(w, rep)
         return Verdict.refuted(
-            f"robot {m.robots[0] + 1} runs flat (battery 0) at step {m.step}: it went low but "
-            f"never reached the dock{_idle_note(idle)}",
-            _witness(ftoml, m.step, m.robots, _recheck_depleted, finder=_recorded(ftoml)),
+            f"robot {m.robots[0] + 1} runs flat (battery 0) at step {step} on the independent "
+            f"replay: it went low but never reached the dock{_chaos_note(w, rep)}"
+            f"{_idle_note(idle)}", w,
             evidence={"search_budget": budget, "idle_rule": idle},
             corrected=_depletion_window(ctx, runs, budget))
     return Verdict.not_refuted(f"no battery reached 0; the lowest level was {m.margin:.4g}",
@@ -836,7 +916,7 @@ def check_fires_extinguished(ctx):
                   "order": [k + 1 for k in order], "steps_to_spare": m.margin})
 
 
-def _recheck_tree(w: Witness) -> RecheckResult:
+def _measure_tree(w: Witness) -> Replayed:
     s = loads_scenario(w.data["scenario_toml"])
     tr = _replay(w)
     (i,) = w.data["robots"]
@@ -845,8 +925,24 @@ def _recheck_tree(w: Witness) -> RecheckResult:
     gaps = [float(np.hypot(*(tr.positions[t, i] - np.asarray(tree.center))))
             - tree.radius - s.robots.radius for t in win]
     k = int(np.argmin(gaps))
-    return _result(gaps[k] < 0, f"robot {i + 1}'s body gap to tree {w.data['tree'] + 1} is "
-                   f"{gaps[k]:.4g} < 0 at step {win[k]}{_drift(w, tr)}")
+    return Replayed(gaps[k] < 0, gaps[k], win[k],
+                    f"robot {i + 1}'s body gap to tree {w.data['tree'] + 1} is {gaps[k]:.4g} < 0 "
+                    f"at step {win[k]}{_drift(w, tr)}")
+
+
+_recheck_tree = _replay_check(_measure_tree)
+
+
+def _tree_verdict(toml: str, m, idle: dict | None = None, **kwargs) -> Verdict:
+    """REFUTED by a tree entry, quoting the independent replay's gap and step."""
+    w, rep = _replayed_witness(toml, m.step, m.robots, _measure_tree, tree=m.detail["tree"],
+                               finder=_recorded(toml), finder_value=float(m.margin))
+    value, step = _quote(w, rep)
+    prefix = kwargs.pop("prefix", "")
+    return Verdict.refuted(
+        f"{prefix}robot {m.robots[0] + 1}'s body enters tree {m.detail['tree'] + 1} (gap {value} "
+        f"on the independent replay) at step {step}{_chaos_note(w, rep)}"
+        f"{_idle_note(idle) if idle else ''}", w, **kwargs)
 
 
 @claim(
@@ -861,12 +957,9 @@ def check_no_tree_collisions(ctx):
     if not m.holds:
         ftoml = _fixed_toml(toml)
         idle = _idle_reading(ftoml, _tree_entry_in)
-        return Verdict.refuted(
-            f"robot {m.robots[0] + 1}'s body enters tree {m.detail['tree'] + 1} (gap "
-            f"{m.margin:.4g}) at step {m.step}{_idle_note(idle)}",
-            _witness(ftoml, m.step, m.robots, _recheck_tree, tree=m.detail["tree"],
-                     finder=_recorded(ftoml)),
-            evidence={"search_budget": budget, "idle_rule": idle}, corrected=_tree_small_dt(ctx))
+        return _tree_verdict(ftoml, m, idle, evidence={"search_budget": budget,
+                                                      "idle_rule": idle},
+                             corrected=_tree_small_dt(ctx))
     # A gap of exactly 0 is contact without entry: say so rather than "never touched".
     said = "no robot body touched a tree" if m.margin > 0 else (
         "no robot body entered a tree, but one touched a tree (gap 0)")
@@ -886,15 +979,11 @@ def _tree_small_dt(ctx) -> Corrected:
         return Corrected(statement, Verdict.not_refuted(
             f"no tree entry at dt = {small.sim.dt:g}; smallest gap {m.margin:.4g}",
             budget=budget))
-    return Corrected(statement, Verdict.refuted(
-        f"even at dt = {small.sim.dt:g} robot {m.robots[0] + 1} enters tree "
-        f"{m.detail['tree'] + 1} (gap {m.margin:.4g}) at step {m.step}",
-        _witness(toml, m.step, m.robots, _recheck_tree, tree=m.detail["tree"],
-                 finder=_recorded(toml)),
-        evidence={"search_budget": budget}))
+    return Corrected(statement, _tree_verdict(toml, m, prefix=f"even at dt = {small.sim.dt:g} ",
+                                              evidence={"search_budget": budget}))
 
 
-def _recheck_no_return(w: Witness) -> RecheckResult:
+def _measure_no_return(w: Witness) -> Replayed:
     s = loads_scenario(w.data["scenario_toml"])
     (i,) = w.data["robots"]
     k = w.data["within"]
@@ -905,10 +994,12 @@ def _recheck_no_return(w: Witness) -> RecheckResult:
     for t in crossings:
         end = min(t + k, tr.steps_run)
         if end - t >= k and not np.any(np.diff(b[t: end + 1]) > 0):
-            return _result(True, f"robot {i + 1} went low at step {t} and its battery did not "
-                           f"rise in the next {end - t} steps (deadline {k}){_drift(w, tr)}")
-    return _result(False, f"robot {i + 1}: no low crossing near step {w.data['step']} that stays "
-                   f"un-recharged for {k} steps (crossings at {crossings})")
+            return Replayed(True, None, t, f"robot {i + 1} went low at step {t} and its battery "
+                            f"did not rise in the next {end - t} steps (deadline {k})"
+                            f"{_drift(w, tr)}")
+    return Replayed(False, None, None, f"robot {i + 1}: no low crossing near step "
+                    f"{w.data['step']} that stays un-recharged for {k} steps (crossings at "
+                    f"{crossings})")
 
 
 @claim(
@@ -926,12 +1017,13 @@ def check_return_to_charge(ctx):
     if not m.holds:
         ftoml = _fixed_toml(toml)
         idle = _idle_reading(ftoml, _unreturned_in(k))
+        w, rep = _replayed_witness(ftoml, m.step, m.robots, _measure_no_return, within=k,
+                                   finder=_recorded(ftoml))
+        _, step = _quote(w, rep)
         return Verdict.refuted(
-            f"robot {m.robots[0] + 1} went low at step {m.step} and was not recharged within "
-            f"{k} steps (the time to cross the arena diagonal twice at full speed)"
-            f"{_idle_note(idle)}",
-            _witness(ftoml, m.step, m.robots, _recheck_no_return, within=k,
-                     finder=_recorded(ftoml)),
+            f"robot {m.robots[0] + 1} went low at step {step} on the independent replay and "
+            f"was not recharged within {k} steps (the time to cross the arena diagonal twice "
+            f"at full speed){_chaos_note(w, rep)}{_idle_note(idle)}", w,
             evidence={"search_budget": budget, "low_battery_events": lows, "idle_rule": idle},
             corrected=_return_small_dt(ctx))
     if lows == 0:
@@ -955,10 +1047,12 @@ def _return_small_dt(ctx) -> Corrected:
         return Corrected(statement, Verdict.not_refuted(
             f"{len(r.events_of('low_battery'))} low crossings, all recharged in time",
             budget=budget))
+    w, rep = _replayed_witness(toml, m.step, m.robots, _measure_no_return, within=k,
+                               finder=_recorded(toml))
+    _, step = _quote(w, rep)
     return Corrected(statement, Verdict.refuted(
-        f"even at dt = {small.sim.dt:g} robot {m.robots[0] + 1} goes low at step {m.step} and "
-        f"is not recharged within {k} steps",
-        _witness(toml, m.step, m.robots, _recheck_no_return, within=k, finder=_recorded(toml)),
+        f"even at dt = {small.sim.dt:g} robot {m.robots[0] + 1} goes low at step {step} on the "
+        f"independent replay and is not recharged within {k} steps{_chaos_note(w, rep)}", w,
         evidence={"search_budget": budget}))
 
 
@@ -1020,7 +1114,9 @@ def _recheck_nearest(w: Witness) -> RecheckResult:
     tr = _trace(s, allocation=reading, steps=w.data.get("replay_steps"))
     nearest, first, when = _first_reached(tr, s, s.sim.startup_steps)
     wrong = [i for i in range(len(first)) if first[i] != nearest[i]]
-    return RecheckResult(wrong == list(w.data["robots"]),
+    # The message quotes which fires the robots reach first: the replay must agree on those too.
+    same_fires = [first[i] for i in wrong] == list(w.data.get("fires", [first[i] for i in wrong]))
+    return RecheckResult(wrong == list(w.data["robots"]) and same_fires,
                          f"{_REFERENCE}, numpy distances to fire centres",
                          f"allocation {reading}: robots {[i + 1 for i in wrong]} first reach "
                          f"fires {[first[i] + 1 for i in wrong]} (steps "
@@ -1052,36 +1148,48 @@ def check_nearest_fire(ctx):
     toml = _fixed_toml(dumps_scenario(s))
     fixed = loads_scenario(toml)
     t0 = s.sim.startup_steps
-    # The text (§1.8, §2.4.1) ranks fires by distance and energy and sets no cap on robots per
-    # fire; for one robot its energy is a constant factor, so its best fire is the nearest.
-    # apfcheck's nearest-energy reading adds a balanced cap; that cap alone must not decide
-    # the text's claim, so the headline runs the greedy nearest reading and the cap reading
-    # is a labelled sub-result.  fixed-order is the published script's own rule.
-    reading = "nearest" if s.sim.allocation == "nearest-energy" else s.sim.allocation
+    # The headline runs the scenario's own allocation rule: the claim is about what the
+    # robots of this scenario do.  Where that rule is one reading of an open choice (paper:
+    # apfcheck's capped nearest-energy reading of "distance and energy"), the other readings
+    # are the assumption's, and the sensitivity pass re-runs the check under each of them.
+    reading = s.sim.allocation
     run, by_kernel = _allocation_run(fixed, reading)
     nearest, first, when = _first_reached(run, fixed, t0)
     wrong = [i for i in range(len(first)) if first[i] != nearest[i]]
+    assumption = _allocation_assumption(s)
+    others = [] if assumption is None else [
+        r.name for r in assumption.readings if r.as_dict().get("sim.allocation") != reading]
     evidence = {"allocation_reading": reading, "preset_allocation": s.sim.allocation,
+                "allocation_assumption": None if assumption is None else assumption.id,
+                "other_allocation_readings": others,
                 "nearest_fire": [k + 1 for k in nearest],
                 "first_fire_reached": [k + 1 for k in first], "first_reached_step": when,
                 "finder": "apfcheck.sim" if by_kernel else "reference stepper"}
+    said = (f"allocation {reading}" + (
+        f" (the scenario's reading of an open choice, assumption {assumption.id!r}; other "
+        f"readings: {', '.join(others)})" if assumption is not None and others else
+        " (the scenario's own rule)"))
     corrected = _allocation_sub_result(s, toml)
     kwargs = {"evidence": evidence, "corrected": corrected}
     budget = {"episodes": 1, "seed": s.sim.seed, "steps": int(run.positions.shape[0] - 1)}
     if wrong:
         return Verdict.refuted(
-            f"allocation {reading}: robots {[i + 1 for i in wrong]} first reach fires "
+            f"{said}: robots {[i + 1 for i in wrong]} first reach fires "
             f"{[first[i] + 1 for i in wrong]} although fires "
             f"{[nearest[i] + 1 for i in wrong]} are nearest at the main-loop start (step {t0})",
             _witness(toml, max(when[i] for i in wrong), wrong, _recheck_nearest,
+                     fires=[first[i] for i in wrong],
                      allocation_reading=reading, finder_is_kernel=by_kernel,
                      replay_steps=(max(when) + 1) if min(when) >= 0 else None), **kwargs)
     return Verdict.not_refuted(
-        f"allocation {reading}"
-        + (" (the text's distance criterion, no cap; apfcheck's capped nearest-energy reading "
-           "is the sub-result)" if reading != s.sim.allocation else "")
-        + f": every robot first reached its nearest fire ({[k + 1 for k in first]})",
+        f"{said}: every robot first reached its nearest fire ({[k + 1 for k in first]})",
         budget=budget, **kwargs)
+
+
+def _allocation_assumption(s):
+    """The scenario's assumption whose readings set ``sim.allocation``, or None."""
+    return next((a for a in s.assumptions
+                 if any("sim.allocation" in r.as_dict() for r in a.readings)), None)
 
 
 def _allocation_sub_result(s, toml: str) -> Corrected:
@@ -1095,10 +1203,10 @@ def _allocation_sub_result(s, toml: str) -> Corrected:
     rule = _rule_targets(s, r.control_points[t0], r.battery[t0])
     agree = all(rule[i] == int(pursued[i]) for i in range(len(rule)) if rule[i] >= 0)
     if s.sim.allocation == "nearest-energy":
-        statement = ("Sub-result under apfcheck's reading nearest-energy (minimum total distance "
-                     "x recharge_to / battery over balanced assignments, at most ceil(n/F) "
-                     "robots per fire; the cap is apfcheck's, not the text's): robots head for "
-                     "the fire the rule assigns, which need not be the nearest.")
+        statement = ("Robots head for the fire their allocation rule assigns (nearest-energy: "
+                     "minimum total distance x recharge_to / battery over balanced "
+                     "assignments, at most ceil(n/F) robots per fire; the cap is apfcheck's, "
+                     "not the text's), which need not be the nearest.")
     else:
         statement = (f"Robots head for the fire their allocation rule assigns "
                      f"({s.sim.allocation}"
