@@ -18,6 +18,7 @@ import sympy as sp
 
 from apfcheck.cbf import ROBOTARIUM_GAMMA, ROBOTARIUM_SAFETY_RADIUS, safety_filter
 from apfcheck.cbf.closed_loop import closed_loop
+from apfcheck.cbf.filter import clip_norm
 from apfcheck.cbf.sampled import continuous_invariance, feasibility_at_zero, sampled_condition
 from apfcheck.cbf.search import (
     find_deadlock,
@@ -27,6 +28,7 @@ from apfcheck.cbf.search import (
     stalled,
 )
 from apfcheck.claims import Corrected, RecheckResult, Verdict, Witness, claim
+from apfcheck.scenario import dumps_scenario
 
 #: Default class-K gain of the paper's linear form (the paper gives none), per unit time; a
 #: scenario sets its own in ``[cbf] alpha`` (and ``d_min``).
@@ -295,14 +297,43 @@ def check_feasibility(ctx):
 #: Jittered re-runs of a liveness rest point, and the size of each robot's displacement.
 LIVENESS_JITTERS = 16
 LIVENESS_JITTER_SIZE = 1e-3
+#: Where on the segment between two goals a constructed swap is centred, tried in this order.
+_SWAP_FRACTIONS = ((1, 2), (2, 5), (3, 5), (3, 10), (7, 10), (1, 5), (4, 5), (1, 10), (9, 10))
+#: What the liveness check feeds the filter: the scenario's own nominal, never a stand-in.
+NOMINAL = ("the scenario's own APF nominal: -grad U of apfcheck.sim (its trees, fires where "
+           "they repel, robot-robot repulsion where it is on) toward each robot's goal, scaled "
+           "to norm robots.max_speed")
 
 
-def _nominal(p, goals, k_att, limit):
-    u = -k_att * (p - goals)
-    n = np.linalg.norm(u, axis=1)
-    big = n > limit
-    u[big] *= (limit / n[big])[:, None]
-    return u
+def _loop_params(scenario) -> dict:
+    """The filtered loop of ``scenario``: its filter's form and gains (the §2.6 linear form
+    with the trees where it runs none, as ``apfcheck.sim``'s ``cbf`` filter), its speed and
+    step, and its robots' dynamics.  JSON-able; the nominal is passed separately."""
+    fp = _filter_params(scenario)
+    rob = scenario.robots
+    params = {"dt": scenario.sim.dt, "d_min": fp["d_min"], "alpha": fp["alpha"],
+              "form": fp["form"], "max_speed": fp["max_speed"], "nominal_limit": rob.max_speed}
+    if fp["form"] == "linear" and scenario.trees:
+        params["obstacles"] = [[t.center[0], t.center[1], t.radius + rob.radius]
+                               for t in scenario.trees]
+    if rob.dynamics == "unicycle":
+        params |= {"dynamics": "unicycle", "projection_distance": rob.projection_distance,
+                   "max_angular_speed": rob.max_angular_speed,
+                   "max_wheel_speed": rob.max_wheel_speed, "wheel_radius": rob.wheel_radius,
+                   "base_length": rob.base_length}
+    return params
+
+
+def _apf_nominal(scenario):
+    """``(points, goals) -> -grad U`` of the scenario, as ``apfcheck.sim`` computes it."""
+    from apfcheck.sim.controller import apf_force
+
+    def nominal(p, goals):
+        u = apf_force(scenario, p, goals)
+        # A robot on a pole has no direction; the simulator holds it still.
+        return np.where(np.isfinite(u), u, 0.0)
+
+    return nominal
 
 
 def _horizon(goals, params) -> int:
@@ -311,18 +342,23 @@ def _horizon(goals, params) -> int:
     return math.ceil(3 * 2 * span / (params["nominal_limit"] * params["dt"])) + 20
 
 
-def _fate(start, goals, params, steps) -> dict:
+def _fate(start, goals, params, steps, *, nominal, rest=None) -> dict:
     """Run the filtered loop for ``steps`` steps and say whether it ends at rest away from the
-    goals.  It runs in pieces and stops early once every robot is within d_min / 100 of its
-    goal (the loop is autonomous, so a piece continues the same trajectory)."""
+    goals.  It runs in pieces (headings carried over) and stops early once every robot is
+    within d_min / 100 of its goal, or, given ``rest``, once every robot is d_min away from
+    its place there: it has left that rest point."""
     piece = max(40, math.ceil(steps / 6))
     p, done, traces = np.asarray(start, dtype=float), 0, []
+    headings = None
     while done < steps:
         n = min(piece, steps - done)
-        r = closed_loop(p, goals, steps=n, **params)
+        r = closed_loop(p, goals, steps=n, nominal=nominal, headings=headings, **params)
         traces.append(r.points if not traces else r.points[1:])
-        p, done = r.points[-1], done + n
+        p, done, headings = r.points[-1], done + n, r.headings[-1] if r.headings is not None \
+            else None
         if float(np.linalg.norm(p - goals, axis=1).max()) <= 1e-2 * params["d_min"]:
+            break
+        if rest is not None and float(np.linalg.norm(p - rest, axis=1).min()) > params["d_min"]:
             break
     points = np.concatenate(traces)
     ok, speed, gap = stalled(points, goals, dt=params["dt"], window=20,
@@ -333,48 +369,127 @@ def _fate(start, goals, params, steps) -> dict:
             "final_min_h": float(h.min()) if h.size else float("inf"), "steps_run": done}
 
 
-def _exact_rest_point(found, params):
-    """The exact rest point of a two-robot collinear swap, if ``found`` is one, with its KKT
-    certificate: at distance d_min (h = 0) along the line of the goals, u* = 0 is optimal iff
-    -2 u_nom = lambda a with lambda >= 0 for the pair row a (convex QP, so KKT suffices)."""
-    if len(found.start) != 2:
+def _rational(v: float) -> sp.Rational:
+    # Short rationals (to 1e-12) for goals given as floats; the witness states what it uses.
+    return sp.nsimplify(float(v), rational=True, tolerance=1e-12)
+
+
+def _exact_swap(scenario, goal_i, goal_j, center, params) -> dict | None:
+    """Two robots sent to ``goal_i`` and ``goal_j``, placed d_min apart around ``center`` on
+    the line of the goals (robot i on j's side): is it an exact rest point of the filtered
+    loop with the scenario's own nominal?  (All arguments exact; the nominal is the SymPy
+    joint potential of two robots of the scenario, with its static repellers.)
+
+    At h = 0 the pair row reads a.u >= 0 for every alpha (kappa(0) = 0), so u* = 0 is optimal
+    iff -2 u_nom = lambda a with lambda >= 0 (convex QP, KKT suffices); other rows (trees,
+    speed) are slack at u = 0.  Returns None when the scenario has no exact joint model."""
+    from apfcheck.errors import InvalidArgument
+    from apfcheck.potential import JointPotentialModel
+
+    try:
+        jm = JointPotentialModel.from_scenario(scenario, n_robots=2)
+    except InvalidArgument:
         return None
-    # Goals as short rationals (to 1e-12; the witness states the goals it uses).
-    g = [[sp.nsimplify(float(v), rational=True, tolerance=1e-12) for v in row]
-         for row in found.goals]
-    gi, gj = sp.Matrix(g[0]), sp.Matrix(g[1])
-    # A swap along a line: robot 0 starts on the line of the goals (to rounding; the rest
-    # point below is then exact for these goals).
-    gf, s0 = np.asarray(found.goals, dtype=float), np.asarray(found.start[0], dtype=float)
-    axis, off = gf[1] - gf[0], s0 - gf[0]
-    if abs(axis[0] * off[1] - axis[1] * off[0]) > 1e-12 * max(1.0, float(axis @ axis)):
-        return None
+    gi, gj, m = sp.Matrix(goal_i), sp.Matrix(goal_j), sp.Matrix(center)
     d_min = sp.nsimplify(params["d_min"], rational=True)
     e = (gj - gi) / sp.sqrt(((gj - gi).T * (gj - gi))[0])
-    m = (gi + gj) / 2
     pi, pj = m + e * d_min / 2, m - e * d_min / 2
-    k = sp.nsimplify(params["k_att"], rational=True)
+    values = dict(zip(jm.positions, [*pi, *pj], strict=True))
+    values |= dict(zip(jm.goals, [*gi, *gj], strict=True))
+    grad = [sp.radsimp(sp.nsimplify(g.subs(values))) for g in jm.gradient]
     lim = sp.nsimplify(params["nominal_limit"], rational=True)
 
-    def nominal(p, goal):
-        u = -k * (p - goal)
+    def clipped(u):
         n = sp.sqrt((u.T * u)[0])
         return u * lim / n if float(n) > float(lim) else u
 
-    ui, uj = nominal(pi, gi), nominal(pj, gj)
+    ui = clipped(-sp.Matrix(grad[:2]))
+    uj = clipped(-sp.Matrix(grad[2:]))
     d = pi - pj
     h = sp.simplify((d.T * d)[0] - d_min ** 2)
-    a = sp.Matrix([*(2 * d), *(-2 * d)])  # row a.u >= -kappa(h) (linear) / same at h = 0
+    a = sp.Matrix([*(2 * d), *(-2 * d)])  # the pair row a.u >= -kappa(h)
     u_nom = sp.Matrix([*ui, *uj])
     lam = sp.simplify(-2 * (u_nom.T * a)[0] / (a.T * a)[0])
-    residual = sp.simplify(-2 * u_nom - lam * a)
+    residual = [sp.simplify(v) for v in (-2 * u_nom - lam * a)]
     return {"positions": [[float(v) for v in pi], [float(v) for v in pj]],
             "positions_exact": [[str(v) for v in pi], [str(v) for v in pj]],
             "goals": [[float(v) for v in gi], [float(v) for v in gj]],
-            "h": str(h), "lambda": str(lam), "stationarity_residual": [str(v) for v in residual],
+            "h": str(h), "lambda": str(lam), "lambda_float": float(lam),
+            "stationarity_residual": [str(v) for v in residual],
             "u_nominal": [[float(v) for v in ui], [float(v) for v in uj]],
             "kkt_rest": bool(h == 0 and lam >= 0 and all(v == 0 for v in residual)
                              and any(v != 0 for v in u_nom))}
+
+
+def _free_of_repellers(scenario, points, params) -> bool:
+    """Every point (and, for unicycles, its axle behind it facing along the segment) lies in
+    the free space, out of reach of every static repeller: there the scenario's field is the
+    attraction and the robot-robot term alone."""
+    from apfcheck.equilibria.grid import free_mask
+    from apfcheck.potential import static_repellers
+
+    pts = np.asarray(points, dtype=float)
+    ell = params.get("projection_distance", 0.0) if params.get("dynamics") == "unicycle" else 0.0
+    xmin, xmax, ymin, ymax = scenario.arena.bounds
+    margin = scenario.robots.radius + ell
+    if np.any(pts[:, 0] < xmin + margin) or np.any(pts[:, 0] > xmax - margin) \
+            or np.any(pts[:, 1] < ymin + margin) or np.any(pts[:, 1] > ymax - margin):
+        return False
+    if not free_mask(scenario, pts).all():
+        return False
+    return all(float(np.min(np.hypot(*(pts - np.asarray(r.center)).T))) > r.offset + r.rho0 + ell
+               for r in static_repellers(scenario))
+
+
+def _scenario_swap(scenario, params) -> dict | None:
+    """The scenario's own swap: two of its robots sent to two of its goals (the dock and a
+    fire first, then two fires), d_min apart on the segment between the goals, at the first
+    place out of every static repeller's reach.  None when no pair of goals leaves room."""
+    from apfcheck.equilibria import scenario_goals
+
+    goals = list(scenario_goals(scenario))
+    dock = [g for g in goals if g[0] == "dock"]
+    fires = [g for g in goals if g[0] != "dock"]
+    pairs = [(d, f) for d in dock for f in fires]
+    pairs += [(a, b) for k, a in enumerate(fires) for b in fires[k + 1:]]
+    d_min = params["d_min"]
+    for (la, ga), (lb, gb) in pairs:
+        ga_x, gb_x = [_rational(v) for v in ga], [_rational(v) for v in gb]
+        axis = np.subtract(gb, ga)
+        length = float(np.hypot(*axis))
+        if length <= 2 * d_min:
+            continue
+        e = axis / length
+        for num, den in _SWAP_FRACTIONS:
+            t = sp.Rational(num, den)
+            m = [ga_x[k] + t * (gb_x[k] - ga_x[k]) for k in range(2)]
+            mf = np.array([float(v) for v in m])
+            if not _free_of_repellers(scenario, [mf + e * d_min / 2, mf - e * d_min / 2],
+                                      params):
+                continue
+            rest = _exact_swap(scenario, ga_x, gb_x, m, params)
+            if rest is None:
+                return None
+            return {**rest, "goal_labels": [la, lb], "center": [float(v) for v in m],
+                    "center_exact": [str(v) for v in m], "fraction": str(t)}
+    return None
+
+
+def _filtered_at(scenario, rest, params) -> list:
+    """The filter's answer u* at a swap, with the scenario's nominal (apfcheck.cbf)."""
+    p, goals = np.array(rest["positions"]), np.array(rest["goals"])
+    u_nom = clip_norm(_apf_nominal(scenario)(p, goals), params["nominal_limit"])
+    r = safety_filter(p, u_nom, d_min=params["d_min"], alpha=params["alpha"],
+                      form=params["form"], max_speed=params["max_speed"],
+                      obstacles=params.get("obstacles"))
+    return np.asarray(r.u, dtype=float).tolist()
+
+
+def _swap_words(rest) -> str:
+    a, b = rest["goal_labels"]
+    return (f"two robots sent to {a} and {b} (the scenario's own goals), {rest['d_min']:g} "
+            "apart on the segment between them, in free space and out of every static "
+            "repeller's reach")
 
 
 @claim(
@@ -387,16 +502,8 @@ def _exact_rest_point(found, params):
 )
 def check_liveness(ctx):
     scenario = ctx.scenario
-    fp = _filter_params(scenario)
-    dt = scenario.sim.dt
-    vmax = scenario.robots.max_speed
-    params = {"dt": dt, "d_min": fp["d_min"], "alpha": fp["alpha"], "form": fp["form"],
-              "max_speed": fp["max_speed"], "nominal_limit": vmax, "k_att": 1.0}
-    examples = ctx.settings.hypothesis_max_examples
-    found, tried = find_deadlock(max_robots=scenario.robots.count, max_examples=examples,
-                                 seed=ctx.settings.seed, **params)
-    budget = {"hypothesis_examples": examples, "tried": tried, "seed": ctx.settings.seed,
-              "scenes": "2..N robots on a circle, antipodal goals, jittered angles"}
+    params = _loop_params(scenario)
+    nominal = _apf_nominal(scenario)
     kkt_statement = (
         "The filtered loop can rest away from the goals only on the boundary of the safe set: "
         "a rest point u* = 0 with u_nom != 0 needs an active row at u = 0, i.e. kappa(h) = 0, "
@@ -406,28 +513,97 @@ def check_liveness(ctx):
         "whose slack is kappa(h); kappa(h) = 0 iff h = 0 (SymPy solve: "
         f"{sp.solve(sp.Symbol('alpha') * sp.Symbol('h'), 'h')}, "
         f"{sp.solve(sp.Symbol('gamma') * sp.Symbol('h') ** 3, 'h')})")
+    evidence: dict = {"nominal": NOMINAL, "loop": params}
+    swap = _scenario_swap(scenario, params)
+    if swap is not None:
+        swap["d_min"] = params["d_min"]
+        evidence["scenario_swap"] = {k: v for k, v in swap.items() if k != "positions_exact"}
+        if swap["kkt_rest"]:
+            return _rest_point_verdict(ctx, swap, params, nominal, evidence,
+                                       Corrected(kkt_statement, Verdict.proved(
+                                           kkt_proof.message, evidence={"witness_h": "0"})))
+        swap["u_filtered"] = _filtered_at(scenario, swap, params)
+        evidence["scenario_swap"]["u_filtered"] = swap["u_filtered"]
+    # No rest point where the scenario's own robots would jam: search with its nominal.
+    examples = ctx.settings.hypothesis_max_examples
+    xmin, xmax, ymin, ymax = scenario.arena.bounds
+    from apfcheck.equilibria.grid import free_mask
+
+    loop = {k: v for k, v in params.items() if k not in ("dt", "d_min", "alpha", "form",
+                                                         "max_speed", "nominal_limit")}
+    found, tried = find_deadlock(
+        max_robots=scenario.robots.count, max_examples=examples, seed=ctx.settings.seed,
+        dt=params["dt"], d_min=params["d_min"], alpha=params["alpha"], form=params["form"],
+        max_speed=params["max_speed"], nominal_limit=params["nominal_limit"],
+        k_att=scenario.potential.k_att, center=((xmin + xmax) / 2, (ymin + ymax) / 2),
+        admissible=lambda pts: bool(free_mask(scenario, pts).all()), nominal=nominal, **loop)
+    budget = {"hypothesis_examples": examples, "tried": tried, "seed": ctx.settings.seed,
+              "scenes": "2..N robots on a circle around the arena centre, antipodal goals, "
+                        "jittered angles, starts and goals in the free space",
+              "nominal": NOMINAL}
+    evidence["search_budget"] = budget
+    no_swap = _no_swap_words(swap)
     if found is None:
-        return Verdict.not_refuted("no stalled filtered loop found", budget=budget,
-                                   corrected=Corrected(kkt_statement, kkt_proof))
-    horizon = max(_horizon(found.goals, params), 4 * found.steps)
-    candidate = {"start": found.start.tolist(), "steps_of_search": found.steps,
-                 "long_horizon_steps": horizon,
-                 **_fate(found.start, found.goals, params, horizon)}
-    rest = _exact_rest_point(found, params)
-    evidence = {"search_budget": budget, "search_candidate": candidate}
-    if rest is None or not rest["kkt_rest"]:
-        if candidate["at_rest_away_from_goals"]:
-            return Verdict.inconclusive(
-                "the search found a stall that stays at rest over the long horizon but is not "
-                "a two-robot collinear swap, for which the exact KKT certificate is built",
-                reason="no exact rest-point certificate for this shape", evidence=evidence)
         return Verdict.not_refuted(
-            f"the stall found after {tried} examples is not a rest point: over a "
-            f"{horizon}-step horizon it ends {candidate['goal_gap']:.3g} from the goals "
-            f"at speed {candidate['final_speed']:.2e}", budget=budget,
-            evidence={"search_candidate": candidate},
+            f"{no_swap}; the search with the scenario's nominal found no stalled filtered "
+            f"loop ({tried} scenes)", budget=budget,
+            evidence={k: v for k, v in evidence.items() if k != "search_budget"},
             corrected=Corrected(kkt_statement, kkt_proof))
-    # Perturbation test: jitter every robot by LIVENESS_JITTER_SIZE in a random direction.
+    horizon = max(_horizon(found.goals, params), 4 * found.steps)
+    candidate = {"start": found.start.tolist(), "goals": found.goals.tolist(),
+                 "steps_of_search": found.steps, "long_horizon_steps": horizon,
+                 **_fate(found.start, found.goals, params, horizon, nominal=nominal)}
+    evidence["search_candidate"] = candidate
+    rest = None
+    if len(found.start) == 2 and _collinear(found):
+        goals = [[_rational(v) for v in g] for g in found.goals]
+        center = [(goals[0][k] + goals[1][k]) / 2 for k in range(2)]
+        rest = _exact_swap(scenario, goals[0], goals[1], center, params)
+    if rest is not None and rest["kkt_rest"] and _free_of_repellers(scenario, rest["positions"],
+                                                                    params):
+        rest |= {"goal_labels": ["the search's goal 1", "the search's goal 2"],
+                 "d_min": params["d_min"]}
+        return _rest_point_verdict(ctx, rest, params, nominal, evidence,
+                                   Corrected(kkt_statement, Verdict.proved(
+                                       kkt_proof.message, evidence={"witness_h": "0"})))
+    if candidate["at_rest_away_from_goals"]:
+        return Verdict.inconclusive(
+            f"{no_swap}; the search found a stall that stays at rest over the long horizon but "
+            "is not a two-robot collinear swap in free space, for which the exact KKT "
+            "certificate is built", reason="no exact rest-point certificate for this shape",
+            evidence=evidence)
+    return Verdict.not_refuted(
+        f"{no_swap}; the stall the search found after {tried} examples is not a rest point: "
+        f"over a {horizon}-step horizon it ends {candidate['goal_gap']:.3g} from the goals at "
+        f"speed {candidate['final_speed']:.2e}", budget=budget,
+        evidence={k: v for k, v in evidence.items() if k != "search_budget"},
+        corrected=Corrected(kkt_statement, kkt_proof))
+
+
+def _collinear(found) -> bool:
+    """Robot 0 starts on the line of the two goals (to rounding)."""
+    gf, s0 = np.asarray(found.goals, dtype=float), np.asarray(found.start[0], dtype=float)
+    axis, off = gf[1] - gf[0], s0 - gf[0]
+    return abs(axis[0] * off[1] - axis[1] * off[0]) <= 1e-12 * max(1.0, float(axis @ axis))
+
+
+def _no_swap_words(swap) -> str:
+    if swap is None:
+        return ("the scenario leaves no room for a swap of two robots between two of its goals "
+                "out of every repeller's reach")
+    u = swap.get("u_filtered")
+    shown = "" if u is None else (" and the filter passes u* = (" + "), (".join(
+        ", ".join(f"{c:.5g}" for c in row) for row in u) + ")")
+    why = ("the nominal pushes them apart" if swap["lambda_float"] < 0 else
+           "the nominal is not along the line of the pair")
+    return (f"with the scenario's own APF nominal there is no rest point at its swap: "
+            f"{_swap_words(swap)}, get u_nom = (" + "), (".join(
+                ", ".join(f"{c:.5g}" for c in row) for row in swap["u_nominal"])
+            + f") (KKT multiplier {swap['lambda']}: {why}){shown}")
+
+
+def _rest_point_verdict(ctx, rest, params, nominal, evidence, corrected) -> Verdict:
+    """REFUTED at an exact rest point, with the perturbation test (jittered re-runs)."""
     rng = ctx.rng()
     p_rest, goals = np.array(rest["positions"]), np.array(rest["goals"])
     jitter_steps = _horizon(goals, params)
@@ -435,43 +611,58 @@ def check_liveness(ctx):
     for _ in range(LIVENESS_JITTERS):
         ang = rng.uniform(0, 2 * math.pi, len(p_rest))
         start = p_rest + LIVENESS_JITTER_SIZE * np.stack([np.cos(ang), np.sin(ang)], axis=1)
-        fates.append(_fate(start, goals, params, jitter_steps))
+        fates.append(_fate(start, goals, params, jitter_steps, nominal=nominal, rest=p_rest))
     stuck = sum(f["at_rest_away_from_goals"] for f in fates)
     perturbation = {"jitters": LIVENESS_JITTERS, "size": LIVENESS_JITTER_SIZE,
                     "steps": jitter_steps, "still_at_rest": stuck,
-                    "reached_goals": sum(f["goal_gap"] <= params["d_min"] for f in fates)}
+                    "left_the_rest_point": sum(not f["at_rest_away_from_goals"] for f in fates),
+                    "steps_run": [f["steps_run"] for f in fates]}
     evidence["perturbation"] = perturbation
-    generic = stuck > 0
-    kind = ("it survives perturbation" if generic else
+    kind = ("it survives perturbation" if stuck else
             "a non-generic (measure-zero) witness: none of the jittered runs stays at rest")
-    data = {"variables": {**rest, **params, "perturbation": perturbation}}
-    search_note = ("the search's own stall also stays at rest over a "
-                   f"{horizon}-step horizon" if candidate["at_rest_away_from_goals"] else
-                   f"the search's own stall escapes over a {horizon}-step horizon")
+    data = {"variables": {**{k: v for k, v in rest.items() if k != "lambda_float"}, **params,
+                          "h": rest["h"], "nominal": NOMINAL,
+                          "scenario_toml": dumps_scenario(ctx.scenario),
+                          "perturbation": perturbation}}
+    gap = float(np.linalg.norm(p_rest - goals, axis=1).max())
     return Verdict.refuted(
-        f"two robots swapping places along a line have an exact rest point of the filtered "
-        f"loop {float(np.linalg.norm(p_rest - goals, axis=1).max()):.3f} from their goals "
-        f"(h = 0, u* = 0, KKT multiplier {rest['lambda']}); {kind} "
-        f"({stuck} of {LIVENESS_JITTERS} jitters of size {LIVENESS_JITTER_SIZE:g} stay at rest "
-        f"over {jitter_steps} steps); {search_note}",
-        Witness("state", data, recheck=_recheck_deadlock),
-        evidence=evidence, corrected=Corrected(kkt_statement, Verdict.proved(
-            kkt_proof.message, evidence={"witness_h": rest["h"]})))
+        f"{_swap_words(rest)}: an exact rest point of the filtered loop with the scenario's "
+        f"own APF nominal, {gap:.3f} from their goals (h = 0, u* = 0, KKT multiplier "
+        f"{rest['lambda']}); it is one for every alpha, since at h = 0 the pair row reads "
+        f"a.u >= 0 whatever alpha is; {kind} ({stuck} of {LIVENESS_JITTERS} jitters of size "
+        f"{LIVENESS_JITTER_SIZE:g} stay at rest, each run until it left the rest point or for "
+        f"{jitter_steps} steps)",
+        Witness("state", data, recheck=_recheck_deadlock), evidence=evidence,
+        corrected=corrected)
 
 
 def _recheck_deadlock(witness: Witness) -> RecheckResult:
-    """SLSQP re-solve of the filter QP at the rest point (no apfcheck.cbf solver): u* = 0."""
+    """SLSQP re-solve of the filter QP at the rest point, with the nominal recomputed by the
+    reference force of apfcheck.replay (no apfcheck.cbf solver, no generated force): u* = 0;
+    and the robots are clear of every tree's rows (their slack is positive at u = 0)."""
+    from apfcheck.replay import apf_velocity
+    from apfcheck.scenario import loads_scenario
+
     v = witness.data["variables"]
+    s = loads_scenario(v["scenario_toml"])
     p = np.array(v["positions"], dtype=float)
     goals = np.array(v["goals"], dtype=float)
-    u_nom = _nominal(p, goals, v["k_att"], v["nominal_limit"])
+    u_nom = np.array([apf_velocity(s, p[i], goals[i], p, i) for i in range(len(p))])
+    norms = np.linalg.norm(u_nom, axis=1)
+    big = norms > v["nominal_limit"]
+    u_nom[big] *= (v["nominal_limit"] / norms[big])[:, None]
     u = reference_filter(p, u_nom, d_min=v["d_min"], alpha=v["alpha"], form=v["form"],
                          max_speed=v["max_speed"])
     h = float(np.sum((p[0] - p[1]) ** 2) - v["d_min"] ** 2)
+    clear = min((float(np.hypot(*(q - np.asarray(t[:2])))) - t[2]
+                 for t in v.get("obstacles", ()) for q in p), default=math.inf)
     speed = float(np.abs(u).max())
     nominal = float(np.linalg.norm(u_nom, axis=1).max())
-    ok = speed <= 1e-6 * v["nominal_limit"] and abs(h) <= 1e-12 and nominal > 0
+    ok = speed <= 1e-6 * v["nominal_limit"] and abs(h) <= 1e-12 and nominal > 0 and clear > 0
     return RecheckResult(ok, "SLSQP re-solve of the filter QP at the rest point (independent "
-                             "of the Clarabel/active-set solver of apfcheck.cbf)",
-                         f"|u*| = {speed:.2e} with |u_nom| = {nominal:.3g} and h = {h:.2e}",
+                             "of the Clarabel/active-set solver of apfcheck.cbf), nominal from "
+                             "the reference force of apfcheck.replay",
+                         f"|u*| = {speed:.2e} with |u_nom| = {nominal:.3g} and h = {h:.2e}"
+                         + (f"; tree rows slack (clearance {clear:.3g} > 0)"
+                            if math.isfinite(clear) else ""),
                          shares_code_with_finder=False)

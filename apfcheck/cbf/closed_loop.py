@@ -12,6 +12,7 @@ It has no battery, fires or allocation.
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
@@ -125,12 +126,14 @@ def closed_loop(start: object, goals: object, *, steps: int, dt: float, d_min: f
                 dynamics: str = "single_integrator", headings: object = None,
                 projection_distance: float = 0.05, max_angular_speed: float = math.pi,
                 max_wheel_speed: float = 12.5, wheel_radius: float = 0.016,
-                base_length: float = 0.105) -> ClosedLoopResult:
+                base_length: float = 0.105,
+                nominal: Callable[[np.ndarray, np.ndarray], np.ndarray] | None = None
+                ) -> ClosedLoopResult:
     """Run ``steps`` filtered steps from ``start`` toward ``goals``.
 
-    The nominal input is ``-k_att (p - goal)``, scaled to norm ``nominal_limit`` when larger;
-    it is filtered by :func:`~apfcheck.cbf.safety_filter` with ``d_min``, ``alpha``, ``form``,
-    ``variant``, ``max_speed``, ``obstacles`` and ``bounds``.
+    The nominal input is ``-k_att (p - goal)`` (or ``nominal(p, goals)``), scaled to norm
+    ``nominal_limit`` when larger; it is filtered by :func:`~apfcheck.cbf.safety_filter` with
+    ``d_min``, ``alpha``, ``form``, ``variant``, ``max_speed``, ``obstacles`` and ``bounds``.
 
     Parameters
     ----------
@@ -142,6 +145,10 @@ def closed_loop(start: object, goals: object, *, steps: int, dt: float, d_min: f
         ``"single_integrator"`` (``p += dt u``) or ``"unicycle"`` (:func:`unicycle_step`).
     headings
         ``(N,)`` initial headings for the unicycle (default: facing the goal).
+    nominal
+        ``nominal(points, goals) -> (N, 2)``: the nominal input before the ``nominal_limit``
+        scaling, e.g. a scenario's APF force (``k_att`` is then unused); None: the
+        proportional law.
 
     Examples
     --------
@@ -160,6 +167,8 @@ def closed_loop(start: object, goals: object, *, steps: int, dt: float, d_min: f
     if nominal_limit is not None:
         nominal_limit = _positive("nominal_limit", nominal_limit)
     dynamics = _choice("dynamics", dynamics, ("single_integrator", "unicycle"))
+    if nominal is not None and not callable(nominal):
+        raise InvalidArgument(f"nominal must be callable or None, got nominal={nominal!r}")
     th = None
     axle = None
     if dynamics == "unicycle":
@@ -180,7 +189,7 @@ def closed_loop(start: object, goals: object, *, steps: int, dt: float, d_min: f
     if hds is not None:
         hds[0] = th
     for k in range(steps):
-        u_nom = -k_att * (p - g)
+        u_nom = -k_att * (p - g) if nominal is None else np.array(nominal(p, g), dtype=float)
         if nominal_limit is not None:
             u_nom = clip_norm(u_nom, nominal_limit)
         res = safety_filter(p, u_nom, d_min=d_min, alpha=alpha, form=form, variant=variant,

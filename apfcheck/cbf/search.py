@@ -9,7 +9,9 @@ verdict; ``proofs/claim_s2_6_cbf.py`` does.
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass
+from typing import Any
 
 import mpmath
 import numpy as np
@@ -206,14 +208,19 @@ def stalled(points: np.ndarray, goals: np.ndarray, *, dt: float, window: int,
 def find_deadlock(*, max_robots: int, dt: float, d_min: float, alpha: float | None,
                   form: str, max_speed: float | None, nominal_limit: float,
                   k_att: float, max_examples: int, seed: int,
-                  variant: str = "centralised") -> tuple[Deadlock | None, int]:
+                  variant: str = "centralised", center: tuple[float, float] = (0.0, 0.0),
+                  admissible: Callable[[np.ndarray], bool] | None = None,
+                  **loop: Any) -> tuple[Deadlock | None, int]:
     """Hypothesis search (``find``, derandomised from ``seed``) for a stalled filtered loop.
 
-    Scenes: ``n`` robots (2..``max_robots``) on a circle of radius ``R`` at angles
-    ``2 pi k / n + jitter_k``, each sent to the antipodal point, so that the simplest
+    Scenes: ``n`` robots (2..``max_robots``) on a circle of radius ``R`` around ``center`` at
+    angles ``2 pi k / n + jitter_k``, each sent to the antipodal point, so that the simplest
     examples Hypothesis shrinks toward are the symmetric swaps.  A scene stalls when over the
     last 20 steps no robot moves faster than 1e-2 * ``nominal_limit`` while some robot is more
     than ``d_min`` from its goal.  Returns the deadlock (or None) and the examples tried.
+    ``admissible(points)`` (if given) rejects scenes whose starts or goals it refuses (e.g.
+    inside a tree).  ``loop`` goes to :func:`~apfcheck.cbf.closed_loop.closed_loop` as it is
+    (``nominal``, ``obstacles``, ``dynamics`` and the unicycle parameters).
     """
     from hypothesis import HealthCheck, Phase, find, settings
     from hypothesis import strategies as st
@@ -227,8 +234,8 @@ def find_deadlock(*, max_robots: int, dt: float, d_min: float, alpha: float | No
     def scene(data: tuple) -> tuple[np.ndarray, np.ndarray]:
         n, radius, jitter = data
         ang = 2 * math.pi * np.arange(n) / n + np.asarray(jitter[:n])
-        start = radius * np.stack([np.cos(ang), np.sin(ang)], axis=1)
-        return start, -start
+        ray = radius * np.stack([np.cos(ang), np.sin(ang)], axis=1)
+        return np.asarray(center) + ray, np.asarray(center) - ray
 
     def run(data: tuple):
         key = (data[0], data[1], tuple(data[2]))
@@ -238,7 +245,7 @@ def find_deadlock(*, max_robots: int, dt: float, d_min: float, alpha: float | No
             steps = int(min(3 * travel + window, 4000))
             r = closed_loop(start, goals, steps=steps, dt=dt, d_min=d_min, alpha=alpha,
                             form=form, variant=variant, max_speed=max_speed, k_att=k_att,
-                            nominal_limit=nominal_limit)
+                            nominal_limit=nominal_limit, **loop)
             cache[key] = (r, steps)
         return cache[key]
 
@@ -247,6 +254,8 @@ def find_deadlock(*, max_robots: int, dt: float, d_min: float, alpha: float | No
         start, goals = scene(data)
         gaps = np.linalg.norm(start[:, None] - start[None], axis=2) + 10 * np.eye(len(start))
         if gaps.min() <= 1.05 * d_min:
+            return False
+        if admissible is not None and not (admissible(start) and admissible(goals)):
             return False
         r, _ = run(data)
         ok, _, _ = stalled(r.points, goals, dt=dt, window=window, speed_tol=speed_tol,

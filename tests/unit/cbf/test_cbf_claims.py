@@ -1,5 +1,6 @@
 """The §2.6 claims run end to end on both presets (reduced search budgets)."""
 
+import math
 from pathlib import Path
 
 import pytest
@@ -38,12 +39,23 @@ def test_feasibility_is_proved_and_the_sampled_solves_agree(audit, scenario):
     assert r.evidence["outside_safe_set_example"]["status"] == "fallback"
 
 
-@pytest.mark.parametrize("scenario", ["paper", "paper-code"])
-def test_liveness_is_refuted_by_a_rechecked_deadlock(audit, scenario):
-    r = _result(audit, "cbf.liveness", scenario)
+def test_liveness_is_refuted_by_a_rechecked_deadlock_where_robots_do_not_repel(audit):
+    # paper-code's own nominal has no robot-robot term: its dock-fire swap is a rest point.
+    r = _result(audit, "cbf.liveness", "paper-code")
     assert r.status == "REFUTED"
     assert r.revalidation is not None and r.revalidation.ok
+    assert "reference force of apfcheck.replay" in r.revalidation.method
     assert r.witness.kind == "state"
+    assert r.corrected.status == "PROVED"
+
+
+def test_liveness_has_no_rest_point_where_robots_repel(audit):
+    # paper's own nominal pushes a pair at h = 0 apart, so the filter passes it: no rest point.
+    r = _result(audit, "cbf.liveness", "paper")
+    assert r.status == "NOT_REFUTED"
+    swap = r.evidence["scenario_swap"]
+    assert swap["kkt_rest"] is False and swap["lambda_float"] < 0
+    assert min(math.hypot(*u) for u in swap["u_filtered"]) > 0.09
     assert r.corrected.status == "PROVED"
 
 
