@@ -93,12 +93,19 @@ def _witness(scenario, spec: str, goal, cp) -> Witness:
     return Witness("critical_point", data, recheck=recheck)
 
 
-def _pick(analysis, kinds):
-    for kind in kinds:
-        for spec, goal, report, _, _ in analysis:
-            for cp in report.others():
-                if _usable(cp) and (cp.type == kind or (kind == "ring" and cp.ring)):
-                    return spec, goal, cp
+def _pick(scenario, analysis, kinds):
+    """The first usable critical point of the first of ``kinds`` that has one, preferring the
+    free space (where a robot body can be) over any kind: ``(spec, goal, cp, in_free_space)``,
+    or None."""
+    for free_only in (True, False):
+        for kind in kinds:
+            for spec, goal, report, _, _ in analysis:
+                for cp in report.others():
+                    if not _usable(cp) or not (cp.type == kind or (kind == "ring" and cp.ring)):
+                        continue
+                    if free_only and not _in_free_space(scenario, cp):
+                        continue
+                    return spec, goal, cp, free_only or _in_free_space(scenario, cp)
     return None
 
 
@@ -323,13 +330,17 @@ def check_lasalle(ctx):
         if not missing else Verdict.inconclusive(
             f"enumeration incomplete for {', '.join(missing)}",
             reason="undecided boxes or failed index check"))
-    found = _pick(analysis, ("saddle", "minimum", "ring", "maximum"))
+    found = _pick(ctx.scenario, analysis, ("saddle", "minimum", "ring", "maximum"))
     if found is not None:
-        spec, goal, cp = found
+        spec, goal, cp, free = found
+        evidence["witness_in_free_space"] = free
+        where = ("in the free space" if free else
+                 "inside a tree's body clearance, where no robot body can be (no certified "
+                 "equilibrium lies in the free space)")
         return Verdict.refuted(
             f"goal {spec}: {{dV/dt = 0}} also contains the certified {cp.type} at "
-            f"({cp.point[0]:.6f}, {cp.point[1]:.6f}), an equilibrium and hence an invariant "
-            "set that is not the goal", _witness(ctx.scenario, spec, goal, cp),
+            f"({cp.point[0]:.6f}, {cp.point[1]:.6f}), {where}: an equilibrium and hence an "
+            "invariant set that is not the goal", _witness(ctx.scenario, spec, goal, cp),
             evidence=evidence, corrected=corrected)
     if missing:
         return Verdict.inconclusive(f"enumeration incomplete for {', '.join(missing)}",
