@@ -27,11 +27,16 @@ def _claims():
 
 
 @functools.cache
-def _result(claim_id: str, scenario: str):
+def _outcome(claim_id: str, scenario: str):
     scenarios = {name: load_scenario(name) for name in ("paper", "paper-code")}
     audit = run_claims([_claims()[claim_id]], {scenario: scenarios[scenario]},
                        get_profile("quick"))
-    (result,) = list(audit.results())
+    (outcome,) = audit.claims
+    return outcome
+
+
+def _result(claim_id: str, scenario: str):
+    (result,) = _outcome(claim_id, scenario).results
     return result
 
 
@@ -44,9 +49,14 @@ def _trajectory_checks(result):
 
 # 1 ------------------------------------------------------------------------------------------
 def test_p01_nearest_fire_is_not_refuted_by_apfcheck_cap_alone():
+    # Issue 20 keeps the preset's own rule in the headline (see test_i20_p3_...): a refutation
+    # that rests on apfcheck's capped reading is labelled reading-dependent, not robust.
     r = _result("sim.nearest-fire", "paper")
-    assert r.evidence["allocation_reading"] == "nearest"
-    assert r.status is not Status.REFUTED
+    assert r.evidence["allocation_reading"] == "nearest-energy"
+    if r.status is Status.REFUTED:
+        assert r.robustness.status == "reading-dependent"
+        assert any(o.assumption == "allocation" and o.reading == "nearest"
+                   and o.status != "REFUTED" for o in r.robustness.readings)
     assert "cap is apfcheck's" in r.corrected.statement
 
 
@@ -103,7 +113,8 @@ def test_p05_energy_model_is_decided_from_eq26_whatever_the_costs():
 
 # 6 ------------------------------------------------------------------------------------------
 def test_p06_liveness_witness_is_an_exact_rest_point_and_says_it_is_non_generic():
-    r = _result("cbf.liveness", "paper")
+    # paper-code: no robot-robot repulsion, so its own APF nominal has the rest point (issue 20).
+    r = _result("cbf.liveness", "paper-code")
     assert r.status is Status.REFUTED
     v = r.witness.data["variables"]
     assert v["h"] == "0" and v["kkt_rest"] is True
@@ -182,10 +193,10 @@ def test_p12_theorem2_is_a_continuous_time_verdict():
     assert r.evidence["pair_term_limit_at_contact"] == "oo"
     assert r.corrected.statement.startswith("Sampled-data sub-result")
     assert r.corrected.evidence["search_budget"]["episodes"] > 1
-    code = _result("thm2.collision-avoidance", "paper-code")
-    assert code.status is Status.REFUTED
-    assert code.witness.data["dynamics"] == "continuous gradient flow"
-    assert code.revalidation.shares_code_with_finder is False
+    # paper-code has no robot-robot repulsion: the theorem's premise fails there (issue 20).
+    code = _outcome("thm2.collision-avoidance", "paper-code")
+    assert code.results == ()
+    assert code.not_applicable_for("paper-code").reason.startswith("premise fails:")
 
 
 # 13 -----------------------------------------------------------------------------------------
@@ -196,3 +207,91 @@ def test_p13_ring_arrival_is_not_called_reaching_the_goal():
     bm = basins(s, tuple(s.fires[2].center), n=9, max_steps=2000)
     assert "pole" in bm.stats["goal_fraction_means"]
     assert "ring" in bm.stats["goal_fraction_means"]
+
+
+# Issue 20 -------------------------------------------------------------------------------------
+# 2 (premises) ---------------------------------------------------------------------------------
+def test_i20_p2_a_theorem_whose_premise_fails_is_not_applicable_not_refuted():
+    outcome = _outcome("thm2.collision-avoidance", "paper-code")
+    assert outcome.results == ()  # neither REFUTED nor any other verdict: nothing to count
+    na = outcome.not_applicable_for("paper-code")
+    assert na.reason.startswith("premise fails: ") and "eq. (6)" in na.premise
+    assert "robots_repel = false" in na.reason
+    # What keeps the script's robots apart is its barrier certificate, and it is on record.
+    own = na.evidence["own_episodes"]
+    assert own["holds"] is True and own["min_margin_above_contact"] > 0.07
+    assert na.to_json_dict()["premise"] == na.premise
+    # The missing repulsion itself is a finding of paper-vs-code.
+    pvc = _result("paper-vs-code", "paper-code")
+    (failing,) = pvc.evidence["premises_failing_in_code"]
+    assert failing["aspect"] == "what repels" and "Theorem 2" in failing["note"]
+    assert "Theorem 2's premise fails" in pvc.message
+
+
+# 3 (the scenario, not a stand-in) ---------------------------------------------------------------
+def test_i20_p3_liveness_uses_the_scenarios_own_nominal_and_goals():
+    from apfcheck.equilibria.grid import free_mask
+
+    paper = _result("cbf.liveness", "paper")
+    assert "scenario's own APF nominal" in paper.evidence["nominal"]
+    swap = paper.evidence["scenario_swap"]
+    # Robots repel in paper: at h = 0 its nominal pushes the pair apart, so no rest point.
+    assert swap["kkt_rest"] is False and swap["lambda_float"] < 0
+    assert paper.status is not Status.REFUTED
+    # The verdict does not hang on alpha (at h = 0 the pair row is a.u >= 0 for every alpha).
+    assert all(o.status == paper.status.value for o in paper.robustness.readings
+               if o.assumption == "cbf-alpha")
+    code = _result("cbf.liveness", "paper-code")
+    assert code.status is Status.REFUTED and "for every alpha" in code.message
+    v = code.witness.data["variables"]
+    assert "dock" in v["goal_labels"]
+    assert free_mask(load_scenario("paper-code"), np.asarray(v["positions"])).all()
+
+
+def test_i20_p3_nearest_fire_headline_runs_the_presets_own_allocation():
+    for scenario in ("paper", "paper-code"):
+        r = _result("sim.nearest-fire", scenario)
+        assert r.evidence["allocation_reading"] == load_scenario(scenario).sim.allocation
+    r = _result("sim.nearest-fire", "paper")
+    # Its own rule does not send robot 1 to its nearest fire: the headline says so.
+    assert r.status is Status.REFUTED and r.witness.data["robots"] == [0]
+    assert r.evidence["other_allocation_readings"] == ["nearest"]
+
+
+def test_i20_p3_a_goal_that_is_a_pole_is_not_a_minimum():
+    r = _result("potential.goal-minimum", "paper-code")
+    assert r.status is not Status.PROVED
+    assert "pole" in r.message and "not a minimum" in r.message
+    assert r.revalidation.ok and "+inf" in r.revalidation.detail
+    s = load_scenario("paper-code")
+    c = r.corrected
+    assert c.status is Status.PROVED and "ring" in c.statement
+    for k, fire in enumerate(s.fires):
+        ring = c.evidence["rings"][f"fire {k + 1}"]
+        assert ring["radius_enclosure"][1] < fire.radius == ring["extinguishing_radius"]
+    assert _result("potential.goal-minimum", "paper").status is Status.PROVED
+
+
+def test_i20_p3_lasalle_witness_lies_in_the_free_space():
+    from apfcheck.equilibria.grid import free_mask
+
+    r = _result("lasalle.invariant-set", "paper-code")
+    assert r.status is Status.REFUTED and r.evidence["witness_in_free_space"] is True
+    assert free_mask(load_scenario("paper-code"), np.asarray([r.witness.data["point"]]))[0]
+
+
+# 6 (reproducible witness values) ----------------------------------------------------------------
+def test_i20_p6_trajectory_messages_quote_the_replayed_value_and_mark_chaos():
+    r = _result("sim.no-tree-collisions", "paper")
+    w = r.witness.data
+    assert f"gap {w['replay_value']:.4g} on the independent replay" in r.message
+    # The finder's -0.01837 and the replay's -0.00136 differ: chaotic, both values stated.
+    assert abs(w["finder_value"] - w["replay_value"]) > w["replay_tolerance"]
+    assert w["chaotic"] is True and "chaotic witness" in r.message
+    assert f"{w['finder_value']:.6g}" in r.message and f"{w['replay_value']:.6g}" in r.message
+    assert r.revalidation.ok and r.revalidation.detail.startswith("chaotic witness")
+    # A witness the replay reproduces to the digit is confirmed, not marked.
+    sampled = _result("thm2.collision-avoidance", "paper").corrected
+    assert sampled.witness.data["chaotic"] is False
+    assert f"{sampled.witness.data['replay_value']:.4g}" in sampled.message
+    assert "chaotic" not in sampled.revalidation.detail
