@@ -396,7 +396,18 @@ def _exact_swap(scenario, goal_i, goal_j, center, params) -> dict | None:
     pi, pj = m + e * d_min / 2, m - e * d_min / 2
     values = dict(zip(jm.positions, [*pi, *pj], strict=True))
     values |= dict(zip(jm.goals, [*gi, *gj], strict=True))
-    grad = [sp.radsimp(sp.nsimplify(g.subs(values))) for g in jm.gradient]
+    grad = [g.subs(values) for g in jm.gradient]
+    base = {"positions": [[float(v) for v in pi], [float(v) for v in pj]],
+            "positions_exact": [[str(v) for v in pi], [str(v) for v in pj]],
+            "goals": [[float(v) for v in gi], [float(v) for v in gj]]}
+    if any(g.has(sp.nan, sp.zoo, sp.oo, -sp.oo) for g in grad):
+        # d_min apart is a pole of the pair term (surface distance with d_min = 2 r): the
+        # nominal has no value there, so nothing is certified at this swap.
+        return {**base, "h": "0", "lambda": None, "lambda_float": None,
+                "stationarity_residual": None, "u_nominal": None, "kkt_rest": False,
+                "pole": "d_min apart is a pole of the robot-robot term: the nominal is "
+                        "undefined there"}
+    grad = [sp.radsimp(sp.nsimplify(g)) for g in grad]
     lim = sp.nsimplify(params["nominal_limit"], rational=True)
 
     def clipped(u):
@@ -411,10 +422,7 @@ def _exact_swap(scenario, goal_i, goal_j, center, params) -> dict | None:
     u_nom = sp.Matrix([*ui, *uj])
     lam = sp.simplify(-2 * (u_nom.T * a)[0] / (a.T * a)[0])
     residual = [sp.simplify(v) for v in (-2 * u_nom - lam * a)]
-    return {"positions": [[float(v) for v in pi], [float(v) for v in pj]],
-            "positions_exact": [[str(v) for v in pi], [str(v) for v in pj]],
-            "goals": [[float(v) for v in gi], [float(v) for v in gj]],
-            "h": str(h), "lambda": str(lam), "lambda_float": float(lam),
+    return {**base, "h": str(h), "lambda": str(lam), "lambda_float": float(lam),
             "stationarity_residual": [str(v) for v in residual],
             "u_nominal": [[float(v) for v in ui], [float(v) for v in uj]],
             "kkt_rest": bool(h == 0 and lam >= 0 and all(v == 0 for v in residual)
@@ -522,8 +530,9 @@ def check_liveness(ctx):
             return _rest_point_verdict(ctx, swap, params, nominal, evidence,
                                        Corrected(kkt_statement, Verdict.proved(
                                            kkt_proof.message, evidence={"witness_h": "0"})))
-        swap["u_filtered"] = _filtered_at(scenario, swap, params)
-        evidence["scenario_swap"]["u_filtered"] = swap["u_filtered"]
+        if swap["u_nominal"] is not None:
+            swap["u_filtered"] = _filtered_at(scenario, swap, params)
+            evidence["scenario_swap"]["u_filtered"] = swap["u_filtered"]
     # No rest point where the scenario's own robots would jam: search with its nominal.
     examples = ctx.settings.hypothesis_max_examples
     xmin, xmax, ymin, ymax = scenario.arena.bounds
@@ -591,6 +600,10 @@ def _no_swap_words(swap) -> str:
     if swap is None:
         return ("the scenario leaves no room for a swap of two robots between two of its goals "
                 "out of every repeller's reach")
+    if swap["u_nominal"] is None:
+        return (f"with the scenario's own APF nominal there is no rest point at its swap: "
+                f"{_swap_words(swap)}, sit on a pole of the robot-robot term (the nominal is "
+                "undefined there)")
     u = swap.get("u_filtered")
     shown = "" if u is None else (" and the filter passes u* = (" + "), (".join(
         ", ".join(f"{c:.5g}" for c in row) for row in u) + ")")

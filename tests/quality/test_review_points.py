@@ -233,11 +233,11 @@ def test_i20_p3_liveness_uses_the_scenarios_own_nominal_and_goals():
     from apfcheck.equilibria.grid import free_mask
 
     paper = _result("cbf.liveness", "paper")
+    # Robots repel in paper: at h = 0 its nominal pushes the pair apart, so no rest point.
+    assert paper.status is not Status.REFUTED
     assert "scenario's own APF nominal" in paper.evidence["nominal"]
     swap = paper.evidence["scenario_swap"]
-    # Robots repel in paper: at h = 0 its nominal pushes the pair apart, so no rest point.
     assert swap["kkt_rest"] is False and swap["lambda_float"] < 0
-    assert paper.status is not Status.REFUTED
     # The verdict does not hang on alpha (at h = 0 the pair row is a.u >= 0 for every alpha).
     assert all(o.status == paper.status.value for o in paper.robustness.readings
                if o.assumption == "cbf-alpha")
@@ -276,13 +276,16 @@ def test_i20_p3_lasalle_witness_lies_in_the_free_space():
     from apfcheck.equilibria.grid import free_mask
 
     r = _result("lasalle.invariant-set", "paper-code")
-    assert r.status is Status.REFUTED and r.evidence["witness_in_free_space"] is True
+    assert r.status is Status.REFUTED
+    # Today's saddle (-0.273108, 0.275156) is 0.0875 from trees 2 and 3, inside 0.105.
     assert free_mask(load_scenario("paper-code"), np.asarray([r.witness.data["point"]]))[0]
+    assert r.evidence["witness_in_free_space"] is True
 
 
 # 6 (reproducible witness values) ----------------------------------------------------------------
 def test_i20_p6_trajectory_messages_quote_the_replayed_value_and_mark_chaos():
     r = _result("sim.no-tree-collisions", "paper")
+    assert "on the independent replay" in r.message  # not the finder's own number
     w = r.witness.data
     assert f"gap {w['replay_value']:.4g} on the independent replay" in r.message
     # The finder's -0.01837 and the replay's -0.00136 differ: chaotic, both values stated.
