@@ -39,7 +39,7 @@ import numpy as np
 
 from apfcheck.claims import Corrected, PremiseFails, RecheckResult, Verdict, Witness, claim
 from apfcheck.errors import ApfcheckError
-from apfcheck.replay import ReferenceTrace, reference_run
+from apfcheck.replay import REPLAY_TOLERANCE, ReferenceTrace, Replayed, reference_run
 from apfcheck.scenario import dumps_scenario, loads_scenario
 from apfcheck.scenario.tracing import traced_cache
 from apfcheck.sim import SimResult, simulate, simulate_batch, with_overrides
@@ -159,35 +159,10 @@ def _result(ok: bool, detail: str) -> RecheckResult:
     return RecheckResult(bool(ok), _METHOD, detail, shares_code_with_finder=False)
 
 
-#: A trajectory witness's value (a gap, a distance, a barrier value, in the quantity's own
-#: units) on the independent replay agrees with the finder's when the two differ by at most
-#: this, relative to max(1, |value|); its step must agree exactly.  Beyond it the closed loop
-#: has amplified rounding into a different trajectory: the witness is marked chaotic, both
-#: values are stated, and the message quotes the replay's.
-REPLAY_TOLERANCE = 1e-6
-
-
-@dataclasses.dataclass(frozen=True)
-class Replayed:
-    """A violation re-measured on the independent replay of a trajectory witness.
-
-    ``ok``: the replay shows the violation; ``value`` and ``step``: what it measures and where
-    (``value`` None when the violation has no size, e.g. a battery at 0); ``detail``: the
-    re-check's words."""
-
-    ok: bool
-    value: float | None
-    step: int | None
-    detail: str
-
-
 def _chaotic(w: Witness, rep: Replayed) -> bool:
-    """Finder and replay disagree beyond REPLAY_TOLERANCE (value) or on the step."""
-    fv, fs = w.data.get("finder_value"), w.data.get("finder_step")
-    if fs is not None and rep.step is not None and int(fs) != int(rep.step):
-        return True
-    return (fv is not None and rep.value is not None
-            and abs(rep.value - fv) > REPLAY_TOLERANCE * max(1.0, abs(fv)))
+    """Finder and replay disagree beyond REPLAY_TOLERANCE (value, relative to max(1, |value|))
+    or on the step: the closed loop has amplified rounding into a different trajectory."""
+    return not rep.agrees_with(w.data.get("finder_value"), w.data.get("finder_step"))
 
 
 def _chaos_words(w: Witness, rep: Replayed) -> str:
