@@ -102,6 +102,9 @@ def _no_pair_repulsion(s) -> str | None:
 
 #: Consequences of a differing row for the paper's theorems: aspect -> note on the code side.
 _NOTES = {"what repels": _no_pair_repulsion}
+#: The same consequences in a few words, for the verdict's message (whatever rows it lists).
+_CONSEQUENCES = {"what repels": "the script has no robot-robot repulsion, so Theorem 2's "
+                                "premise fails in the script"}
 
 
 def _same(a, b) -> bool:
@@ -212,11 +215,10 @@ def check_paper_vs_code(ctx):
                                  "text_silent": [r["aspect"] for r in silent]}))
     return Verdict.refuted(
         f"text and script differ in {len(differ)} aspects the text fixes: " + "; ".join(
-            f"{r['aspect']} (text {r['text']}, code {r['code']}"
-            + (": no robot-robot repulsion, so Theorem 2's premise fails in the script"
-               if r["aspect"] == "what repels" and "note" in r else "") + ")"
-            for r in differ[:4])
+            f"{r['aspect']} (text {r['text']}, code {r['code']})" for r in differ[:4])
         + (" ..." if len(differ) > 4 else "")
-        + f"; the text is silent on (or ambiguous about) {len(silent)} more",
+        + f"; the text is silent on (or ambiguous about) {len(silent)} more"
+        + "".join(f"; {_CONSEQUENCES[r['aspect']]}" for r in rows
+                  if "note" in r and r["aspect"] in _CONSEQUENCES),
         Witness("comparison", {"rows": differ}, recheck=recheck), evidence=evidence,
         corrected=corrected)
