@@ -124,7 +124,8 @@ class LyapunovModel:
         parsed = parse_expression(self.expression, key=f"lyapunov {self.id!r}",
                                   variables=names)
         g0, g1 = (sp.Rational(repr(v)) for v in self.goal)
-        return parsed.expr.subs({names["U"]: self._at_control_point(self.potential.expr),
+        # min/max/abs as Piecewise, so dV/dt has piecewise branches, not Heaviside or sign.
+        return parsed.lowered.subs({names["U"]: self._at_control_point(self.potential.expr),
                                  names["gx"]: g0, names["gy"]: g1}, simultaneous=True)
 
     @cached_property
@@ -153,7 +154,9 @@ class LyapunovModel:
 
     @cached_property
     def numpy_dvdt(self):
-        return sp.lambdify(list(self.states), self.dvdt, modules="numpy")
+        from apfcheck.potential.compile import NUMPY_MODULES
+
+        return sp.lambdify(list(self.states), self.dvdt, modules=NUMPY_MODULES)
 
 
 def _codac_function(expr: sp.Expr, states):

@@ -60,12 +60,31 @@ def _power(base, n: int):
     return codac.pow(base, n)
 
 
+def _switch(cond: sp.Basic, rec):
+    """A codac expression that is <= 0 exactly where ``cond`` holds (up to its boundary)."""
+    if isinstance(cond, sp.LessThan | sp.StrictLessThan):
+        return rec(cond.lhs - cond.rhs)
+    if isinstance(cond, sp.GreaterThan | sp.StrictGreaterThan):
+        return rec(cond.rhs - cond.lhs)
+    if isinstance(cond, sp.And | sp.Or):
+        # All switches <= 0 iff their max is; some iff their min is.
+        fold = codac.max if isinstance(cond, sp.And) else codac.min
+        parts = [_switch(c, rec) for c in cond.args]
+        out = parts[0]
+        for p in parts[1:]:
+            out = fold(out, p)
+        return out
+    raise InvalidArgument(f"cannot translate condition {cond} to codac")
+
+
 @with_interval_rounding
 def sympy_to_codac(expr: sp.Basic, mapping: dict, _cache: dict | None = None):
     """Translate a SymPy expression node by node into a codac scalar expression.
 
-    Supports sums, products, integer and half-integer powers, and ``Piecewise`` with one
-    relational condition and a zero (or any) default branch, which becomes ``chi``.
+    Supports sums, products, integer and half-integer powers, and ``Piecewise`` whose
+    conditions are comparisons joined by ``&`` or ``|``, which becomes ``chi``. ``Heaviside``
+    and ``sign`` become ``chi`` and ``sign``; ``DiracDelta`` becomes 0 (its value off its
+    switching set, all a pointwise or Clarke enclosure needs).
 
     Examples
     --------
@@ -133,13 +152,20 @@ def sympy_to_codac(expr: sp.Basic, mapping: dict, _cache: dict | None = None):
         (value, cond), (default, last) = expr.args[0], expr.args[-1]
         if len(expr.args) != 2 or last is not sp.true:
             raise InvalidArgument(f"cannot translate Piecewise {expr} to codac")
-        if isinstance(cond, sp.LessThan | sp.StrictLessThan):
-            switch = rec(cond.lhs - cond.rhs)
-        elif isinstance(cond, sp.GreaterThan | sp.StrictGreaterThan):
-            switch = rec(cond.rhs - cond.lhs)
-        else:
-            raise InvalidArgument(f"cannot translate condition {cond} to codac")
-        out = codac.chi(switch, rec(value), rec(default))
+        out = codac.chi(_switch(cond, rec), rec(value), rec(default))
+    elif isinstance(expr, sp.Heaviside):
+        # 1 for s > 0, 0 for s < 0, H(0) at 0; [0, 1] on a box across the switch.
+        s = rec(expr.args[0])
+        at_zero = _constant(expr.args[1] if len(expr.args) > 1 else sp.Rational(1, 2))
+        out = codac.chi(s, codac.chi(-s, codac.ScalarExpr(at_zero),
+                                     codac.ScalarExpr(codac.Interval(0.0))),
+                        codac.ScalarExpr(codac.Interval(1.0)))
+    elif isinstance(expr, sp.DiracDelta):
+        # Zero off its switching set, a set of measure zero; the Clarke Jacobian that
+        # Krawczyk's test needs of a C^1 gradient is the hull of the limits from either side.
+        out = codac.ScalarExpr(codac.Interval(0.0))
+    elif isinstance(expr, sp.sign):
+        out = codac.sign(rec(expr.args[0]))
     else:
         raise InvalidArgument(f"cannot translate {type(expr).__name__} to codac: {expr}")
     cache[expr] = out
@@ -602,7 +628,8 @@ def c1_expression_proved(expr: sp.Expr, variables=("rho", "d_goal")) -> bool:
 
     Krawczyk's test needs grad U continuous. Each ``Piecewise`` branch switch must be one
     equation solved uniquely for ``rho`` or ``d_goal``, where the two sides agree in value and in
-    both partial derivatives; ``abs``, ``min`` and ``max`` have kinks and are not proved.
+    both partial derivatives. ``abs``, ``min`` and ``max`` are not proved as such: pass the
+    formula's :func:`apfcheck.expr.piecewise_form`, whose switches are checked like the rest.
 
     Examples
     --------
@@ -693,7 +720,7 @@ class CartesianIntervalModel(IntervalModel):
         fam = self.model.family
         if fam.repulsive != "expression":
             return True
-        return c1_expression_proved(fam.parsed_expression.expr)
+        return c1_expression_proved(fam.parsed_expression.lowered)
 
     @cached_property
     def _gradient_exprs(self) -> list[sp.Expr]:

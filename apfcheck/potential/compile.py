@@ -18,13 +18,24 @@ import sympy as sp
 
 from apfcheck.errors import InvalidArgument
 
-__all__ = ["CasadiPotential", "NumpyPotential", "sympy_to_casadi"]
+__all__ = ["NUMPY_MODULES", "CasadiPotential", "NumpyPotential", "sympy_to_casadi"]
+
+
+def _dirac_delta(x, *order):
+    # DiracDelta is zero off its switching set (measure zero): a pointwise Hessian of a
+    # kinked term (SymPy's second derivative of Max or Abs) is its value elsewhere.
+    return np.zeros_like(np.asarray(x, dtype=float))
+
+
+#: ``modules`` for every numpy lambdify: numpy, plus the distributions SymPy's derivatives of
+#: piecewise functions contain (``Heaviside`` and ``sign`` numpy prints itself).
+NUMPY_MODULES = [{"DiracDelta": _dirac_delta}, "numpy"]
 
 
 def _lambdify_components(args: Sequence[sp.Symbol], exprs: Sequence[sp.Expr]) -> Callable:
     # One lambdified function returning a tuple; constant components come back as scalars,
     # so the caller broadcasts them against the inputs.
-    return sp.lambdify(list(args), list(exprs), modules="numpy", cse=True)
+    return sp.lambdify(list(args), list(exprs), modules=NUMPY_MODULES, cse=True)
 
 
 @lru_cache(maxsize=32)
@@ -35,7 +46,7 @@ def _compiled(args: tuple, syms: tuple, template: sp.Expr
 
     grad, hess = _template_derivatives(args[0], args[1], template)
     full = [*args, *syms]
-    return (sp.lambdify(full, template, modules="numpy", cse=True),
+    return (sp.lambdify(full, template, modules=NUMPY_MODULES, cse=True),
             _lambdify_components(full, list(grad)),
             _lambdify_components(full, list(hess)))
 
@@ -85,7 +96,7 @@ class NumpyPotential:
         args = model.symbols
         par = model.parametric
         if par is None:
-            return cls(1, sp.lambdify(list(args), model.expr, modules="numpy", cse=True),
+            return cls(1, sp.lambdify(list(args), model.expr, modules=NUMPY_MODULES, cse=True),
                        _lambdify_components(args, list(model.gradient)),
                        _lambdify_components(args, list(model.hessian)))
         template, syms, values = par
@@ -97,7 +108,8 @@ class NumpyPotential:
     def from_joint(cls, joint) -> NumpyPotential:
         """Compile a :class:`~apfcheck.potential.JointPotentialModel`."""
         args = (*joint.positions, *joint.goals)
-        return cls(joint.n_robots, sp.lambdify(list(args), joint.expr, modules="numpy", cse=True),
+        return cls(joint.n_robots, sp.lambdify(list(args), joint.expr, modules=NUMPY_MODULES,
+                                               cse=True),
                    _lambdify_components(args, list(joint.gradient)),
                    _lambdify_components(args, list(joint.hessian)))
 
@@ -157,7 +169,9 @@ def sympy_to_casadi(expr: sp.Basic, mapping: dict[sp.Symbol, ca.SX],
     """Translate a SymPy expression tree node by node into CasADi SX.
 
     Supports the operations the APF models use: sums, products, powers, square roots,
-    ``Piecewise`` (as nested ``if_else``), comparisons, ``And``/``Or`` and elementary functions.
+    ``Piecewise`` (as nested ``if_else``), comparisons, ``And``/``Or``, elementary functions,
+    and the ``Heaviside``, ``sign`` and ``DiracDelta`` of SymPy's derivatives of kinks
+    (``DiracDelta`` as 0, its value off a set of measure zero).
 
     Examples
     --------
@@ -228,6 +242,14 @@ def sympy_to_casadi(expr: sp.Basic, mapping: dict[sp.Symbol, ca.SX],
             out = fold(out, rec(a))
     elif isinstance(expr, sp.atan2):
         out = ca.atan2(rec(expr.args[0]), rec(expr.args[1]))
+    elif isinstance(expr, sp.Heaviside):
+        s = rec(expr.args[0])
+        at_zero = float(expr.args[1]) if len(expr.args) > 1 else 0.5
+        out = ca.if_else(s > 0, 1.0, ca.if_else(s < 0, 0.0, at_zero))
+    elif isinstance(expr, sp.sign):
+        out = ca.sign(rec(expr.args[0]))
+    elif isinstance(expr, sp.DiracDelta):
+        out = ca.SX(0.0)  # zero off its switching set, a set of measure zero
     else:
         raise InvalidArgument(f"cannot translate {type(expr).__name__} to CasADi: {expr}")
     cache[expr] = out

@@ -174,7 +174,8 @@ def repulsive_family_term(family: Family, rho: sp.Expr, *, k_rep: sp.Expr, rho0:
         from apfcheck.scenario.families import expression_symbols
 
         syms = expression_symbols()
-        return family.parsed_expression.expr.subs(
+        # min/max/abs as Piecewise: derivatives stay piecewise (no Heaviside/DiracDelta).
+        return family.parsed_expression.lowered.subs(
             {syms["rho"]: rho, syms["rho0"]: rho0, syms["k_rep"]: k_rep,
              syms["d_goal"]: d_goal}, simultaneous=True)
     raise ValueError(f"{family.repulsive!r} is not an additive repulsion")

@@ -516,6 +516,7 @@ def parse(doc: Mapping[str, Any], *, validate_readings: bool = True,
     if not geometry:
         return scenario
     _check_geometry(scenario)
+    families.check_expression_domains(scenario)
     if validate_readings:
         for i, a in enumerate(scenario.assumptions):
             for j, reading in enumerate(a.readings):

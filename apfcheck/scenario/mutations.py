@@ -6,7 +6,8 @@ Hypothesis.  Each class is a function of a :class:`random.Random`, so a (seed, i
 always gives the same file.  The classes follow the adversarial run of issue "Hardening":
 huge integers and floats, dotted keys and headers 10^4-10^5 deep, 10^4-10^6 robots or trees,
 a byte-order mark, control characters, NaN and inf, wrong types, duplicate keys, truncations,
-random bytes and special files (FIFO, device, folder, symlinks).
+random bytes and special files (FIFO, device, folder, symlinks); and those of issue 19 for
+expressions: large literals, complex values, deep ``min``/``max`` and towers.
 
 Examples
 --------
@@ -226,6 +227,97 @@ def _empty_key(rng: random.Random) -> bytes:
     return (_base(rng) + rng.choice(['\n"" = 1\n', "\n[sim]\n'' = 2\n", '\n[""]\n'])).encode()
 
 
+# ------------------------------------------------------------------ expression classes
+# Hostile formulas for ``[potential] expression`` and ``[[lyapunov]] expression`` (issue 19):
+# constants past the simulator's 64-bit integers, complex values, min/max with many operands
+# or much work, and towers of exp and variable powers. Some are valid on purpose, so the
+# accepted side of each bound is exercised too.
+
+def _with_expression(rng: random.Random, potential: str | None, lyapunov: str | None = None,
+                     dynamics: str = "single-integrator") -> bytes:
+    text = _base(rng)
+    if potential is not None:
+        text = text.replace("[potential]\n", "[potential]\nrepulsive = \"expression\"\n"
+                            f"expression = \"{potential}\"\n", 1)
+    if lyapunov is not None:
+        text += (f'\n[[lyapunov]]\nid = "V"\nexpression = "{lyapunov}"\n'
+                 f'dynamics = "{dynamics}"\n')
+    return text.encode()
+
+
+def _expression_or_candidate(rng: random.Random, potential: str, candidate: str) -> bytes:
+    if rng.random() < 0.7:
+        return _with_expression(rng, potential)
+    return _with_expression(rng, None, candidate,
+                            rng.choice(["single-integrator", "unicycle"]))
+
+
+def _expr_large_literal(rng: random.Random) -> bytes:
+    k = rng.choice([15, 17, 18, 19, 20, 30, 100, 300])
+    big = f"1e{k}"
+    n = rng.choice([2, 15, 50, 300])
+    potential = rng.choice([
+        f"{big}*k_rep*(1/rho - 1/rho0)^2", f"{big}^2*rho", "*".join([big] * n) + "*rho",
+        f"1e9*1e{k}*rho", f"0.{'1234567890' * rng.choice([1, 2, 3])}*rho^0.123456789012",
+        f"1e-{k}*exp(-rho)", f"(1e{min(k, 17)}*rho)^64", "((1e9*rho)^64)^64",
+        f"exp({10 ** min(k, 17)}*log(3))*rho", f"k_rep/rho^64*{big}",
+    ])
+    candidate = rng.choice([f"{big}*U", f"(x - gx)^2*{big}^2", "((1e9*(x-gx))^64)^64"])
+    return _expression_or_candidate(rng, potential, candidate)
+
+
+def _expr_complex(rng: random.Random) -> bytes:
+    potential = rng.choice([
+        "sqrt(-1)*rho", "sqrt(-rho)", "k_rep*log(-2)/rho", "(-8)^(1/3)*rho",
+        "sqrt(rho - 5)", "log(rho - 0.5)", "k_rep*sqrt(rho0 - rho)",
+        "piecewise(sqrt(rho0 - rho), rho <= rho0, 0)", "sqrt(-rho)*sqrt(-rho)",
+        "(rho - 1)^0.5", "exp(1/rho)", "k_rep/(rho - rho0)", "1/d_goal", "log(d_goal)",
+    ])
+    candidate = rng.choice(["sqrt(-1)*U", "sqrt(-U)", "sqrt(x - 5)", "log(U)",
+                            "sqrt(U)", "(x - gx)^2 + sqrt(-(y - gy)^2 - 1)", "1/(x - gx)"])
+    return _expression_or_candidate(rng, potential, candidate)
+
+
+def _expr_deep_max(rng: random.Random) -> bytes:
+    n = rng.choice([2, 3, 8, 9, 20, 149, 300])
+    fn = rng.choice(["max", "min"])
+    ops = [f"sin({k}*rho)" for k in range(1, n + 1)]
+    shape = rng.choice(["flat", "nested", "product", "sum", "many"])
+    if shape == "flat":
+        potential = f"{fn}({', '.join(ops)})"
+    elif shape == "nested":  # SymPy merges nested calls of one function
+        half = max(1, n // 2)
+        potential = f"{fn}({fn}({', '.join(ops[:half])}), {fn}({', '.join(ops[half:] or ['0'])}))"
+    elif shape == "product":
+        potential = "*".join(ops[: min(n, 150)])
+    elif shape == "sum":
+        potential = "+".join(ops[: min(n, 150)])
+    else:  # many small kinks
+        potential = "+".join(f"max({o}, 0)" for o in ops[: min(n, 60)])
+    potential = potential[:2100]
+    candidate = f"{fn}({', '.join(f'(x - {k / 10})^2' for k in range(n))})"[:2100]
+    return _expression_or_candidate(rng, potential, candidate)
+
+
+def _expr_tower(rng: random.Random) -> bytes:
+    n = rng.choice([2, 3, 4, 5, 10, 39])
+    var = rng.choice(["rho", "d_goal", "rho0", "(rho + 1)"])
+    potential = rng.choice([
+        "^".join([var] * n), "exp(" * n + "rho" + ")" * n, "exp(-" * n + "rho" + ")" * n,
+        "(" * n + "rho" + "^2)" * n, f"rho^(rho^{n})", "k_rep*" + "^".join(["rho"] * n),
+    ])
+    candidate = rng.choice(["^".join(["(x - gx)"] * n), "exp(" * n + "U" + ")" * n])
+    return _expression_or_candidate(rng, potential, candidate)
+
+
+_EXPRESSION_GENERATORS: dict[str, Callable[[random.Random], bytes]] = {
+    "expr_large_literal": _expr_large_literal,
+    "expr_complex": _expr_complex,
+    "expr_deep_max": _expr_deep_max,
+    "expr_tower": _expr_tower,
+}
+
+
 def _special(rng: random.Random) -> Mutation:
     return Mutation("special_file", special=rng.choice(
         ["fifo", "dev_zero", "dev_null", "folder", "symlink_dev_zero", "dangling_symlink",
@@ -250,6 +342,7 @@ _GENERATORS: dict[str, Callable[[random.Random], bytes]] = {
     "byte_edit": _byte_edit,
     "long_key": _long_key,
     "empty_key": _empty_key,
+    **_EXPRESSION_GENERATORS,
 }
 #: Every mutation class, in a fixed order.
 KINDS = (*_GENERATORS, "special_file")
