@@ -343,9 +343,12 @@ _RANGE = ("out of range (exact constants need numerator and denominator below 1e
 
 
 def _magnitude(n: int) -> str:
-    # str() of an int over 4300 digits raises ValueError; show a rounded power of ten instead.
-    if abs(n) < 10**30:
+    # str() of an int over 4300 digits raises ValueError (and float() over 1e308 overflows):
+    # show big ones rounded, from the bit length if need be.
+    if abs(n) < MAX_CONSTANT:
         return str(n)
+    if abs(n).bit_length() < 1000:
+        return f"{float(n):.3g}"
     return f"~1e{int(abs(n).bit_length() * math.log10(2))}"
 
 
@@ -481,7 +484,7 @@ class _Builder:
             if left.has(sp.Piecewise) or right.has(sp.Piecewise):
                 # SymPy rewrites such a condition by solving inequalities, at every
                 # construction of the Piecewise (parse, substitution, each derivative).
-                raise _fail(key, column, "piecewise",
+                raise _fail(key, column, op,
                             "piecewise inside a piecewise condition (write the cases out)")
             return {"<": sp.Lt, "<=": sp.Le, ">": sp.Gt, ">=": sp.Ge}[op](left, right)
         raise AssertionError(f"unknown node {kind!r}")  # pragma: no cover - grammar is closed
@@ -520,16 +523,18 @@ def _work(expr: sp.Basic) -> int:
             return memo[e]
         if not e.args:
             out = (1, 1, 1) if isinstance(e, sp.Symbol) else (1, 0, 0)
+        elif isinstance(e, ExprCondPair):
+            # Only the value is differentiated; the condition is carried over as it is.
+            value, cond = est(e.args[0]), est(e.args[1])
+            out = (min(_CAP, 1 + value[0] + cond[0]), value[1] and 1 + value[1] + cond[0],
+                   value[2] and 1 + value[2] + cond[0])
         else:
             parts = [est(a) for a in e.args]
             size = min(_CAP, 1 + sum(p[0] for p in parts))
             varying = [p for p in parts if p[1]]
-            if isinstance(e, sp.Add | sp.Piecewise | ExprCondPair):
+            if isinstance(e, sp.Add | sp.Piecewise):
                 d1 = 1 + sum(p[1] for p in varying)
                 d2 = 1 + sum(p[2] for p in varying)
-                if varying and not isinstance(e, sp.Add):
-                    d1 += size  # conditions are copied into the derivative
-                    d2 += size
             elif not varying:
                 d1 = d2 = 0
             else:
@@ -622,7 +627,7 @@ def _check_derivative_constants(expr: sp.Expr, key: str, source: str) -> None:
         for c in d.atoms(sp.Rational):
             if abs(c.p) >= MAX_CONSTANT or c.q >= MAX_CONSTANT:
                 raise InvalidScenario(key, f"expression {_short(source)}: its derivative in "
-                                           f"{s} has the constant {_show_constant(c)}, out of "
+                                           f"{s.name} has the constant {_show_constant(c)}, out of "
                                            "range (exact constants need numerator and "
                                            "denominator below 1e18: write fewer digits)")
 

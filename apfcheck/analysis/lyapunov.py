@@ -124,8 +124,10 @@ class LyapunovModel:
         parsed = parse_expression(self.expression, key=f"lyapunov {self.id!r}",
                                   variables=names)
         g0, g1 = (sp.Rational(repr(v)) for v in self.goal)
-        # min/max/abs as Piecewise, so dV/dt has piecewise branches, not Heaviside or sign.
-        return parsed.lowered.subs({names["U"]: self._at_control_point(self.potential.expr),
+        # min/max/abs stay as they are: their conditions would hold U, and a Piecewise in a
+        # condition makes SymPy solve inequalities; dV/dt's Heaviside and sign terms have
+        # interval forms (apfcheck.equilibria.intervals.sympy_to_codac).
+        return parsed.expr.subs({names["U"]: self._at_control_point(self.potential.expr),
                                  names["gx"]: g0, names["gy"]: g1}, simultaneous=True)
 
     @cached_property
@@ -156,7 +158,7 @@ class LyapunovModel:
     def numpy_dvdt(self):
         from apfcheck.potential.compile import NUMPY_MODULES
 
-        return sp.lambdify(list(self.states), self.dvdt, modules=NUMPY_MODULES)
+        return sp.lambdify(list(self.states), self.dvdt, modules=NUMPY_MODULES, cse=True)
 
 
 def _codac_function(expr: sp.Expr, states):

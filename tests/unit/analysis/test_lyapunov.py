@@ -63,3 +63,12 @@ def test_unicycle_candidate_gets_an_honest_status():
     r = check_lyapunov(with_candidate("U", dynamics="unicycle"), 0, max_boxes=3000)
     assert r.status in ("certified", "undecided")
     assert r.status != "certified" or r.sublevel is not None
+
+
+def test_a_kinked_candidate_is_certified_through_its_heaviside_terms():
+    # SymPy's dV/dt of max holds Heaviside terms, which used to have no interval form
+    # ("undecided"); they are enclosed now (the hull [0, 1] across a switch).
+    lm = LyapunovModel.from_scenario(with_candidate("max(U, U/2)"), 0)
+    assert lm.dvdt.has(sp.Heaviside)
+    r = check_lyapunov(with_candidate("max(U, U/2)"), 0, max_boxes=5000)
+    assert r.status == "certified", r

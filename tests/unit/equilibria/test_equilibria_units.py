@@ -118,3 +118,18 @@ def test_a_parked_robot_adds_a_repeller_and_a_saddle_behind_it():
     assert rep.complete and rep.index_sum == rep.boundary_winding == -2
     assert sorted(cp.type for cp in rep.critical_points).count("saddle") == 3
     assert all(cp.revalidated for cp in rep.critical_points)
+
+
+def test_c1_proof_sees_through_max_lowered_to_piecewise():
+    import sympy as sp
+
+    from apfcheck.equilibria.intervals import c1_expression_proved
+    from apfcheck.expr import piecewise_form
+    from apfcheck.scenario.families import expression_symbols
+
+    v = expression_symbols()
+    rho, rho0, k = v["rho"], v["rho0"], v["k_rep"]
+    khatib = k / 2 * sp.Max(1 / rho - 1 / rho0, 0) ** 2
+    assert not c1_expression_proved(khatib)  # a raw Max is never proved
+    assert c1_expression_proved(piecewise_form(khatib))
+    assert not c1_expression_proved(piecewise_form(sp.Max(1 / rho - 1 / rho0, 0)))  # a kink

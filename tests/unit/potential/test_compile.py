@@ -52,3 +52,34 @@ def test_compiled_template_equals_the_exact_model(name, k_rep, rho0):
 def test_the_compilation_cache_is_bounded():
     info = compile_mod._compiled.cache_info()
     assert info.maxsize is not None and info.currsize <= info.maxsize
+
+
+def test_distribution_terms_lower_to_numpy_casadi_and_codac():
+    # SymPy's derivatives of Max, Min and Abs contain Heaviside, sign and DiracDelta; every
+    # back end evaluates them (DiracDelta as 0, its value off its measure-zero set).
+    import casadi as ca
+
+    from apfcheck.equilibria._codac import codac, interval_rounding
+    from apfcheck.equilibria.intervals import sympy_to_codac
+
+    x = sp.Symbol("x", real=True)
+    exprs = [sp.Heaviside(x - 1), sp.sign(x - 1), sp.DiracDelta(x - 1) * 7 + x,
+             sp.diff(sp.Max(x - 1, 0) ** 2, x, 2)]
+    points = [0.5, 1.0, 2.0]
+    want = [[0.0, 0.5, 1.0], [-1.0, 0.0, 1.0], points, [0.0, 0.5, 2.0]]  # H(0) = 1/2
+    f = sp.lambdify([x], exprs, modules=compile_mod.NUMPY_MODULES)
+    got = np.array([np.broadcast_to(v, (3,)) for v in f(np.array(points))])
+    assert np.allclose(got, want)
+    X = ca.SX.sym("x")
+    g = ca.Function("g", [X], [ca.vertcat(*[compile_mod.sympy_to_casadi(e, {x: X})
+                                            for e in exprs])])
+    assert np.allclose(np.hstack([np.asarray(g(p)) for p in points]), want)
+    with interval_rounding():
+        V = codac.VectorVar(1)
+        h = codac.AnalyticFunction([V], codac.vec(*[sympy_to_codac(e, {x: V[0]})
+                                                    for e in exprs[:3]]))
+        for p, column in zip(points, np.array(want).T, strict=True):
+            box = h.eval(codac.EvalMode.NATURAL, codac.IntervalVector([[p, p]]))
+            assert all(box[i].contains(column[i]) for i in range(3))
+        across = h.eval(codac.EvalMode.NATURAL, codac.IntervalVector([[0.5, 2.0]]))
+        assert across[0].lb() == 0.0 and across[0].ub() == 1.0  # the hull of both sides

@@ -8,6 +8,8 @@ import subprocess
 import sys
 from pathlib import Path
 
+from apfcheck.scenario.mutations import KINDS
+
 SCRIPT = Path(__file__).resolve().parents[3] / "benchmarks" / "fuzz_scenarios.py"
 KEYS = {"files", "uncaught", "over_time", "peak_rss_mb", "unnamed_key_messages"}
 
@@ -18,12 +20,13 @@ def fuzz(*args):
 
 
 def test_one_file_per_class_meets_the_targets_and_ends_with_json():
-    proc = fuzz("--files", "18", "--check")
+    n = len(KINDS)
+    proc = fuzz("--files", str(n), "--check")
     assert proc.returncode == 0, proc.stdout[-2000:] + proc.stderr
     result = json.loads(proc.stdout.strip().splitlines()[-1])
-    assert KEYS <= set(result) and result["files"] == 18
+    assert KEYS <= set(result) and result["files"] == n
     assert result["uncaught"] == result["over_time"] == result["unnamed_key_messages"] == 0
-    assert len(result["per_class"]) == 18  # files cycle through every mutation class
+    assert len(result["per_class"]) == n  # files cycle through every mutation class
 
 
 def test_check_mode_exits_non_zero_when_a_target_is_missed():
