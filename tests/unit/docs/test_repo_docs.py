@@ -49,3 +49,16 @@ def test_help_and_readme_name_apfcheck_debug(capsys):
     assert run(["--help"]) == 0
     assert "APFCHECK_DEBUG=1" in " ".join(capsys.readouterr().out.split())
     assert "APFCHECK_DEBUG=1" in (ROOT / "README.md").read_text(encoding="utf-8")
+
+
+def test_readme_states_the_expression_bounds_the_code_enforces():
+    from apfcheck import expr
+
+    text = (ROOT / "README.md").read_text(encoding="utf-8")
+    section = text.split("### Safe expressions", 1)[1].split("\n## ", 1)[0]
+    assert expr.MAX_CONSTANT == 10**18 and "below 10^18" in section
+    assert f"at most {expr.MAX_MINMAX_OPERANDS} operands" in section
+    assert f"at most {expr.MAX_SWITCHES} switches" in section
+    assert f"nest at most {expr.MAX_TOWER} deep" in section
+    assert f"at most {expr.MAX_WORK:,} terms" in section
+    assert f"+-{expr._MAX_EXP_ARGUMENT}" in section
