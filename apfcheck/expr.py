@@ -514,7 +514,10 @@ def _work(expr: sp.Basic) -> int:
     Bottom-up on the DAG: each node gets (size, size of d/dv, size of d2/dv2) from the
     product and chain rules without differentiating anything, so the estimate costs one pass.
     A product of k varying factors costs about k^2 copies of itself at second order, a
-    function about a few copies of its argument per order. Sizes saturate at 10^12.
+    function about a few copies of its argument per order, a ``Piecewise`` its branches'
+    derivatives plus its conditions once. Sizes saturate at 10^12. Calibrated on the paper's
+    geometry: the limit :data:`MAX_WORK` is about 10 s of symbolic work (Hessian, numpy and
+    codac compilation) before ``equilibria`` starts.
     """
     memo: dict[sp.Basic, tuple[int, int, int]] = {}
 

@@ -23,7 +23,9 @@ Repulsion (one term per repeller, summed)
     ``exponential``  ``gain exp(-rho/length)``: a smooth barrier with no pole and no cut-off
                      (``rho0`` is not used); a common textbook variant, not from one paper.
     ``expression``   the scenario's own ``expression`` in ``rho, rho0, k_rep, d_goal``, taken
-                     exactly as written (write a cut-off with ``piecewise`` if you want one).
+                     exactly as written (write a cut-off with ``piecewise`` if you want one),
+                     with ``min``, ``max`` and ``abs`` as the ``Piecewise`` they stand for
+                     (:func:`apfcheck.expr.piecewise_form`), so derivatives stay piecewise.
 
 Navigation function (replaces the sum of attraction and repulsion)
     ``navigation-function``  Rimon & Koditschek 1992 (*IEEE Trans. Robotics and Automation*
