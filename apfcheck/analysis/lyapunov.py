@@ -124,6 +124,9 @@ class LyapunovModel:
         parsed = parse_expression(self.expression, key=f"lyapunov {self.id!r}",
                                   variables=names)
         g0, g1 = (sp.Rational(repr(v)) for v in self.goal)
+        # min/max/abs stay as they are: their conditions would hold U, and a Piecewise in a
+        # condition makes SymPy solve inequalities; dV/dt's Heaviside and sign terms have
+        # interval forms (apfcheck.equilibria.intervals.sympy_to_codac).
         return parsed.expr.subs({names["U"]: self._at_control_point(self.potential.expr),
                                  names["gx"]: g0, names["gy"]: g1}, simultaneous=True)
 
@@ -153,7 +156,9 @@ class LyapunovModel:
 
     @cached_property
     def numpy_dvdt(self):
-        return sp.lambdify(list(self.states), self.dvdt, modules="numpy")
+        from apfcheck.potential.compile import NUMPY_MODULES
+
+        return sp.lambdify(list(self.states), self.dvdt, modules=NUMPY_MODULES, cse=True)
 
 
 def _codac_function(expr: sp.Expr, states):

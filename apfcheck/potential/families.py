@@ -23,7 +23,9 @@ Repulsion (one term per repeller, summed)
     ``exponential``  ``gain exp(-rho/length)``: a smooth barrier with no pole and no cut-off
                      (``rho0`` is not used); a common textbook variant, not from one paper.
     ``expression``   the scenario's own ``expression`` in ``rho, rho0, k_rep, d_goal``, taken
-                     exactly as written (write a cut-off with ``piecewise`` if you want one).
+                     exactly as written (write a cut-off with ``piecewise`` if you want one),
+                     with ``min``, ``max`` and ``abs`` as the ``Piecewise`` they stand for
+                     (:func:`apfcheck.expr.piecewise_form`), so derivatives stay piecewise.
 
 Navigation function (replaces the sum of attraction and repulsion)
     ``navigation-function``  Rimon & Koditschek 1992 (*IEEE Trans. Robotics and Automation*
@@ -174,7 +176,8 @@ def repulsive_family_term(family: Family, rho: sp.Expr, *, k_rep: sp.Expr, rho0:
         from apfcheck.scenario.families import expression_symbols
 
         syms = expression_symbols()
-        return family.parsed_expression.expr.subs(
+        # min/max/abs as Piecewise: derivatives stay piecewise (no Heaviside/DiracDelta).
+        return family.parsed_expression.lowered.subs(
             {syms["rho"]: rho, syms["rho0"]: rho0, syms["k_rep"]: k_rep,
              syms["d_goal"]: d_goal}, simultaneous=True)
     raise ValueError(f"{family.repulsive!r} is not an additive repulsion")
