@@ -13,8 +13,12 @@ __all__ = [
     "ClaimTimeout",
     "InvalidArgument",
     "InvalidScenario",
+    "InvalidTrace",
+    "OutputError",
+    "SafetyTimeLimit",
     "SolverFailure",
     "WitnessRejected",
+    "safety_stop_reason",
 ]
 
 
@@ -42,8 +46,55 @@ class InvalidScenario(ApfcheckError, ValueError):
         super().__init__(f"{key}: {message}" if key else message)
 
 
+class InvalidTrace(ApfcheckError, ValueError):
+    """A recorded trajectory (``apfcheck monitor --trace``) is malformed or does not fit the
+    scenario.
+
+    The message is one line that names the array, column or option at fault and what it got,
+    e.g. ``poses: expected shape (states, 3, robots) (rows x, y, theta) or (states, 2, robots),
+    got (10, 4, 5)``.
+
+    Parameters
+    ----------
+    field
+        The array, column or option at fault (``"trace"`` for the file itself).
+    message
+        What is wrong with it, including the value that was received.
+    """
+
+    def __init__(self, field: str, message: str) -> None:
+        self.field = field
+        self.detail = message
+        super().__init__(f"trace: {message}" if field == "trace" else f"trace {field}: {message}")
+
+
 class InvalidArgument(ApfcheckError, TypeError):
     """A public function received an argument it cannot use."""
+
+
+class OutputError(ApfcheckError, OSError):
+    """An output could not be written: the disk is full, the quota spent, the device failed.
+
+    The message is one line naming the option and the file, e.g. ``out: no space left on
+    device writing 'report/report.html'; the report folder is left as it was``.  Like bad
+    input it is the environment's fault, not apfcheck's: the CLI exits 4.
+
+    Parameters
+    ----------
+    message
+        The whole one-line message.
+    errno
+        The ``errno`` of the refused write (``errno.ENOSPC`` for a full disk), kept as the
+        ``errno`` attribute.
+    """
+
+    def __new__(cls, message: str, *, errno: int | None = None) -> OutputError:
+        return super().__new__(cls, message)  # OSError.__new__ takes no keywords
+
+    def __init__(self, message: str, *, errno: int | None = None) -> None:
+        super().__init__(message)
+        # Set after construction, so that str() stays the message without "[Errno 28] ".
+        self.errno = errno
 
 
 class ClaimCollectionError(ApfcheckError, ValueError):
@@ -51,7 +102,15 @@ class ClaimCollectionError(ApfcheckError, ValueError):
 
 
 class ClaimTimeout(ApfcheckError, TimeoutError):
-    """A claim ran past its time limit; the runner turns this into INCONCLUSIVE."""
+    """A claim ran past its safety time limit; the runner records it as no verdict."""
+
+
+class SafetyTimeLimit(ApfcheckError, TimeoutError):
+    """A safety time limit stopped work whose output must not depend on the machine's speed.
+
+    Raised by report figures: rather than draw a figure that depends on the wall clock, the
+    report is not written and ``verify`` exits 3 with the message.
+    """
 
 
 class SolverFailure(ApfcheckError, RuntimeError):
@@ -68,3 +127,14 @@ class SolverFailure(ApfcheckError, RuntimeError):
 
 class WitnessRejected(ApfcheckError, AssertionError):
     """An independent re-check did not confirm a REFUTED verdict's witness."""
+
+
+def safety_stop_reason(seconds: float) -> str:
+    """The one line that work stopped by a safety time limit carries.
+
+    Examples
+    --------
+    >>> safety_stop_reason(600)
+    'stopped by the safety time limit of 600 s (machine too slow or overloaded)'
+    """
+    return f"stopped by the safety time limit of {seconds:g} s (machine too slow or overloaded)"

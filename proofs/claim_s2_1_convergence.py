@@ -46,14 +46,23 @@ def _cp_summary(cp) -> dict:
     return d
 
 
+def _enlarged(report) -> bool:
+    """Whether the enumeration's domain is more than the arena (a ring at the arena's edge)."""
+    return len(getattr(report, "domain", ())) > 1
+
+
 def _goal_evidence(entry) -> dict:
     spec, goal, report, flow, disc = entry
-    return {"goal": spec, "position": list(goal), "complete": report.complete,
-            "index_sum": report.index_sum, "boundary_winding": report.boundary_winding,
-            "undecided_boxes": len(report.undecided),
-            "critical_points": [_cp_summary(cp) for cp in report.critical_points],
-            "notes": list(report.notes), "certification_stats": dict(report.stats),
-            "basins_gradient_flow": flow.summary(), "basins_discrete": disc.summary()}
+    out = {"goal": spec, "position": list(goal), "complete": report.complete,
+           "index_sum": report.index_sum, "boundary_winding": report.boundary_winding,
+           "undecided_boxes": len(report.undecided),
+           "critical_points": [_cp_summary(cp) for cp in report.critical_points],
+           "notes": list(report.notes), "certification_stats": dict(report.stats),
+           "basins_gradient_flow": flow.summary(), "basins_discrete": disc.summary()}
+    if _enlarged(report):
+        # Only where it differs from the arena, so the other goals' evidence is as before.
+        out["domain"] = [list(rect) for rect in report.domain]
+    return out
 
 
 def _usable(cp) -> bool:
@@ -93,12 +102,19 @@ def _witness(scenario, spec: str, goal, cp) -> Witness:
     return Witness("critical_point", data, recheck=recheck)
 
 
-def _pick(analysis, kinds):
-    for kind in kinds:
-        for spec, goal, report, _, _ in analysis:
-            for cp in report.others():
-                if _usable(cp) and (cp.type == kind or (kind == "ring" and cp.ring)):
-                    return spec, goal, cp
+def _pick(scenario, analysis, kinds):
+    """The first usable critical point of the first of ``kinds`` that has one, preferring the
+    free space (where a robot body can be) over any kind: ``(spec, goal, cp, in_free_space)``,
+    or None."""
+    for free_only in (True, False):
+        for kind in kinds:
+            for spec, goal, report, _, _ in analysis:
+                for cp in report.others():
+                    if not _usable(cp) or not (cp.type == kind or (kind == "ring" and cp.ring)):
+                        continue
+                    if free_only and not _in_free_space(scenario, cp):
+                        continue
+                    return spec, goal, cp, free_only or _in_free_space(scenario, cp)
     return None
 
 
@@ -340,13 +356,17 @@ def check_lasalle(ctx):
         if not missing else Verdict.inconclusive(
             f"enumeration incomplete for {', '.join(missing)}",
             reason="undecided boxes or failed index check"))
-    found = _pick(analysis, ("saddle", "minimum", "ring", "maximum"))
+    found = _pick(ctx.scenario, analysis, ("saddle", "minimum", "ring", "maximum"))
     if found is not None:
-        spec, goal, cp = found
+        spec, goal, cp, free = found
+        evidence["witness_in_free_space"] = free
+        where = ("in the free space" if free else
+                 "inside a tree's body clearance, where no robot body can be (no certified "
+                 "equilibrium lies in the free space)")
         return Verdict.refuted(
             f"goal {spec}: {{dV/dt = 0}} also contains the certified {cp.type} at "
-            f"({cp.point[0]:.6f}, {cp.point[1]:.6f}), an equilibrium and hence an invariant "
-            "set that is not the goal", _witness(ctx.scenario, spec, goal, cp),
+            f"({cp.point[0]:.6f}, {cp.point[1]:.6f}), {where}: an equilibrium and hence an "
+            "invariant set that is not the goal", _witness(ctx.scenario, spec, goal, cp),
             evidence=evidence, corrected=corrected)
     if missing:
         return Verdict.inconclusive(f"enumeration incomplete for {', '.join(missing)}",
@@ -405,6 +425,10 @@ def _listing_verdict(analysis, *, evidence=None) -> Verdict:
             f"{', '.join(sorted(set(unvalidated))) or '-'})",
             reason="undecided boxes, failed index check or failed re-validation",
             evidence=evidence)
+    wider = [e[0] for e in analysis if _enlarged(e[2])]
+    where = (f"; {', '.join(wider)} listed on the arena joined with a square around the "
+             "goal's ring, which reaches the arena's edge (U is defined past it)"
+             if wider else "")
     return Verdict.proved(f"complete certified listing of the solutions ({counts}); index sum "
                           "= boundary winding for every goal; every point re-validated in "
-                          "mpmath", evidence=evidence)
+                          f"mpmath{where}", evidence=evidence)

@@ -52,6 +52,12 @@ _ROWS = (
     ("fire threshold", "§1.5", 0.01, lambda s: s.fire.threshold, ("fire.threshold",)),
     ("extinguishing pauses while any robot is low", "§1.4-1.7 (no such rule)", None,
      lambda s: s.fire.pause_when_any_low, ("fire.pause_when_any_low",)),
+    ("which fires burn down", "§1.4 (intensity decreases when robots are within the fire "
+     "radius)", "every", lambda s: s.fire.burn, ("fire.burn",)),
+    ("fire zones and dock tested on the control points", "§1.4-1.7 (no such rule)", None,
+     lambda s: s.sim.zone_test, ("sim.zone_test",)),
+    ("recharge before or after the fire update (and its freeze)", "§1.4-1.7 (no such rule)",
+     None, lambda s: s.energy.recharge_order, ("energy.recharge_order",)),
     ("k_att", "§1.5", 1.0, lambda s: s.potential.k_att, ("potential.k_att",)),
     ("k_rep", "§1.5", 0.3, lambda s: s.potential.k_rep, ("potential.k_rep",)),
     ("sensing radius rho0", "§1.5", 0.2, lambda s: s.potential.rho0, ("potential.rho0",)),
@@ -91,6 +97,22 @@ _ROWS = (
 )
 
 
+def _no_pair_repulsion(s) -> str | None:
+    if s.potential.robots_repel:
+        return None
+    return ("the script's potential has no robot-robot term, so the premise of Theorem 2 "
+            "(eq. 6-7: robots repel each other) fails on it and thm2.collision-avoidance does "
+            "not apply there; the script keeps robots apart with its barrier certificate "
+            f"(sim.filter = {s.sim.filter!r}) instead")
+
+
+#: Consequences of a differing row for the paper's theorems: aspect -> note on the code side.
+_NOTES = {"what repels": _no_pair_repulsion}
+#: The same consequences in a few words, for the verdict's message (whatever rows it lists).
+_CONSEQUENCES = {"what repels": "the script has no robot-robot repulsion, so Theorem 2's "
+                                "premise fails in the script"}
+
+
 def _same(a, b) -> bool:
     if isinstance(a, float | int) and isinstance(b, float | int):
         return abs(float(a) - float(b)) <= 1e-12 * max(1.0, abs(float(a)))
@@ -107,9 +129,12 @@ def _table(code) -> list[dict]:
                   else "agree" if _same(text, value) else "differ")
         shown = SILENT if text is None else text
         # "paper" / "paper_code" are the columns the reports' paper-vs-code table shows.
-        rows.append({"aspect": aspect, "text": shown, "text_source": section, "code": value,
-                     "status": status, "keys": list(keys), "paper": shown,
-                     "paper_code": value})
+        row = {"aspect": aspect, "text": shown, "text_source": section, "code": value,
+               "status": status, "keys": list(keys), "paper": shown, "paper_code": value}
+        note = _NOTES[aspect](code) if aspect in _NOTES and status == "differ" else None
+        if note:
+            row["note"] = note
+        rows.append(row)
     return rows
 
 
@@ -136,7 +161,9 @@ def check_paper_vs_code(ctx):
     evidence = {"rows": rows, "counts": {"agree": len(agree), "differ": len(differ),
                                          "text silent or ambiguous": len(silent)},
                 "note": "text silent rows are the script's own choices; they are neither "
-                        "agreement nor difference"}
+                        "agreement nor difference",
+                "premises_failing_in_code": [{"aspect": r["aspect"], "note": r["note"]}
+                                             for r in rows if "note" in r]}
     if not differ:
         return Verdict.proved(f"every aspect the text fixes agrees ({len(agree)} rows; "
                               f"{len(silent)} rows where the text is silent)", evidence=evidence)
@@ -154,6 +181,7 @@ def check_paper_vs_code(ctx):
                "fires": lambda: len(doc.get("fires", [])),
                "fire.reduction_rate": lambda: doc["fire"]["reduction_rate"],
                "fire.threshold": lambda: doc["fire"]["threshold"],
+               "fire.burn": lambda: doc["fire"].get("burn", "every"),
                "potential.k_att": lambda: pot["k_att"], "potential.k_rep": lambda: pot["k_rep"],
                "potential.rho0": lambda: pot["rho0"],
                "potential.robots_repel": lambda: sorted(
@@ -196,6 +224,8 @@ def check_paper_vs_code(ctx):
         f"text and script differ in {len(differ)} aspects the text fixes: " + "; ".join(
             f"{r['aspect']} (text {r['text']}, code {r['code']})" for r in differ[:4])
         + (" ..." if len(differ) > 4 else "")
-        + f"; the text is silent on (or ambiguous about) {len(silent)} more",
+        + f"; the text is silent on (or ambiguous about) {len(silent)} more"
+        + "".join(f"; {_CONSEQUENCES[r['aspect']]}" for r in rows
+                  if "note" in r and r["aspect"] in _CONSEQUENCES),
         Witness("comparison", {"rows": differ}, recheck=recheck), evidence=evidence,
         corrected=corrected)

@@ -30,7 +30,7 @@ from apfcheck.claims import robustness as _robustness
 from apfcheck.claims.collect import CollectedClaim
 from apfcheck.claims.robustness import Robustness
 from apfcheck.claims.spec import ClaimContext, ClaimSpec
-from apfcheck.claims.verdict import Status, Verdict
+from apfcheck.claims.verdict import PremiseFails, Status, Verdict
 from apfcheck.claims.witness import (
     RecheckResult,
     Witness,
@@ -38,7 +38,7 @@ from apfcheck.claims.witness import (
     recheck_witness,
     to_jsonable,
 )
-from apfcheck.errors import ClaimTimeout, InvalidArgument, SolverFailure
+from apfcheck.errors import ClaimTimeout, InvalidArgument, SolverFailure, safety_stop_reason
 from apfcheck.settings import Settings
 
 __all__ = [
@@ -63,6 +63,11 @@ __all__ = [
 
 #: Documented exit codes that depend on the verdicts (2 and 4 belong to the CLI).
 EXIT_OK, EXIT_REFUTED, EXIT_ERROR, EXIT_NO_CLAIMS, EXIT_INCONCLUSIVE = 0, 1, 3, 5, 6
+
+#: ``evidence["stopped_by"]`` of a result cut off by a safety time limit.  Such a result is
+#: no verdict (every budget that decides one is counted in work), so ``exit_code`` gives 3.
+SAFETY_STOP = "safety-time-limit"
+
 
 #: Accepted values of ``fail_on``.
 FAIL_ON = ("refuted", "inconclusive", "never")
@@ -187,7 +192,9 @@ class ClaimResult:
 
 @dataclass(frozen=True)
 class NotApplicable:
-    """A scenario a claim was not run on, because its content lacks something the claim needs.
+    """A scenario a claim does not apply to: its content lacks something the claim needs (the
+    claim was not run), or the claim ran and returned
+    :class:`~apfcheck.claims.PremiseFails` (a premise of the statement is false there).
 
     Parameters
     ----------
@@ -195,23 +202,39 @@ class NotApplicable:
         Name of the scenario.
     reason
         The missing needs in words, e.g. ``"needs fires: the scenario has none"`` (several are
-        joined with ``"; "``).
+        joined with ``"; "``), or ``"premise fails: <premise>: <why>"``.
     missing
-        The missing ``needs`` tokens, e.g. ``("fires",)``.
+        The missing ``needs`` tokens, e.g. ``("fires",)``; empty for a failed premise.
+    premise
+        The premise that fails, or None when a need is missing.
+    evidence
+        The facts behind a failed premise (empty for a missing need).
 
     Examples
     --------
     >>> NotApplicable("forest", "needs fires: the scenario has none", ("fires",)).to_json_dict()
     {'scenario': 'forest', 'reason': 'needs fires: the scenario has none', 'missing': ['fires']}
+    >>> NotApplicable("code", "premise fails: robots repel: no", premise="robots repel",
+    ...               evidence={"robots_repel": False}).to_json_dict()["premise"]
+    'robots repel'
     """
 
     scenario: str
     reason: str
     missing: tuple[str, ...] = ()
+    _: KW_ONLY
+    premise: str | None = None
+    evidence: Mapping[str, Any] = field(default_factory=dict)
 
     def to_json_dict(self) -> dict[str, Any]:
-        """Return the report.json form of this record."""
-        return {"scenario": self.scenario, "reason": self.reason, "missing": list(self.missing)}
+        """Return the report.json form of this record (``premise`` and ``evidence`` only for
+        a failed premise)."""
+        out: dict[str, Any] = {"scenario": self.scenario, "reason": self.reason,
+                               "missing": list(self.missing)}
+        if self.premise is not None:
+            out["premise"] = self.premise
+            out["evidence"] = to_jsonable(self.evidence)
+        return out
 
 
 @dataclass(frozen=True)
@@ -227,7 +250,8 @@ class ClaimOutcome:
     claims_path
         The claim file, when it is not built in (a reproduce command then needs ``--claims``).
     not_applicable
-        One record per scenario of the run whose content does not meet ``spec.needs``.
+        One record per scenario of the run whose content does not meet ``spec.needs``, or on
+        which the claim returned :class:`~apfcheck.claims.PremiseFails`.
     """
 
     spec: ClaimSpec
@@ -337,6 +361,24 @@ class AuditResult:
             counts[r.status.value] += 1
         return counts
 
+    def safety_stops(self) -> list[str]:
+        """Every run a safety time limit stopped, as ``"claim @ scenario"`` (re-runs included).
+
+        Such a run is no verdict: the limits that decide verdicts are counted in work, and the
+        time limits are safety nets far above what a profile needs.
+
+        Examples
+        --------
+        >>> AuditResult("0.1.0", "quick", 1, ("paper",), (), "").safety_stops()
+        []
+        """
+        stops = [f"{o.spec.id} @ {r.scenario}" for o in self.claims for r in o.results
+                 if r.evidence.get("stopped_by") == SAFETY_STOP]
+        reruns = int((self.sensitivity or {}).get("reruns_safety_stopped", 0))
+        if reruns:
+            stops.append(f"{reruns} sensitivity re-run{'s' * (reruns != 1)}")
+        return stops
+
     def paper_refutations(self) -> dict[str, Any]:
         """Count the refutations of ``kind="paper"`` claims, each claim once.
 
@@ -390,7 +432,8 @@ class AuditResult:
     def exit_code(self, fail_on: Literal["refuted", "inconclusive", "never"]) -> int:
         """Return the documented exit code of this run.
 
-        Precedence: 5 when no claim ran; then 0 under ``never``; otherwise 3 for any ERROR
+        Precedence: 5 when no claim ran; then 3 when a safety time limit stopped a run (see
+        :meth:`safety_stops`); then 0 under ``never``; otherwise 3 for any ERROR
         (including a corrected statement's, since an ERROR means the audit itself is broken),
         1 for any REFUTED, and 6 for any INCONCLUSIVE under ``inconclusive``.
 
@@ -411,6 +454,9 @@ class AuditResult:
         results = list(self.results())
         if not results:
             return EXIT_NO_CLAIMS
+        if self.safety_stops():
+            # A safety time limit fired: those results are no verdicts, whatever fail_on says.
+            return EXIT_ERROR
         if fail_on == "never":
             return EXIT_OK
         statuses = {r.status for r in results}
@@ -490,7 +536,8 @@ def run_claims(
     """Run every claim on every scenario whose content meets its ``needs``.
 
     A scenario that lacks a need gets a :class:`NotApplicable` record naming it instead of a
-    result (scenario names decide nothing).
+    result (scenario names decide nothing); so does one on which the claim returns
+    :class:`~apfcheck.claims.PremiseFails` (the reason then starts ``premise fails:``).
 
     Each run has a time limit (the claim's ``timeout_s`` or ``settings.claim_timeout_s``),
     enforced with ``SIGALRM`` when called from the main thread; elsewhere the claim runs
@@ -594,7 +641,10 @@ def run_claims(
                 reads[(collected.spec.id, name)] = keys
             else:
                 result = _run_one(collected, name, ctx, settings)
-            results[id(collected)].append(result)
+            if isinstance(result, NotApplicable):
+                skipped[id(collected)].append(result)
+            else:
+                results[id(collected)].append(result)
             finished += 1
         shown = total
         if sensitive:
@@ -632,6 +682,7 @@ def _audit(
     started_at: str,
     sensitivity: Mapping[str, Any],
 ) -> AuditResult:
+    order = {name: k for k, name in enumerate(scenarios)}
     return AuditResult(
         apfcheck_version=apfcheck.__version__,
         profile=settings.profile,
@@ -642,7 +693,10 @@ def _audit(
                 spec=c.spec,
                 results=tuple(results[id(c)]),
                 claims_path=None if c.builtin else str(c.path),
-                not_applicable=tuple(skipped[id(c)]),
+                # Unmet needs are recorded before the run, failed premises during it: list
+                # them in the run's scenario order either way.
+                not_applicable=tuple(sorted(skipped[id(c)],
+                                            key=lambda n: order.get(n.scenario, len(order)))),
             )
             for c in claims
         ),
@@ -654,7 +708,7 @@ def _audit(
 
 
 def _run_traced(collected: CollectedClaim, scenario: str, ctx: ClaimContext,
-                settings: Settings) -> tuple[ClaimResult, frozenset[str]]:
+                settings: Settings) -> tuple[ClaimResult | NotApplicable, frozenset[str]]:
     """:func:`_run_one`, also returning the scenario keys the check (and re-check) read."""
     from apfcheck.scenario.tracing import record_reads
 
@@ -685,6 +739,12 @@ def _assess(claims: Sequence[CollectedClaim], scenarios: Mapping[str, Any], sett
                                                                         timeout_s=own))
         ctx = ClaimContext(scenario=variant, settings=settings, scenarios=variants)
         r = _run_one(rerun, variant.name, ctx, settings)
+        if isinstance(r, NotApplicable):
+            return ("not-applicable", None, f"under this reading the claim does not apply: "
+                    f"{r.reason}")
+        if r.evidence.get("stopped_by") == SAFETY_STOP:
+            # Not a verdict under this reading: the pass records it as not assessed.
+            return (_robustness.SAFETY_STOPPED, None, r.message)
         return (r.status.value, None if r.corrected is None else r.corrected.status.value,
                 r.message)
 
@@ -704,8 +764,10 @@ def _assess(claims: Sequence[CollectedClaim], scenarios: Mapping[str, Any], sett
     planned = sum(len(p.claim_ids) for p in plans)
     done = [o for rows in outcomes.values() for o in rows]
     failed = [o for o in done if o.status not in _VERDICT_VALUES]
+    stopped = sum(1 for o in done if o.note.startswith(_robustness.SAFETY_STOPPED))
     return {"readings_tried": len(plans), "reruns_planned": planned, "reruns_made": made,
-            "reruns_left_out": planned - made, "reruns_not_assessed": len(failed),
+            "reruns_left_out": planned - made, "reruns_safety_stopped": stopped,
+            "reruns_not_assessed": len(failed),
             "reruns_error": sum(o.note.startswith("ERROR") for o in failed)}
 
 
@@ -731,7 +793,9 @@ def _undeclared(scenario: Any, keys: frozenset[str], result: ClaimResult) -> tup
 
 def _run_one(
     collected: CollectedClaim, scenario: str, ctx: ClaimContext, settings: Settings
-) -> ClaimResult:
+) -> ClaimResult | NotApplicable:
+    """Run one claim on one scenario: its result, or a :class:`NotApplicable` record when the
+    claim returned :class:`~apfcheck.claims.PremiseFails`."""
     limit = collected.spec.timeout_s or settings.claim_timeout_s
     runner_evidence: dict[str, Any] = {}
     start = time.perf_counter()
@@ -740,18 +804,24 @@ def _run_one(
             if not_enforced:
                 runner_evidence["time_limit"] = f"{limit:g} s not enforced: {not_enforced}"
             verdict = collected.func(ctx)
+            if isinstance(verdict, PremiseFails):
+                # Not a verdict: the statement says nothing where its premise is false.
+                return NotApplicable(scenario, verdict.describe(), premise=verdict.premise,
+                                     evidence={**verdict.evidence, **runner_evidence})
             if not isinstance(verdict, Verdict):
                 result = _error(
                     scenario,
-                    f"claim returned {type(verdict).__name__}, expected a Verdict",
+                    f"claim returned {type(verdict).__name__}, expected a Verdict or "
+                    "PremiseFails",
                     runner_evidence,
                 )
             else:
                 result = _recorded(scenario, verdict, runner_evidence)
     except ClaimTimeout:
-        reason = f"time limit of {limit:g} s exceeded"
+        reason = safety_stop_reason(limit)
         result = ClaimResult(
-            scenario, Status.INCONCLUSIVE, reason, evidence={**runner_evidence, "reason": reason}
+            scenario, Status.INCONCLUSIVE, reason,
+            evidence={**runner_evidence, "reason": reason, "stopped_by": SAFETY_STOP},
         )
     except SolverFailure as exc:
         result = ClaimResult(
@@ -896,7 +966,7 @@ def _time_limit(seconds: float) -> Iterator[str | None]:
         return
 
     def on_alarm(signum: int, frame: object) -> None:
-        raise ClaimTimeout(f"time limit of {seconds:g} s exceeded")
+        raise ClaimTimeout(safety_stop_reason(seconds))
 
     previous = signal.signal(signal.SIGALRM, on_alarm)
     signal.setitimer(signal.ITIMER_REAL, seconds)

@@ -17,6 +17,7 @@ from typing import TYPE_CHECKING, Any
 from apfcheck.claims.witness import to_jsonable
 from apfcheck.report.common import (
     INLINE_MAX,
+    REPRODUCIBLE_NOTE,
     anchor_id,
     compact,
     flatten,
@@ -252,6 +253,7 @@ class MarkdownRenderer:
             ("started (UTC)", audit.started_at or "not recorded (run with --timings)"),
             ("scenarios", ", ".join(audit.scenarios)),
             ("libraries", libraries or "not recorded"),
+            ("reproducible", REPRODUCIBLE_NOTE),
         ]
         return _table(("run", ""), [(escape_cell(k), escape_cell(v)) for k, v in rows])
 
@@ -280,7 +282,8 @@ class MarkdownRenderer:
             lines.append(_table(header, rows))
         if audit.claims:
             lines.append(f"{_NOT_APPLICABLE}: the claim does not apply to that scenario; the "
-                         "cell says which need the scenario's content lacks. After each "
+                         "cell says which need the scenario's content lacks, or which premise "
+                         "of the statement fails there. After each "
                          "verdict, its robustness to the other readings of the assumptions its "
                          "check reads:\n\n"
                          + "\n".join(f"- *{label}*: {escape_text(meaning)}"

@@ -18,7 +18,10 @@ Order of one step ``t -> t + 1`` (documented because the published script fixes 
 5. battery: decay plus optional distance/obstacle costs; low-battery crossing; a low robot
    whose control point is within the dock radius is set to ``recharge_to``;
 6. fires: each robot within a burning fire's radius lowers it by ``reduction_rate`` (paused
-   while any robot is low when ``fire.pause_when_any_low``); out at ``<= threshold``;
+   while any robot is low when ``fire.pause_when_any_low``); out at ``<= threshold``.
+   ``fire.burn = "current"`` lowers only the first fire still burning; with
+   ``energy.recharge_order = "after-fires"`` the recharge of step 5 comes after this one; with
+   ``sim.zone_test = "pre-step"`` the zone and dock tests use the control points at ``t``;
 7. checks at ``t + 1``: Robotarium collision, body overlap, trees, bounds, stuck.
 
 A robot whose APF force is not finite at ``t`` (it sits on a pole) is held still and logged
@@ -34,6 +37,7 @@ import math
 import numpy as np
 
 from apfcheck.cbf.compiled import robotarium_qp
+from apfcheck.numerics import norm2, norm_from_squares, register_with_numba
 from apfcheck.sim import _force_hook
 from apfcheck.sim.state import (
     MAX_EVENTS,
@@ -50,16 +54,19 @@ __all__ = ["HAVE_NUMBA", "advance", "advance_robotarium", "apply_all", "check_st
            "copy_events", "nominal_all"]
 
 # The force hook: the paper's generated force, or another family's while
-# apfcheck.sim.codegen.kernels_for loads a copy of this module for it. A copy is compiled in
-# memory only: numba's disk cache is keyed by this file, not by the force it was built with.
+# apfcheck.sim.kernel_cache loads a copy of this module for it. numba's disk cache is keyed
+# by the file, not by the force a copy was built with, so a copy is cached only when it was
+# loaded from a file in its own cache folder; else it is compiled in memory.
 _gen = _force_hook.force_module()
-_DEFAULT_FORCE = _gen.__name__ == "apfcheck.sim._force_generated"
+_CACHE = _force_hook.numba_may_cache()
 
 try:  # numba is optional: it only makes the same code fast.
     import numba
 
     HAVE_NUMBA = True
-    _OPTIONS = {"cache": _DEFAULT_FORCE, "nogil": True, "error_model": "numpy"}
+    # The generated force code and the kernels call apfcheck.numerics' norms.
+    register_with_numba()
+    _OPTIONS = {"cache": _CACHE, "nogil": True, "error_model": "numpy"}
     try:
         from numba.core.options import DefaultOptions
 
@@ -127,7 +134,8 @@ N_ACC = 19
 (_K_ATT, _K_REP, _PAIR_RHO0, _PAIR_OFF, _REPEL, _VMAX, _DT, _DECAY, _LOW, _RECH, _DCOST,
  _OCOST, _ECOST, _RED, _FTHR, _PAUSE, _UNI, _PROJ, _WMAX, _WHEEL, _WR, _BASE, _CDIST, _COFF,
  _CX0, _CX1, _CY0, _CY1, _RR, _DX, _DY, _DR, _AX0, _AX1, _AY0, _AY1, _ORHO, _FIXED, _STARTUP,
- _STOP, _STEPS, _SGAIN, _SLIMIT, _FILTERED, _EXTERNAL, _IDLE_AVOID, _NEAREST) = (int(p) for p in P)
+ _STOP, _STEPS, _SGAIN, _SLIMIT, _FILTERED, _EXTERNAL, _IDLE_AVOID, _NEAREST, _BURN_CURRENT,
+ _ZONES_PRE, _RECH_AFTER, _ROUND_TRIP) = (int(p) for p in P)
 
 
 @_jit
@@ -165,8 +173,15 @@ def copy_events(events, ev_val, new_events, new_val, ev_count):
 
 @_jit
 def _norm(dx, dy):
-    # sqrt of the sum of squares (what np.linalg.norm computes), cheaper than hypot.
-    return math.sqrt(dx * dx + dy * dy)
+    # sqrt of the sum of squares (what np.linalg.norm computes), cheaper than hypot; hypot
+    # only where the squares overflow or underflow (k_att = 1e200 froze every robot).
+    return norm2(dx, dy)
+
+
+@_jit
+def _root(d2, dx, dy):
+    # sqrt(d2) of a d2 = dx*dx + dy*dy the caller already has, overflow-safe as _norm.
+    return norm_from_squares(d2, dx, dy)
 
 
 @_jit
@@ -313,7 +328,7 @@ def _assign_one(b, par, fires, pos, batt, inten, assign, fw, iw):
         w = rech / batt[b, i]
         for c in range(nc):
             fx, fy = fires[b, cols[c], 0], fires[b, cols[c], 1]
-            cost[r * nc + c] = math.sqrt((x - fx) * (x - fx) + (y - fy) * (y - fy)) * w
+            cost[r * nc + c] = _norm(x - fx, y - fy) * w
     if not _lsap(na, nc, fw, iw):
         return False
     for i in range(n):
@@ -517,7 +532,7 @@ def _check_one(b, t, par, trees, pos, head, flags_pair, flags_tree, flags_robot,
             if _outside(d2, max(a_pair, contact)):
                 flags_pair[b, i, j, 1] = 0
             else:
-                d = math.sqrt(d2)
+                d = _root(d2, dx, dy)
                 if d < a_pair:
                     a_pair, a_pair_i, a_pair_j = d, i, j
                 over = d < contact
@@ -525,6 +540,7 @@ def _check_one(b, t, par, trees, pos, head, flags_pair, flags_tree, flags_robot,
                     _event(b, t, _EV_OVL, i, j, d, events, ev_val, ev_count)
                 flags_pair[b, i, j, 1] = 1 if over else 0
             c2 = d2
+            ex, ey = dx, dy
             if uni:
                 # Robotarium checks the points ahead of the robots, not their centres.
                 ex = qix - pos[b, j, 0] - coff * math.cos(head[b, j])
@@ -533,7 +549,7 @@ def _check_one(b, t, par, trees, pos, head, flags_pair, flags_tree, flags_robot,
             if _outside(c2, cdist + max(a_coll, 0.0)):
                 flags_pair[b, i, j, 0] = 0
                 continue
-            dc = math.sqrt(c2)
+            dc = _root(c2, ex, ey)
             gap = dc - cdist
             if gap < a_coll:
                 a_coll, a_coll_i, a_coll_j = gap, i, j
@@ -549,7 +565,7 @@ def _check_one(b, t, par, trees, pos, head, flags_pair, flags_tree, flags_robot,
             if _outside(e2, max(a_tree, tr + rr + max(a_gap, 0.0))):
                 flags_tree[b, i, m] = 0
                 continue
-            d = math.sqrt(e2)
+            d = _root(e2, ex, ey)
             if d < a_tree:
                 a_tree, a_tree_i, a_tree_m = d, i, m
             gap = d - tr - rr
@@ -602,11 +618,32 @@ def _record_one(b, t, par, pos, head, batt, inten, mode_now, target_now, tr_pos,
         tr_int[b, t, f] = inten[b, f]
 
 
+@_jit
+def _dock(b, i, t1, par, batt, mode_now, cps_all, events, ev_val, ev_count):
+    # A low robot whose zone-test point (cps_all, see _apply_one) is within the dock radius is
+    # recharged; the event keeps the level it had.
+    if _norm(cps_all[b, i, 0] - par[b, _DX], cps_all[b, i, 1] - par[b, _DY]) <= par[b, _DR]:
+        level = batt[b, i]
+        batt[b, i] = par[b, _RECH]
+        mode_now[b, i] = _CHG
+        _event(b, t1, _EV_RECH, i, -1, level, events, ev_val, ev_count)
+
+
 @_jit_inline
 def _apply_one(b, u, par, fires, trees, pos, head, batt, inten, step, done, mode_now,
                target_now, flags_robot, stuck_i, stuck_f, minbatt, fire_out, events, ev_val,
                ev_count, cps_all):
-    """Phase B for scenario b: move with velocities u[b], then battery, dock and fires."""
+    """Phase B for scenario b: move with velocities u[b], then battery, dock and fires.
+
+    On entry ``cps_all[b]`` holds the control points the step starts from (the nominal phase
+    wrote them).  The fire-zone and dock tests read ``cps_all[b]``: with ``sim.zone_test =
+    "pre-step"`` it keeps those points, otherwise the motion overwrites it with the new ones.
+    With external motion (the robotarium engine, a replayed trace) the robots have already
+    moved: ``pos``/``head`` hold the new poses and ``u[b]`` the previous centres (for the
+    distance cost).  ``energy.recharge_order = "after-fires"`` recharges after the fires'
+    update, so that step's freeze still sees the robot low; ``fire.burn = "current"`` lowers
+    only the first fire still burning.
+    """
     n = pos.shape[1]
     nf = inten.shape[1]
     t = step[b]
@@ -620,14 +657,15 @@ def _apply_one(b, u, par, fires, trees, pos, head, batt, inten, step, done, mode
     ocost = par[b, _OCOST]
     fthr = par[b, _FTHR]
     external = par[b, _EXTERNAL] > 0.5
+    pre_zones = par[b, _ZONES_PRE] > 0.5
+    recharge_after = par[b, _RECH_AFTER] > 0.5
     for i in range(n):
         ux = u[b, i, 0]
         uy = u[b, i, 1]
-        # With external motion (the robotarium engine) pos/head already hold the new state
-        # and the caller left the previous centres in cps_all (they feed the distance cost).
         x0, y0 = pos[b, i, 0], pos[b, i, 1]
         if external:
-            x0, y0 = cps_all[b, i, 0], cps_all[b, i, 1]
+            # pos/head already hold the new state; u holds the previous centres.
+            x0, y0 = ux, uy
         elif uni:
             # The Robotarium's arithmetic, operation for operation (si_to_uni_dyn, the wheel
             # round trip of its step, Euler): the closed loop amplifies last-digit differences.
@@ -649,10 +687,11 @@ def _apply_one(b, u, par, fires, trees, pos, head, batt, inten, step, done, mode
                 _event(b, t1, _EV_WHEEL, i, -1, max(abs(left), abs(right)), events, ev_val,
                        ev_count)
             flags_robot[b, i, 1] = 1 if over else 0
-            left = min(max(left, -cap), cap)
-            right = min(max(right, -cap), cap)
-            v = wr / 2.0 * (left + right)
-            w = wr / base * (right - left)
+            if par[b, _ROUND_TRIP] > 0.5:
+                left = min(max(left, -cap), cap)
+                right = min(max(right, -cap), cap)
+                v = wr / 2.0 * (left + right)
+                w = wr / base * (right - left)
             pos[b, i, 0] = x0 + dt * c * v
             pos[b, i, 1] = y0 + dt * s * v
             th = th + dt * w
@@ -660,9 +699,10 @@ def _apply_one(b, u, par, fires, trees, pos, head, batt, inten, step, done, mode
         else:
             pos[b, i, 0] = x0 + dt * ux
             pos[b, i, 1] = y0 + dt * uy
-        cx, cy = _control_point(pos, head, par, b, i)
-        cps_all[b, i, 0] = cx
-        cps_all[b, i, 1] = cy
+        if not pre_zones:
+            cx, cy = _control_point(pos, head, par, b, i)
+            cps_all[b, i, 0] = cx
+            cps_all[b, i, 1] = cy
         if not startup:
             cost = decay
             if dcost != 0.0:
@@ -680,11 +720,8 @@ def _apply_one(b, u, par, fires, trees, pos, head, batt, inten, step, done, mode
                 _event(b, t1, _EV_LOW, i, -1, after, events, ev_val, ev_count)
             if before > 0.0 and after <= 0.0:
                 _event(b, t1, _EV_DEPL, i, -1, after, events, ev_val, ev_count)
-            if after < low:
-                if _norm(cx - par[b, _DX], cy - par[b, _DY]) <= par[b, _DR]:
-                    batt[b, i] = par[b, _RECH]
-                    mode_now[b, i] = _CHG
-                    _event(b, t1, _EV_RECH, i, -1, after, events, ev_val, ev_count)
+            if after < low and not recharge_after:
+                _dock(b, i, t1, par, batt, mode_now, cps_all, events, ev_val, ev_count)
     if not startup:
         frozen = False
         if par[b, _PAUSE] > 0.5:
@@ -693,6 +730,7 @@ def _apply_one(b, u, par, fires, trees, pos, head, batt, inten, step, done, mode
                     frozen = True
         if not frozen:
             ecost = par[b, _ECOST]
+            current_only = par[b, _BURN_CURRENT] > 0.5
             for f in range(nf):
                 if inten[b, f] <= fthr:
                     continue
@@ -704,7 +742,7 @@ def _apply_one(b, u, par, fires, trees, pos, head, batt, inten, step, done, mode
                     ex = cps_all[b, i, 0] - fx
                     ey = cps_all[b, i, 1] - fy
                     e2 = ex * ex + ey * ey
-                    if _outside(e2, fr) or math.sqrt(e2) > fr:
+                    if _outside(e2, fr) or _root(e2, ex, ey) > fr:
                         continue
                     count += 1
                     if ecost > 0.0:
@@ -715,6 +753,12 @@ def _apply_one(b, u, par, fires, trees, pos, head, batt, inten, step, done, mode
                         fire_out[b, f] = t1
                         _event(b, t1, _EV_OUT, f, count, inten[b, f], events, ev_val,
                                ev_count)
+                if current_only:
+                    break  # the first fire still burning is the current one
+        if recharge_after:
+            for i in range(n):
+                if batt[b, i] < low:
+                    _dock(b, i, t1, par, batt, mode_now, cps_all, events, ev_val, ev_count)
     for i in range(n):
         if batt[b, i] < minbatt[b, i, 0]:
             minbatt[b, i, 0] = batt[b, i]
@@ -728,12 +772,15 @@ def _apply_one(b, u, par, fires, trees, pos, head, batt, inten, step, done, mode
         same_goal = stuck_f[b, i, 1] == tx and stuck_f[b, i, 2] == ty
         # The distance to the goal is needed only when a progress window opens or closes.
         if stuck_i[b, i] < 0 or not same_goal:
+            # Progress is measured at the new control points, whatever zone_test says.
+            cx, cy = _control_point(pos, head, par, b, i)
             stuck_i[b, i] = t1
-            stuck_f[b, i, 0] = _norm(cps_all[b, i, 0] - tx, cps_all[b, i, 1] - ty)
+            stuck_f[b, i, 0] = _norm(cx - tx, cy - ty)
             stuck_f[b, i, 1] = tx
             stuck_f[b, i, 2] = ty
         elif t1 - stuck_i[b, i] >= _WINDOW:
-            dist = _norm(cps_all[b, i, 0] - tx, cps_all[b, i, 1] - ty)
+            cx, cy = _control_point(pos, head, par, b, i)
+            dist = _norm(cx - tx, cy - ty)
             progress = stuck_f[b, i, 0] - dist
             if progress < _PROGRESS:
                 _event(b, t1, _EV_STUCK, i, -1, progress, events, ev_val, ev_count)

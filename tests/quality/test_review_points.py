@@ -27,11 +27,16 @@ def _claims():
 
 
 @functools.cache
-def _result(claim_id: str, scenario: str):
+def _outcome(claim_id: str, scenario: str):
     scenarios = {name: load_scenario(name) for name in ("paper", "paper-code")}
     audit = run_claims([_claims()[claim_id]], {scenario: scenarios[scenario]},
                        get_profile("quick"))
-    (result,) = list(audit.results())
+    (outcome,) = audit.claims
+    return outcome
+
+
+def _result(claim_id: str, scenario: str):
+    (result,) = _outcome(claim_id, scenario).results
     return result
 
 
@@ -44,9 +49,14 @@ def _trajectory_checks(result):
 
 # 1 ------------------------------------------------------------------------------------------
 def test_p01_nearest_fire_is_not_refuted_by_apfcheck_cap_alone():
+    # Issue 20 keeps the preset's own rule in the headline (see test_i20_p3_...): a refutation
+    # that rests on apfcheck's capped reading is labelled reading-dependent, not robust.
     r = _result("sim.nearest-fire", "paper")
-    assert r.evidence["allocation_reading"] == "nearest"
-    assert r.status is not Status.REFUTED
+    assert r.evidence["allocation_reading"] == "nearest-energy"
+    if r.status is Status.REFUTED:
+        assert r.robustness.status == "reading-dependent"
+        assert any(o.assumption == "allocation" and o.reading == "nearest"
+                   and o.status != "REFUTED" for o in r.robustness.readings)
     assert "cap is apfcheck's" in r.corrected.statement
 
 
@@ -103,7 +113,8 @@ def test_p05_energy_model_is_decided_from_eq26_whatever_the_costs():
 
 # 6 ------------------------------------------------------------------------------------------
 def test_p06_liveness_witness_is_an_exact_rest_point_and_says_it_is_non_generic():
-    r = _result("cbf.liveness", "paper")
+    # paper-code: no robot-robot repulsion, so its own APF nominal has the rest point (issue 20).
+    r = _result("cbf.liveness", "paper-code")
     assert r.status is Status.REFUTED
     v = r.witness.data["variables"]
     assert v["h"] == "0" and v["kkt_rest"] is True
@@ -182,10 +193,10 @@ def test_p12_theorem2_is_a_continuous_time_verdict():
     assert r.evidence["pair_term_limit_at_contact"] == "oo"
     assert r.corrected.statement.startswith("Sampled-data sub-result")
     assert r.corrected.evidence["search_budget"]["episodes"] > 1
-    code = _result("thm2.collision-avoidance", "paper-code")
-    assert code.status is Status.REFUTED
-    assert code.witness.data["dynamics"] == "continuous gradient flow"
-    assert code.revalidation.shares_code_with_finder is False
+    # paper-code has no robot-robot repulsion: the theorem's premise fails there (issue 20).
+    code = _outcome("thm2.collision-avoidance", "paper-code")
+    assert code.results == ()
+    assert code.not_applicable_for("paper-code").reason.startswith("premise fails:")
 
 
 # 13 -----------------------------------------------------------------------------------------
@@ -196,6 +207,177 @@ def test_p13_ring_arrival_is_not_called_reaching_the_goal():
     bm = basins(s, tuple(s.fires[2].center), n=9, max_steps=2000)
     assert "pole" in bm.stats["goal_fraction_means"]
     assert "ring" in bm.stats["goal_fraction_means"]
+
+
+# Issue 20 ===================================================================================
+# 8: the published script's own scoring rules -------------------------------------------------
+SCRIPT_TRACE = Path(__file__).resolve().parents[1] / "data" / "script_trace.npz"
+#: The script's events in its own log: (main-loop iteration from 0, kind, fire or robot).
+SCRIPT_EVENTS = [(641, "fire_out", 0), (1200, "low_battery", 3), (1425, "recharge", 3),
+                 (1605, "fire_out", 1), (2274, "fire_out", 2)]
+
+
+def _script_events(result):
+    return [(e.step - 1, e.kind, e.detail["fire"] if e.kind == "fire_out" else e.robots[0])
+            for e in result.events]
+
+
+def test_i20_p08_paper_code_scores_the_scripts_own_trajectory_as_the_script_does():
+    from apfcheck.scenario import dumps_scenario, loads_scenario
+    from apfcheck.sim.recorded import read_trajectory, score_trajectory
+
+    trace = read_trajectory(SCRIPT_TRACE)
+    code = load_scenario("paper-code")
+    assert _script_events(score_trajectory(code, trace)) == SCRIPT_EVENTS
+    # The rules are scenario keys, not the preset's name: a renamed copy scores the same ...
+    renamed = loads_scenario(dumps_scenario(code).replace('name = "paper-code"',
+                                                          'name = "renamed"', 1))
+    assert _script_events(score_trajectory(renamed, trace)) == SCRIPT_EVENTS
+    # ... and the paper's readings of the three keys put fire 2 out 49 steps early.
+    text = dumps_scenario(code)
+    for key, script, paper in (("burn", '"current"', '"every"'),
+                               ("zone_test", '"pre-step"', '"post-step"'),
+                               ("recharge_order", '"after-fires"', '"before-fires"')):
+        text = text.replace(f"{key} = {script}", f"{key} = {paper}", 1)
+    fire2 = score_trajectory(loads_scenario(text), trace).fires_out_step[1] - 1
+    assert fire2 == 1605 - 49
+
+
+def test_i20_p08_robotarium_engine_closed_loop_is_within_1_percent_of_the_script():
+    import dataclasses
+
+    from apfcheck.sim import simulate
+    from apfcheck.sim.robotarium_engine import rps_available
+
+    if not rps_available():
+        pytest.skip("the Robotarium simulator (rps) is not installed")
+    # Closed loop this is as close as rounding allows, not a guarantee: moving one start
+    # coordinate by one ulp (8 runs) put fire 1 out -0.3 % to +2.3 % from the script's step
+    # and fire 2 -0.2 % to +1.4 %, so a rounding-level change to the kernels' force can move
+    # this run out of the 1 % band without any rule being wrong (the replay test above is the
+    # exact check).  On main (every fire burns, post-step zones) fire 2 was 2.2 % early.
+    code = load_scenario("paper-code")
+    # The script's logged run was made on PyPI's rps, whose step does no wheel round trip.
+    pypi = dataclasses.replace(code, robots=dataclasses.replace(code.robots,
+                                                                wheel_round_trip=False))
+    r = simulate(pypi, record=False, engine="robotarium")
+    got = [x - code.sim.startup_steps - 1 for x in r.fires_out_step]
+    want = [it for it, kind, _ in SCRIPT_EVENTS if kind == "fire_out"]
+    assert all(abs(g - w) <= 0.01 * w for g, w in zip(got, want, strict=True)), (got, want)
+
+
+# Issue 20, point 9 ------------------------------------------------------------------------
+def test_i20_p09_ring_across_the_arena_edge_is_listed_on_a_domain_that_holds_it():
+    # Paper-code's fire 1 ring (r ~ 0.209 around (-0.8, 0.5)) crosses x = -1, so on the arena
+    # alone the winding along its boundary meets zeros of grad U and the listing is never
+    # complete. The domain is the arena joined with a square that holds the whole ring.
+    r = _result("eq24.equilibrium-solutions", "paper-code")
+    assert r.status is Status.PROVED
+    goals = {g["goal"]: g for g in r.evidence["goals"]}
+    assert set(goals) == {"fire:1", "fire:2", "fire:3", "dock"}
+    assert all(g["complete"] and g["boundary_winding"] == g["index_sum"] for g in goals.values())
+    fire1 = goals["fire:1"]
+    (ring,) = [cp for cp in fire1["critical_points"] if "ring_radius" in cp]
+    (cx, cy), rad = ring["ring_center"], ring["ring_radius"]
+    arena, square = fire1["domain"]
+    assert arena == list(load_scenario("paper-code").arena.bounds) and cx - rad < arena[0]
+    assert square[0] < cx - rad and cx + rad < square[1]
+    assert square[2] < cy - rad and cy + rad < square[3]
+    assert any("cross the arena's edge" in n for n in fire1["notes"])
+    assert "fire:1 listed on the arena joined with a square" in r.message
+    # The other rings lie inside the arena: their domain is the arena alone.
+    assert all("domain" not in g for k, g in goals.items() if k != "fire:1")
+
+
+# Issue 20 -------------------------------------------------------------------------------------
+# 2 (premises) ---------------------------------------------------------------------------------
+def test_i20_p2_a_theorem_whose_premise_fails_is_not_applicable_not_refuted():
+    outcome = _outcome("thm2.collision-avoidance", "paper-code")
+    assert outcome.results == ()  # neither REFUTED nor any other verdict: nothing to count
+    na = outcome.not_applicable_for("paper-code")
+    assert na.reason.startswith("premise fails: ") and "eq. (6)" in na.premise
+    assert "robots_repel = false" in na.reason
+    # What keeps the script's robots apart is its barrier certificate, and it is on record.
+    own = na.evidence["own_episodes"]
+    assert own["holds"] is True and own["min_margin_above_contact"] > 0.07
+    assert na.to_json_dict()["premise"] == na.premise
+    # The missing repulsion itself is a finding of paper-vs-code.
+    pvc = _result("paper-vs-code", "paper-code")
+    (failing,) = pvc.evidence["premises_failing_in_code"]
+    assert failing["aspect"] == "what repels" and "Theorem 2" in failing["note"]
+    assert "Theorem 2's premise fails" in pvc.message
+
+
+# 3 (the scenario, not a stand-in) ---------------------------------------------------------------
+def test_i20_p3_liveness_uses_the_scenarios_own_nominal_and_goals():
+    from apfcheck.equilibria.grid import free_mask
+
+    paper = _result("cbf.liveness", "paper")
+    # Robots repel in paper: at h = 0 its nominal pushes the pair apart, so no rest point.
+    assert paper.status is not Status.REFUTED
+    assert "scenario's own APF nominal" in paper.evidence["nominal"]
+    swap = paper.evidence["scenario_swap"]
+    assert swap["kkt_rest"] is False and swap["lambda_float"] < 0
+    # The verdict does not hang on alpha (at h = 0 the pair row is a.u >= 0 for every alpha).
+    assert all(o.status == paper.status.value for o in paper.robustness.readings
+               if o.assumption == "cbf-alpha")
+    code = _result("cbf.liveness", "paper-code")
+    assert code.status is Status.REFUTED and "for every alpha" in code.message
+    v = code.witness.data["variables"]
+    assert "dock" in v["goal_labels"]
+    assert free_mask(load_scenario("paper-code"), np.asarray(v["positions"])).all()
+
+
+def test_i20_p3_nearest_fire_headline_runs_the_presets_own_allocation():
+    for scenario in ("paper", "paper-code"):
+        r = _result("sim.nearest-fire", scenario)
+        assert r.evidence["allocation_reading"] == load_scenario(scenario).sim.allocation
+    r = _result("sim.nearest-fire", "paper")
+    # Its own rule does not send robot 1 to its nearest fire: the headline says so.
+    assert r.status is Status.REFUTED and r.witness.data["robots"] == [0]
+    assert r.evidence["other_allocation_readings"] == ["nearest"]
+
+
+def test_i20_p3_a_goal_that_is_a_pole_is_not_a_minimum():
+    r = _result("potential.goal-minimum", "paper-code")
+    assert r.status is not Status.PROVED
+    assert "pole" in r.message and "not a minimum" in r.message
+    assert r.revalidation.ok and "+inf" in r.revalidation.detail
+    s = load_scenario("paper-code")
+    c = r.corrected
+    assert c.status is Status.PROVED and "ring" in c.statement
+    for k, fire in enumerate(s.fires):
+        ring = c.evidence["rings"][f"fire {k + 1}"]
+        assert ring["radius_enclosure"][1] < fire.radius == ring["extinguishing_radius"]
+    assert _result("potential.goal-minimum", "paper").status is Status.PROVED
+
+
+def test_i20_p3_lasalle_witness_lies_in_the_free_space():
+    from apfcheck.equilibria.grid import free_mask
+
+    r = _result("lasalle.invariant-set", "paper-code")
+    assert r.status is Status.REFUTED
+    # Today's saddle (-0.273108, 0.275156) is 0.0875 from trees 2 and 3, inside 0.105.
+    assert free_mask(load_scenario("paper-code"), np.asarray([r.witness.data["point"]]))[0]
+    assert r.evidence["witness_in_free_space"] is True
+
+
+# 6 (reproducible witness values) ----------------------------------------------------------------
+def test_i20_p6_trajectory_messages_quote_the_replayed_value_and_mark_chaos():
+    r = _result("sim.no-tree-collisions", "paper")
+    assert "on the independent replay" in r.message  # not the finder's own number
+    w = r.witness.data
+    assert f"gap {w['replay_value']:.4g} on the independent replay" in r.message
+    # The finder's -0.01837 and the replay's -0.00136 differ: chaotic, both values stated.
+    assert abs(w["finder_value"] - w["replay_value"]) > w["replay_tolerance"]
+    assert w["chaotic"] is True and "chaotic witness" in r.message
+    assert f"{w['finder_value']:.6g}" in r.message and f"{w['replay_value']:.6g}" in r.message
+    assert r.revalidation.ok and r.revalidation.detail.startswith("chaotic witness")
+    # A witness the replay reproduces to the digit is confirmed, not marked.
+    sampled = _result("thm2.collision-avoidance", "paper").corrected
+    assert sampled.witness.data["chaotic"] is False
+    assert f"{sampled.witness.data['replay_value']:.4g}" in sampled.message
+    assert "chaotic" not in sampled.revalidation.detail
 
 
 # Issue 20 ------------------------------------------------------------------------------------

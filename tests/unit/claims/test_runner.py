@@ -10,6 +10,7 @@ from apfcheck.claims import (
     ClaimSpec,
     CollectedClaim,
     Corrected,
+    PremiseFails,
     RecheckResult,
     Status,
     Verdict,
@@ -65,7 +66,10 @@ def test_claim_that_raises_is_error_not_refuted(scenarios):
     assert any("crashes" in frame for frame in result.evidence["traceback"])
 
 
-def test_claim_past_its_time_limit_is_inconclusive(scenarios):
+SAFETY_LINE = "stopped by the safety time limit of {} s (machine too slow or overloaded)"
+
+
+def test_claim_past_its_safety_time_limit_is_no_verdict(scenarios):
     def sleeps(ctx):
         time.sleep(5)
         return Verdict.proved("never reached")
@@ -74,8 +78,10 @@ def test_claim_past_its_time_limit_is_inconclusive(scenarios):
     result = run_one(sleeps, scenarios, timeout_s=0.2)
     assert time.perf_counter() - start < 3
     assert result.status is Status.INCONCLUSIVE
-    assert result.message == "time limit of 0.2 s exceeded"
-    assert result.evidence["reason"] == "time limit of 0.2 s exceeded"
+    assert result.message == SAFETY_LINE.format("0.2")
+    assert result.evidence["reason"] == SAFETY_LINE.format("0.2")
+    # Recorded apart from a budget-exhausted INCONCLUSIVE, which carries no such mark.
+    assert result.evidence["stopped_by"] == "safety-time-limit"
     assert 0.15 < result.duration_s < 3
 
 
@@ -85,7 +91,35 @@ def test_profile_time_limit_applies_when_claim_has_none(scenarios):
 
     settings = SETTINGS.replace(claim_timeout_s=0.1)
     audit = run_claims([collected(sleeps)], {"paper": scenarios["paper"]}, settings)
-    assert audit.claims[0].results[0].message == "time limit of 0.1 s exceeded"
+    assert audit.claims[0].results[0].message == SAFETY_LINE.format("0.1")
+
+
+def test_a_safety_stop_exits_3_whatever_fail_on_says(scenarios):
+    def sleeps(ctx):
+        time.sleep(5)
+
+    def budget_out(ctx):
+        return Verdict.inconclusive("ran out", reason="the box budget of 10 was used up")
+
+    settings = SETTINGS.replace(claim_timeout_s=0.1)
+    stopped = run_claims([collected(sleeps)], {"paper": scenarios["paper"]}, settings)
+    assert stopped.safety_stops() == ["t.claim @ paper"]
+    assert [stopped.exit_code(f) for f in ("never", "refuted", "inconclusive")] == [3, 3, 3]
+    # An INCONCLUSIVE that a work budget decided is a verdict of the profile: no exit 3.
+    exhausted = run_claims([collected(budget_out)], {"paper": scenarios["paper"]}, settings)
+    assert exhausted.safety_stops() == []
+    assert exhausted.exit_code("never") == 0 and exhausted.exit_code("inconclusive") == 6
+
+
+def test_every_profile_time_limit_is_a_safety_net_not_a_budget():
+    from apfcheck.settings import PROFILES
+
+    # At least ten times the slowest claim run of the profile on a slow machine (about 60 s
+    # for quick under load 6, where the limit of 60 s used to decide verdicts).
+    for s in PROFILES.values():
+        assert s.claim_timeout_s >= 600
+        assert s.sensitivity_run_limit_s >= 600
+        assert s.sensitivity_max_s >= 10 * 900
 
 
 def test_timer_is_disarmed_after_each_claim(scenarios):
@@ -110,7 +144,7 @@ def test_solver_failure_is_inconclusive_with_its_reason(scenarios):
 def test_returning_something_else_is_error(scenarios):
     result = run_one(lambda ctx: True, scenarios)
     assert result.status is Status.ERROR
-    assert result.message == "claim returned bool, expected a Verdict"
+    assert result.message == "claim returned bool, expected a Verdict or PremiseFails"
 
 
 def test_refuted_with_confirmed_witness_records_revalidation(scenarios):
@@ -216,6 +250,57 @@ def test_claims_run_only_on_scenarios_they_apply_to(scenarios):
     doc = audit.to_json_dict()["claims"][0]
     assert doc["not_applicable"] == [{"scenario": "paper", "reason": na.reason,
                                       "missing": ["preset:paper-code"]}]
+
+
+def test_a_failed_premise_is_not_applicable_not_a_verdict(scenarios):
+    def repel_premise(ctx):
+        if not ctx.scenario.potential.robots_repel:
+            return PremiseFails("robots repel each other (eq. 6)",
+                                "potential.robots_repel is false", evidence={"checked": 1})
+        return Verdict.proved("robots repel")
+
+    audit = run_claims([collected(repel_premise, id="t.premise",
+                                  needs=("dynamics:single_integrator",))],
+                       {"paper-code": scenarios["paper-code"], "paper": scenarios["paper"]},
+                       SETTINGS.replace(sensitivity_runs=0))
+    (outcome,) = audit.claims
+    assert [r.scenario for r in outcome.results] == ["paper"]
+    # Unmet needs and failed premises share one list, in the run's scenario order.
+    (na,) = outcome.not_applicable
+    assert na.scenario == "paper-code"
+    assert na.reason == ("needs dynamics:single_integrator: the scenario's robots.dynamics is "
+                         "'unicycle'")
+    assert audit.summary()["REFUTED"] == 0 and audit.summary()["PROVED"] == 1
+
+    audit = run_claims([collected(repel_premise, id="t.premise")],
+                       {"paper-code": scenarios["paper-code"], "paper": scenarios["paper"]},
+                       SETTINGS.replace(sensitivity_runs=0))
+    (outcome,) = audit.claims
+    assert [r.scenario for r in outcome.results] == ["paper"]
+    na = outcome.not_applicable_for("paper-code")
+    assert na.reason == ("premise fails: robots repel each other (eq. 6): "
+                         "potential.robots_repel is false")
+    assert (na.missing, na.premise, dict(na.evidence)) == ((), "robots repel each other (eq. 6)",
+                                                           {"checked": 1})
+    assert sum(audit.summary().values()) == 1
+    doc = audit.to_json_dict()["claims"][0]["not_applicable"]
+    assert doc == [{"scenario": "paper-code", "reason": na.reason, "missing": [],
+                    "premise": "robots repel each other (eq. 6)", "evidence": {"checked": 1}}]
+
+
+def test_a_premise_that_fails_under_a_reading_is_not_assessed_there(scenarios):
+    def premise_on_radius(ctx):
+        if ctx.scenario.robots.radius > 0.06:
+            return PremiseFails("small robots", "robots.radius > 0.06")
+        return Verdict.proved("small robots")
+
+    audit = run_claims([collected(premise_on_radius, id="t.radius")],
+                       {"paper": scenarios["paper"]}, SETTINGS)
+    (result,) = audit.claims[0].results
+    (reading,) = [o for o in result.robustness.readings
+                  if (o.assumption, o.reading) == ("robot-radius", "safety-radius")]
+    assert reading.status == "not-assessed"
+    assert "does not apply" in reading.note and "premise fails: small robots" in reading.note
 
 
 def test_progress_reports_each_run_and_the_end(scenarios):
