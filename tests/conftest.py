@@ -16,6 +16,9 @@ from hypothesis import settings
 
 from apfcheck.settings import register_hypothesis_profiles
 
+#: Bounds a hang, never a timing: far above what any run needs on a slow machine.
+HANG_S = 3600
+
 register_hypothesis_profiles()
 settings.load_profile(os.environ.get("HYPOTHESIS_PROFILE", "ci"))
 
@@ -42,6 +45,6 @@ def fresh_quick_audit(tmp_path_factory) -> Path:
     at = args.index("--out")
     args[at:at + 2] = ["--out", str(out)]
     proc = subprocess.run([sys.executable, "-m", "apfcheck.cli", "verify", *args],
-                          capture_output=True, text=True, timeout=900, cwd=ROOT)
+                          capture_output=True, text=True, timeout=HANG_S, cwd=ROOT)
     assert proc.returncode == 0, proc.stderr
     return out

@@ -74,6 +74,20 @@ def _show(value: Any) -> str:
     return text if len(text) <= 80 else text[:77] + "..."
 
 
+def _show_path(path: str) -> str:
+    """A path for an error message, bounded like :func:`_show` but cut at its start, so the
+    file's own name stays in view.
+
+    >>> _show_path("/tmp/" + "d" * 100 + "/nope.toml")[-12:]
+    "d/nope.toml'"
+    """
+    text = _show(path)
+    if not text.endswith("..."):
+        return text
+    full = repr(path).replace("\n", " ")
+    return full[0] + "..." + full[-76:]
+
+
 class _Table:
     """A TOML table being read: tracks its dotted path and rejects unknown keys."""
 
@@ -882,7 +896,7 @@ def load_scenario(ref: str | Path) -> Scenario:
             encoding="utf-8")
         return _mark(loads_scenario(text), preset=ref)
     path = Path(ref)
-    shown = _show(str(ref))
+    shown = _show_path(str(ref))
     try:
         data = limits.read_scenario_bytes(path, shown)
     except FileNotFoundError:

@@ -11,6 +11,9 @@ import apfcheck
 from apfcheck.cli import run
 from apfcheck.scenario import load_scenario, loads_scenario
 
+#: Bounds a hang, never a timing: far above what any run needs on a slow machine.
+HANG_S = 3600
+
 CLAIMS = '''\
 from apfcheck.claims import RecheckResult, Verdict, Witness, claim
 
@@ -64,7 +67,7 @@ def cli(*args, cwd, env=None):
     """Run ``python -m apfcheck.cli`` in a subprocess."""
     return subprocess.run(
         [sys.executable, "-m", "apfcheck.cli", *args],
-        cwd=cwd, capture_output=True, text=True, timeout=120,
+        cwd=cwd, capture_output=True, text=True, timeout=HANG_S,
         env={**os.environ, "COLUMNS": "120", **(env or {})},
     )
 

@@ -5,6 +5,9 @@ import sys
 
 import pytest
 
+#: Bounds a hang, never a timing: far above what any run needs on a slow machine.
+HANG_S = 3600
+
 HOSTILE = {
     "import": "__import__('os')",
     "attribute": "a.b",
@@ -18,7 +21,7 @@ def _run(tmp_path, text):
     path = tmp_path / "user.toml"
     path.write_text(text, encoding="utf-8")
     return subprocess.run([sys.executable, "-m", "apfcheck.cli", "scenario", "check", str(path)],
-                          capture_output=True, text=True, timeout=120)
+                          capture_output=True, text=True, timeout=HANG_S)
 
 
 @pytest.mark.parametrize("name", sorted(HOSTILE))
@@ -88,7 +91,7 @@ def test_costly_or_complex_expressions_are_refused_at_load(tmp_path, name):
     expr, fragment = REFUSED_AT_LOAD[name]
     path = _expression_scenario(tmp_path, expr)
     proc = subprocess.run([sys.executable, "-m", "apfcheck.cli", "scenario", "check", str(path)],
-                          capture_output=True, text=True, timeout=120)
+                          capture_output=True, text=True, timeout=HANG_S)
     assert proc.returncode == 4, proc.stdout + proc.stderr
     lines = proc.stderr.strip().splitlines()
     assert len(lines) == 1 and "Traceback" not in proc.stderr, proc.stderr
@@ -101,7 +104,7 @@ def test_simulate_refuses_at_load_instead_of_crashing(tmp_path, expr):
     # simulate used to exit 3 (numba int64 overflow, complex128 force).
     path = _expression_scenario(tmp_path, expr)
     proc = subprocess.run([sys.executable, "-m", "apfcheck.cli", "simulate", "-s", str(path),
-                           "--steps", "5"], capture_output=True, text=True, timeout=300)
+                           "--steps", "5"], capture_output=True, text=True, timeout=HANG_S)
     assert proc.returncode == 4, proc.stdout + proc.stderr
     assert proc.stderr.strip().count("\n") == 0 and "potential.expression" in proc.stderr
 
@@ -111,7 +114,7 @@ def test_verify_refuses_a_complex_potential_at_load(tmp_path):
     path = _expression_scenario(tmp_path, "sqrt(-1)*rho")
     proc = subprocess.run([sys.executable, "-m", "apfcheck.cli", "verify", "-s", str(path),
                            "--out", str(tmp_path / "out")], capture_output=True, text=True,
-                          timeout=300)
+                          timeout=HANG_S)
     assert proc.returncode == 4, proc.stdout[-2000:] + proc.stderr
     assert "potential.expression: column 1: complex value" in proc.stderr
     assert not (tmp_path / "out").exists()

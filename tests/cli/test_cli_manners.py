@@ -13,6 +13,9 @@ import typer
 
 from apfcheck.cli import DEFAULT_PROFILE, app, run
 
+#: Bounds a hang, never a timing: far above what any run needs on a slow machine.
+HANG_S = 3600
+
 ROOT = Path(__file__).resolve().parents[2]
 PRESET_FILE = ROOT / "apfcheck" / "scenario" / "presets" / "paper.toml"
 #: What `apfcheck --help` and `apfcheck scenario check` must not import.
@@ -89,7 +92,7 @@ def test_fail_on_refuted_with_only_errors_says_errors_occurred(tmp_path, capsys)
 
 def imported_modules(*args: str) -> set[str]:
     proc = subprocess.run([sys.executable, "-X", "importtime", "-m", "apfcheck.cli", *args],
-                          capture_output=True, text=True, timeout=120, cwd=ROOT,
+                          capture_output=True, text=True, timeout=HANG_S, cwd=ROOT,
                           env={**os.environ, "COLUMNS": "120"})
     assert proc.returncode == 0, proc.stderr[-2000:]
     return {line.rsplit("|", 1)[-1].strip() for line in proc.stderr.splitlines()

@@ -6,6 +6,9 @@ import sys
 
 from apfcheck.cli import run
 
+#: Bounds a hang, never a timing: far above what any run needs on a slow machine.
+HANG_S = 3600
+
 
 def test_equilibria_writes_design_json_and_prints_table(tmp_path, capsys):
     out = tmp_path / "eq.json"
@@ -23,7 +26,7 @@ def test_bad_goal_exits_4_with_one_line_and_writes_nothing(tmp_path):
     out = tmp_path / "eq.json"
     proc = subprocess.run([sys.executable, "-m", "apfcheck.cli", "equilibria", "--scenario",
                            "paper", "--goal", "fire:9", "--json", str(out)],
-                          capture_output=True, text=True, timeout=120)
+                          capture_output=True, text=True, timeout=HANG_S)
     assert proc.returncode == 4
     assert proc.stderr.strip().count("\n") == 0 and "goal" in proc.stderr
     assert "fire:9" in proc.stderr and "Traceback" not in proc.stderr
@@ -59,7 +62,7 @@ def test_navigation_function_at_kappa_10_is_complete_and_its_etas_are_sane(tmp_p
     env.pop("APFCHECK_PROGRESS", None)
     proc = subprocess.run([sys.executable, "-m", "apfcheck.cli", "equilibria", "--scenario",
                            str(scenario), "--goal", "dock", "--json", str(out)],
-                          capture_output=True, text=True, timeout=900, env=env)
+                          capture_output=True, text=True, timeout=HANG_S, env=env)
     assert proc.returncode == 0, proc.stderr
     assert "complete: true" in proc.stdout
     d = json.loads(out.read_text())

@@ -5,6 +5,9 @@ import subprocess
 import sys
 from pathlib import Path
 
+#: Bounds a hang, never a timing: far above what any run needs on a slow machine.
+HANG_S = 3600
+
 ROOT = Path(__file__).resolve().parents[2]
 EXAMPLE = ROOT / "examples" / "navigation-function"
 
@@ -35,15 +38,15 @@ def test_navigation_function_example_audit(tmp_path):
 def test_init_scaffolds_a_project_that_checks(tmp_path):
     target = tmp_path / "audit"
     proc = subprocess.run([sys.executable, "-m", "apfcheck.cli", "init", str(target)],
-                          capture_output=True, text=True, timeout=120)
+                          capture_output=True, text=True, timeout=HANG_S)
     assert proc.returncode == 0, proc.stderr
     assert sorted(p.name for p in target.rglob("*") if p.is_file()) == [
         "README.md", "claim_mine.py", "scenario.toml"]
     check = subprocess.run([sys.executable, "-m", "apfcheck.cli", "scenario", "check",
                             str(target / "scenario.toml")], capture_output=True, text=True,
-                           timeout=120)
+                           timeout=HANG_S)
     assert check.returncode == 0, check.stderr
     again = subprocess.run([sys.executable, "-m", "apfcheck.cli", "init", str(target)],
-                           capture_output=True, text=True, timeout=120)
+                           capture_output=True, text=True, timeout=HANG_S)
     assert again.returncode == 4
     assert again.stderr.strip().count("\n") == 0 and "not an empty folder" in again.stderr

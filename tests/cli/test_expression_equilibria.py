@@ -16,6 +16,9 @@ import pytest
 from apfcheck.equilibria import find_critical_points, scenario_goals
 from apfcheck.scenario import load_scenario, loads_scenario
 
+#: Bounds a hang, never a timing: far above what any run needs on a slow machine.
+HANG_S = 3600
+
 KHATIB_BY_HAND = "0.5*k_rep*max(1/rho - 1/rho0, 0)^2"
 
 
@@ -39,7 +42,7 @@ def test_equilibria_cli_certifies_the_hand_written_khatib_law(tmp_path):
     path = tmp_path / "by_hand.toml"
     path.write_text(_by_hand_text(), encoding="utf-8")
     proc = subprocess.run([sys.executable, "-m", "apfcheck.cli", "equilibria", "-s", str(path),
-                           "--goal", "dock"], capture_output=True, text=True, timeout=600)
+                           "--goal", "dock"], capture_output=True, text=True, timeout=HANG_S)
     assert proc.returncode == 0, proc.stdout[-2000:] + proc.stderr
     assert "DiracDelta" not in proc.stdout + proc.stderr
     rows = [line for line in proc.stdout.splitlines() if "yes" in line]

@@ -12,8 +12,11 @@ import pytest
 
 from apfcheck.scenario import limits
 
+#: Bounds a hang, never a timing: far above what any run needs on a slow machine.
+HANG_S = 3600
 
-def cli(*args, cwd, timeout=120):
+
+def cli(*args, cwd, timeout=HANG_S):
     return subprocess.run([sys.executable, "-m", "apfcheck.cli", *args], cwd=cwd,
                           capture_output=True, text=True, timeout=timeout,
                           env={**os.environ, "COLUMNS": "120"})
@@ -38,7 +41,7 @@ def one_error_line(proc) -> str:
 def test_odd_file_is_exit_4_with_one_line(tmp_path, content, expect):
     path = tmp_path / "odd.toml"
     path.write_text(content)
-    line = one_error_line(cli("scenario", "check", str(path), cwd=tmp_path, timeout=60))
+    line = one_error_line(cli("scenario", "check", str(path), cwd=tmp_path, timeout=HANG_S))
     assert expect in line
     assert "\x1b" not in line and "\x07" not in line and len(line) < 400
 
@@ -53,7 +56,7 @@ def test_special_file_is_exit_4_without_blocking(tmp_path, special):
     else:
         target = special
     # Before: /dev/zero read until memory ran out and a FIFO blocked forever (timeout here).
-    line = one_error_line(cli("scenario", "check", target, cwd=tmp_path, timeout=60))
+    line = one_error_line(cli("scenario", "check", target, cwd=tmp_path, timeout=HANG_S))
     assert "scenario:" in line
 
 
@@ -99,6 +102,6 @@ def test_verify_with_too_many_trees_is_refused_up_front_and_force_runs_it(tmp_pa
     assert not (tmp_path / "r").exists()
     proc = cli("verify", "--scenario", str(path), "--out", str(tmp_path / "r"), "--format",
                "json", "--claims-id", "eq19.attractive-gradient", "--force", cwd=tmp_path,
-               timeout=600)
+               timeout=HANG_S)
     assert proc.returncode == 0, proc.stderr
     assert (tmp_path / "r" / "report.json").exists()

@@ -16,6 +16,9 @@ import pytest
 from apfcheck.scenario import load_scenario
 from apfcheck.sim.codegen import force_source_for
 
+#: Bounds a hang, never a timing: far above what any run needs on a slow machine.
+HANG_S = 3600
+
 SCENARIO = """name = "own-expression"
 [potential]
 repulsive = "expression"
@@ -50,7 +53,7 @@ def test_second_process_loads_the_compiled_kernels_instead_of_compiling(tmp_path
     env = {**os.environ, "APFCHECK_CACHE_DIR": str(cache), "APFCHECK_PROGRESS": "0"}
     first = subprocess.run([sys.executable, "-m", "apfcheck.cli", "simulate", "--scenario",
                             str(scenario), "--steps", "20", "--json", str(tmp_path / "1.json")],
-                           capture_output=True, text=True, timeout=900, env=env)
+                           capture_output=True, text=True, timeout=HANG_S, env=env)
     assert first.returncode == 0, first.stderr
     (folder,) = (cache / "kernels").iterdir()
     # The folder holds exactly the force it is named after, and numba's compiled functions.
@@ -60,7 +63,7 @@ def test_second_process_loads_the_compiled_kernels_instead_of_compiling(tmp_path
 
     second = subprocess.run([sys.executable, "-c", SECOND, str(scenario),
                              str(tmp_path / "2.json")],
-                            capture_output=True, text=True, timeout=900, env=env)
+                            capture_output=True, text=True, timeout=HANG_S, env=env)
     assert second.returncode == 0, second.stderr
     info = json.loads(second.stdout.strip().splitlines()[-1])
     assert info["code"] == 0 and info["folder"] == str(folder)

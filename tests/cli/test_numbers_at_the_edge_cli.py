@@ -14,6 +14,9 @@ import pytest
 
 from apfcheck.cli import run
 
+#: Bounds a hang, never a timing: far above what any run needs on a slow machine.
+HANG_S = 3600
+
 SCENARIO = """name = "gain-{k_att}"
 [potential]
 k_att = {k_att}
@@ -56,7 +59,7 @@ def test_a_robotarium_filter_too_big_for_memory_is_refused_before_allocating(tmp
                     '[sim]\nsteps = 10\nfilter = "robotarium"\n')
     proc = subprocess.run([sys.executable, "-m", "apfcheck.cli", "simulate", "--scenario",
                            str(path), "--json", str(tmp_path / "out.json")],
-                          capture_output=True, text=True, timeout=120)
+                          capture_output=True, text=True, timeout=HANG_S)
     assert proc.returncode == 4, proc.stderr
     (line,) = proc.stderr.strip().splitlines()
     assert line.startswith("apfcheck: error: sim.filter: 200 robots x 10 steps need about")

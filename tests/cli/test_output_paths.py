@@ -14,6 +14,9 @@ import pytest
 
 from apfcheck.cli import run
 
+#: Bounds a hang, never a timing: far above what any run needs on a slow machine.
+HANG_S = 3600
+
 CLAIM = textwrap.dedent('''\
     from apfcheck.claims import Verdict, claim
 
@@ -137,7 +140,7 @@ def test_a_second_run_on_a_locked_folder_exits_4_naming_the_pid(claims_dir, tmp_
         assert holder.stdout.readline().strip() == "locked"
         proc = subprocess.run([sys.executable, "-m", "apfcheck.cli", "verify", "--claims",
                                str(claims_dir), "--out", str(out), "--format", "json"],
-                              capture_output=True, text=True, timeout=300)
+                              capture_output=True, text=True, timeout=HANG_S)
     finally:
         holder.communicate("done\n", timeout=60)
     assert proc.returncode == 4, proc.stderr

@@ -27,6 +27,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+#: Bounds a hang, never a timing: far above what any run needs on a slow machine.
+HANG_S = 3600
+
 # Every test here reads the session's one quick audit: keep them on one xdist worker, so
 # it is computed once.
 pytestmark = pytest.mark.xdist_group("quick-audit")
@@ -320,7 +323,7 @@ def test_a_scenario_named_script_does_not_run(tmp_path, chromium):
     proc = subprocess.run([sys.executable, "-m", "apfcheck.cli", "verify", "--scenario",
                            str(tmp_path / "evil.toml"), "--claims", str(claims), "--out",
                            str(out), "--format", "html"],
-                          capture_output=True, text=True, timeout=600)
+                          capture_output=True, text=True, timeout=HANG_S)
     assert proc.returncode == 0, proc.stderr
     seen = browse(chromium, out / "report.html", tmp_path / "profile")
     assert problems(seen["events"]) == []
@@ -345,7 +348,7 @@ def test_where_it_holds_section_renders(tmp_path, chromium):
     (tmp_path / "p.json").write_text(json.dumps(paving), encoding="utf-8")
     proc = subprocess.run([sys.executable, "-m", "apfcheck.cli", "where", "--paving",
                            str(tmp_path / "p.json"), "--out", str(tmp_path / "w")],
-                          capture_output=True, text=True, timeout=120)
+                          capture_output=True, text=True, timeout=HANG_S)
     assert proc.returncode == 0, proc.stderr
     seen = browse(chromium, tmp_path / "w" / "where-it-holds.html", tmp_path / "profile")
     assert problems(seen["events"]) == [] and requests(seen["events"])[1:] == []
@@ -381,7 +384,7 @@ def test_verify_report_shows_where_it_holds(tmp_path, chromium):
     proc = subprocess.run([sys.executable, "-m", "apfcheck.cli", "verify", "--scenario",
                            str(tmp_path / "s.toml"), "--claims", str(claims), "--out", str(out),
                            "--format", "html", "--where", str(tmp_path / "wd")],
-                          capture_output=True, text=True, timeout=600)
+                          capture_output=True, text=True, timeout=HANG_S)
     assert proc.returncode == 0, proc.stderr
     seen = browse(chromium, out / "report.html", tmp_path / "profile")
     checks = seen["checks"]

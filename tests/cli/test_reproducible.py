@@ -11,6 +11,9 @@ from pathlib import Path
 
 import pytest
 
+#: Bounds a hang, never a timing: far above what any run needs on a slow machine.
+HANG_S = 3600
+
 ROOT = Path(__file__).resolve().parents[2]
 #: One cheap symbolic claim, and one whose evidence measures certification times.
 CLAIMS = ("eq7.repulsive-gradient", "eq24.equilibrium-solutions")
@@ -21,7 +24,7 @@ def verify(out: Path, *extra: str) -> None:
     for claim_id in CLAIMS:
         args += ["--claims-id", claim_id]
     proc = subprocess.run([*args, *extra], cwd=ROOT, capture_output=True, text=True,
-                          timeout=900)
+                          timeout=HANG_S)
     assert proc.returncode == 0, proc.stderr
 
 

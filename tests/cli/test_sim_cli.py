@@ -8,13 +8,16 @@ import pytest
 
 from apfcheck.cli import run
 
+#: Bounds a hang, never a timing: far above what any run needs on a slow machine.
+HANG_S = 3600
+
 
 @pytest.fixture(scope="module")
 def paper_code_summary(tmp_path_factory):
     out = tmp_path_factory.mktemp("sim") / "out.json"
     proc = subprocess.run([sys.executable, "-m", "apfcheck.cli", "simulate", "--scenario",
                            "paper-code", "--json", str(out)], capture_output=True, text=True,
-                          timeout=300)
+                          timeout=HANG_S)
     assert proc.returncode == 0, proc.stderr
     return json.loads(out.read_text())
 

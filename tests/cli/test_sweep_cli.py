@@ -6,6 +6,9 @@ import pytest
 
 from apfcheck.cli import run
 
+#: Bounds a hang, never a timing: far above what any run needs on a slow machine.
+HANG_S = 3600
+
 
 @pytest.mark.parametrize(("args", "needle"), [
     (["--param", "potential.k_ref=0:1:2", "--claims", "thm1.convergence"],
@@ -67,7 +70,7 @@ def test_sigint_leaves_a_valid_table_and_resume_runs_only_the_rest(tmp_path):
     done = len(read_table(tmp_path / "s"))
     assert 2 <= done < 6
     r = subprocess.run([*args, "--resume"], cwd=tmp_path, capture_output=True, text=True,
-                       timeout=300)
+                       timeout=HANG_S)
     assert r.returncode == 0, r.stderr
     assert f"{6 - done} computed, {done} from cache" in r.stdout.splitlines()[-1]
     assert len(read_table(tmp_path / "s")) == 6

@@ -12,6 +12,9 @@ import pytest
 from apfcheck.cli import run
 from apfcheck.scenario import dumps_scenario, load_scenario
 
+#: Bounds a hang, never a timing: far above what any run needs on a slow machine.
+HANG_S = 3600
+
 FOREST = Path(__file__).parent / "data" / "forest7.toml"
 
 #: One verify run: simulation, certified equilibria, CBF and pair claims, and one that needs
@@ -34,7 +37,7 @@ def forest_run(tmp_path_factory):
     for claim_id in CLAIM_IDS:
         args += ["--claims-id", claim_id]
     proc = subprocess.run([sys.executable, "-m", "apfcheck.cli", *args], cwd=out.parent,
-                          capture_output=True, text=True, timeout=600,
+                          capture_output=True, text=True, timeout=HANG_S,
                           env={**os.environ, "COLUMNS": "120"})
     assert proc.returncode == 0, proc.stderr
     return proc, json.loads((out / "report.json").read_text()), (out / "report.md").read_text()

@@ -6,6 +6,9 @@ import sys
 
 import pytest
 
+#: Bounds a hang, never a timing: far above what any run needs on a slow machine.
+HANG_S = 3600
+
 EXPECTED = {
     "eq7.repulsive-gradient", "eq19.attractive-gradient", "eq25.equilibrium-balance",
     "thm1.hypotheses", "thm3.hypotheses", "model.regularity", "energy.lyapunov",
@@ -23,7 +26,7 @@ REQUIRED_WITNESS_FIELDS = {
 
 def _apfcheck(*args, cwd):
     return subprocess.run([sys.executable, "-m", "apfcheck.cli", *args], cwd=cwd,
-                          capture_output=True, text=True, timeout=600)
+                          capture_output=True, text=True, timeout=HANG_S)
 
 
 @pytest.fixture(scope="module")

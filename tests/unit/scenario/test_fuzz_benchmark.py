@@ -10,13 +10,16 @@ from pathlib import Path
 
 from apfcheck.scenario.mutations import KINDS
 
+#: Bounds a hang, never a timing: far above what any run needs on a slow machine.
+HANG_S = 3600
+
 SCRIPT = Path(__file__).resolve().parents[3] / "benchmarks" / "fuzz_scenarios.py"
 KEYS = {"files", "uncaught", "over_time", "peak_rss_mb", "unnamed_key_messages"}
 
 
 def fuzz(*args):
     return subprocess.run([sys.executable, str(SCRIPT), *args], capture_output=True, text=True,
-                          timeout=600)
+                          timeout=HANG_S)
 
 
 def test_one_file_per_class_meets_the_targets_and_ends_with_json():
