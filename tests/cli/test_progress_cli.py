@@ -6,6 +6,7 @@ import dataclasses
 import os
 import subprocess
 import sys
+import time
 
 import pytest
 
@@ -33,8 +34,18 @@ def test_simulate_prints_plain_progress_lines_on_a_pipe():
 
 
 def test_short_runs_stay_quiet_with_the_default_interval():
+    # "Short" means shorter than the interval, which the wall clock decides: on a loaded
+    # machine (the suite runs on both cores) a 30-step run can outlast 10 s, and then plain
+    # progress lines are the documented output, never anything else.
+    start = time.monotonic()
     proc = _apfcheck("simulate", "-s", "paper", "--steps", "30", interval="10")
-    assert proc.returncode == 0 and proc.stderr == ""
+    elapsed = time.monotonic() - start
+    assert proc.returncode == 0, proc.stderr
+    if elapsed < 10:
+        assert proc.stderr == ""
+    else:
+        assert all(line.startswith("apfcheck: simulate paper: ")
+                   for line in proc.stderr.splitlines()), proc.stderr
 
 
 def test_falsify_shows_property_bounds_and_progress(tmp_path):
