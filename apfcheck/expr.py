@@ -594,8 +594,9 @@ def piecewise_form(expr: sp.Basic) -> sp.Basic:
     Examples
     --------
     >>> rho = sp.Symbol("rho", positive=True)
-    >>> piecewise_form(sp.Max(1 / rho - 5, 0) ** 2)
-    Piecewise(((-5 + 1/rho)**2, 1/rho >= 5), (0, True))
+    >>> pw = piecewise_form(sp.Max(1 / rho - 5, 0) ** 2)
+    >>> isinstance(pw, sp.Piecewise), [pw.subs(rho, v) for v in (sp.Rational(1, 10), 1)]
+    (True, [25, 0])
     >>> sp.diff(piecewise_form(sp.Max(1 / rho - 5, 0) ** 2), rho).has(sp.DiracDelta)
     False
     """
