@@ -84,15 +84,7 @@ def outer_winding(im, goal, bounds) -> int | None:
     """
     xmin, xmax, ymin, ymax = bounds
     corners = [(xmin, ymin), (xmax, ymin), (xmax, ymax), (xmin, ymax), (xmin, ymin)]
-    total = 0.0
-    for a, b in itertools.pairwise(corners):
-        piece = segment_angle(im, goal, a, b)
-        if piece is None:
-            return None
-        total += piece
-    turns = total / (2 * math.pi)
-    k = round(turns)
-    return k if abs(turns - k) < 1e-6 else None
+    return _winding_along(im, goal, itertools.pairwise(corners))
 
 
 def _grid(rects):
@@ -164,8 +156,14 @@ def domain_winding(im, goal, rects) -> int | None:
         if below != above:  # a horizontal edge; going right keeps the cell above on the left
             a, b = (xs[i], ys[j]), (xs[i + 1], ys[j])
             pieces.append((a, b) if above else (b, a))
+    return _winding_along(im, goal, pieces)
+
+
+def _winding_along(im, goal, segments) -> int | None:
+    """Certified winding number of grad U along a closed chain of oriented ``segments``
+    ``(a, b)``, or None where a segment's angle could not be certified."""
     total = 0.0
-    for a, b in pieces:
+    for a, b in segments:
         piece = segment_angle(im, goal, a, b)
         if piece is None:
             return None
