@@ -34,6 +34,7 @@ from __future__ import annotations
 import dataclasses
 import functools
 import math
+from typing import Any
 
 import numpy as np
 
@@ -61,6 +62,9 @@ SMALL_DT_FACTOR = 10
 #: Steps either side of a witness step within which the reference replay must show the same
 #: violation (see the module docstring).
 REPLAY_WINDOW = 50
+#: Violating episodes tried, worst first, for one whose violation the independent replay
+#: reproduces (a work budget: each try is one reference replay).
+WITNESS_TRIES = 3
 #: What the reference stepper is: its own restatement of the dynamics; it imports only the
 #: scenario loader, whose data (listed positions, robots.headings, sim.startup_targets, e.g.
 #: paper-code's seed-42 draw) it reads as the simulator does.
@@ -929,10 +933,50 @@ def _measure_tree(w: Witness) -> Replayed:
 _recheck_tree = _replay_check(_measure_tree)
 
 
-def _tree_verdict(toml: str, m, idle: dict | None = None, **kwargs) -> Verdict:
+def _tree_witness(toml: str, m) -> tuple[Witness, Replayed]:
+    return _replayed_witness(toml, m.step, m.robots, _measure_tree, tree=m.detail["tree"],
+                             finder=_recorded(toml), finder_value=float(m.margin))
+
+
+def _violations(runs, monitor) -> list[tuple[str, Any]]:
+    """``(toml, measurement)`` of every run whose monitor fails, worst margin first."""
+    found = [(toml, monitor(r)) for toml, r in runs]
+    return sorted((x for x in found if not x[1].holds), key=lambda x: x[1].margin)
+
+
+def _first_reproduced(bad, witness_of) -> tuple[str, Any, Witness, Replayed] | None:
+    """The worst of the first WITNESS_TRIES violating episodes whose violation the
+    independent replay reproduces (``witness_of(toml, m) -> (witness, replay)``), or None.
+
+    In a chaotic closed loop the finder's worst episode may not replay: rounding sends the
+    reference stepper down another path.  The next episodes are then tried, and a witness
+    is kept only where the replay itself shows the violation."""
+    for toml, m in bad[:WITNESS_TRIES]:
+        ftoml = _fixed_toml(toml)
+        w, rep = witness_of(ftoml, m)
+        if rep.ok:
+            return ftoml, m, w, rep
+    return None
+
+
+def _unreproduced(bad, runs, budget, what: str, **kwargs) -> Verdict:
+    """INCONCLUSIVE: the simulator's episodes violate, the independent replay reproduces none
+    of the tried ones, so there is no re-checkable witness (and no grounds to say it holds)."""
+    tried = min(len(bad), WITNESS_TRIES)
+    return Verdict.inconclusive(
+        f"the simulator shows {what} in {len(bad)} of {len(runs)} episodes, but the "
+        f"independent replay reproduces {'it' if tried == 1 else f'none of the {tried} worst'} "
+        f"within +-{REPLAY_WINDOW} steps (the closed loop is chaotic there), so no witness "
+        "can be re-checked",
+        reason="violations found but not reproducible on the independent replay",
+        evidence={"search_budget": budget, "violating_episodes": len(bad),
+                  "witness_tries": tried,
+                  "finder_margins": [float(m.margin) for _, m in bad[:tried]]}, **kwargs)
+
+
+def _tree_verdict(toml: str, m, idle: dict | None = None, found=None, **kwargs) -> Verdict:
     """REFUTED by a tree entry, quoting the independent replay's gap and step."""
-    w, rep = _replayed_witness(toml, m.step, m.robots, _measure_tree, tree=m.detail["tree"],
-                               finder=_recorded(toml), finder_value=float(m.margin))
+    w, rep = found if found is not None else _tree_witness(toml, m)
     value, step = _quote(w, rep)
     prefix = kwargs.pop("prefix", "")
     return Verdict.refuted(
@@ -949,12 +993,18 @@ def _tree_verdict(toml: str, m, idle: dict | None = None, **kwargs) -> Verdict:
 )
 def check_no_tree_collisions(ctx):
     runs, budget = _runs(ctx)
-    toml, m = _worst(runs, no_tree_entry)
+    _, m = _worst(runs, no_tree_entry)
     if not m.holds:
-        ftoml = _fixed_toml(toml)
+        bad = _violations(runs, no_tree_entry)
+        hit = _first_reproduced(bad, _tree_witness)
+        if hit is None:
+            return _unreproduced(bad, runs, budget, "a robot body entering a tree",
+                                 corrected=_tree_small_dt(ctx))
+        ftoml, m, w, rep = hit
         idle = _idle_reading(ftoml, _tree_entry_in)
-        return _tree_verdict(ftoml, m, idle, evidence={"search_budget": budget,
-                                                      "idle_rule": idle},
+        return _tree_verdict(ftoml, m, idle, found=(w, rep),
+                             evidence={"search_budget": budget, "idle_rule": idle,
+                                       "violating_episodes": len(bad)},
                              corrected=_tree_small_dt(ctx))
     # A gap of exactly 0 is contact without entry: say so rather than "never touched".
     said = "no robot body touched a tree" if m.margin > 0 else (
