@@ -33,8 +33,8 @@ from apfcheck.equilibria._codac import codac, interval_class, with_interval_roun
 from apfcheck.errors import InvalidArgument
 from apfcheck.potential import PotentialModel, exact
 
-__all__ = ["CartesianIntervalModel", "IntervalModel", "RepellerGroup", "interval_model_for",
-           "sympy_to_codac", "uses_radial_model"]
+__all__ = ["CartesianIntervalModel", "IntervalModel", "RepellerGroup", "compile_function",
+           "interval_model_for", "sympy_to_codac", "uses_radial_model"]
 
 _NATURAL = codac.EvalMode.NATURAL
 _INF = math.inf
@@ -171,6 +171,35 @@ def sympy_to_codac(expr: sp.Basic, mapping: dict, _cache: dict | None = None):
         raise InvalidArgument(f"cannot translate {type(expr).__name__} to codac: {expr}")
     cache[expr] = out
     return out
+
+
+@with_interval_rounding
+def compile_function(exprs: Sequence[sp.Expr], inputs: Sequence[Sequence[sp.Symbol]]
+                     ) -> codac.AnalyticFunction:
+    """One codac function of several vector arguments, translated by :func:`sympy_to_codac`.
+
+    Each entry of ``inputs`` is a tuple of SymPy symbols that becomes one codac ``VectorVar``
+    argument, in order: position and goal as usual, and any further interval inputs (such as
+    a parameter box, :mod:`apfcheck.sweep.region`) next to them. The function returns the
+    vector of ``exprs`` (a scalar for one expression). Every symbol of ``exprs`` must be an
+    input; numbers enter as exact enclosures, as everywhere in this module.
+
+    Examples
+    --------
+    >>> from apfcheck.equilibria._codac import interval_rounding
+    >>> x, k = sp.symbols("x k", real=True)
+    >>> f = compile_function([k * x**2], [(x,), (k,)])
+    >>> with interval_rounding():
+    ...     print(f.eval(codac.EvalMode.NATURAL, codac.IntervalVector([[1, 2]]),
+    ...                  codac.IntervalVector([[3, 4]])))
+    [3, 16]
+    """
+    variables = [codac.VectorVar(len(group)) for group in inputs]
+    mapping = {s: v[i] for group, v in zip(inputs, variables, strict=True)
+               for i, s in enumerate(group)}
+    cache: dict = {}
+    comps = [sympy_to_codac(sp.sympify(e), mapping, cache) for e in exprs]
+    return codac.AnalyticFunction(variables, comps[0] if len(comps) == 1 else codac.vec(*comps))
 
 
 @dataclass(frozen=True)

@@ -339,13 +339,41 @@ class PotentialModel:
                 syms.append(off)
                 vals.append(offset)
                 offset = off
-            rho = _rho(x, y, cx, cy, offset)
-            if self.family.repulsive == "khatib":
-                total += repulsive_term(rho, k_rep=kr, rho0=r0)
-            else:
-                total += repulsive_family_term(self.family, rho, k_rep=kr, rho0=r0,
-                                               d_goal=d_goal)
+            total += self._term(_rho(x, y, cx, cy, offset), k_rep=kr, rho0=r0, d_goal=d_goal)
         return total, tuple(syms), tuple(vals)
+
+    def _term(self, rho: sp.Expr, *, k_rep: sp.Expr, rho0: sp.Expr, d_goal: sp.Expr
+              ) -> sp.Expr:
+        # One repeller's term of the template; :attr:`parametric` and
+        # :attr:`repulsive_profile` both build it here, so they cannot disagree.
+        if self.family.repulsive == "khatib":
+            return repulsive_term(rho, k_rep=k_rep, rho0=rho0)
+        return repulsive_family_term(self.family, rho, k_rep=k_rep, rho0=rho0, d_goal=d_goal)
+
+    @cached_property
+    def repulsive_profile(self) -> tuple[sp.Expr, tuple[sp.Symbol, ...]] | None:
+        """One repeller's term of :attr:`parametric` as a function of symbols.
+
+        Returns ``(term, (rho, d_goal, k_rep, rho0))``: the term with ``rho`` (distance to the
+        repeller, minus its offset) and ``d_goal`` (distance to the goal) as positive symbols
+        and the template's own ``_k_rep`` and a ``_rho0`` symbol as its gains; substituting a
+        repeller's rho and rho0 gives its term of the template. None for the navigation
+        function. Interval code uses it for bounds near a pole, where rho is the natural
+        variable (:mod:`apfcheck.sweep.region`).
+
+        Examples
+        --------
+        >>> from apfcheck.scenario import load_scenario
+        >>> m = PotentialModel.from_scenario(load_scenario("paper"))
+        >>> term, (rho, d_goal, k_rep, rho0) = m.repulsive_profile
+        >>> term.subs({rho: 1, k_rep: 2, rho0: 2}), term.subs({rho: 3, k_rep: 2, rho0: 2})
+        (1/4, 0)
+        """
+        if self.family.replaces_sum:
+            return None
+        rho, d_goal = sp.symbols("rho d_goal", positive=True)
+        kr, r0 = sp.symbols("_k_rep _rho0", real=True)
+        return self._term(rho, k_rep=kr, rho0=r0, d_goal=d_goal), (rho, d_goal, kr, r0)
 
     @cached_property
     def numpy(self):
