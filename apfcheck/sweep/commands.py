@@ -346,7 +346,8 @@ def register(app: typer.Typer) -> None:
         )],
         param: Annotated[list[str], typer.Option(
             "--param", metavar="NAME=LO:HI",
-            help="Potential parameter as an interval (k_rep, rho0 or k_att); once or twice.",
+            help="Potential parameter as an interval (k_rep, rho0 or k_att; kappa for the "
+            "navigation function); once or twice.",
         )],
         out: Annotated[Path, typer.Option("--out", "-o", metavar="FILE.json",
                                           help="Paving JSON file.")],
@@ -360,7 +361,11 @@ def register(app: typer.Typer) -> None:
             "--profile", metavar="quick|ci|deep", help="Budget profile of refutations.")
         ] = "quick",
     ) -> int:
-        """Certify boxes of potential parameters: no false minimum for any parameter in a box."""
+        """Certify boxes of potential parameters: no false minimum for any parameter in a box.
+
+        The scenario's own potential (any family) is certified, with the parameters as
+        interval inputs of the same compiled model the equilibria enumeration uses.
+        """
         import json
 
         from apfcheck.equilibria import resolve_goal
