@@ -30,7 +30,7 @@ TABLE_STATUSES = (*CACHED_STATUSES, "ERROR", "INVALID")
 #: Statuses of a paving box.
 PAVING_STATUSES = ("proved", "refuted", "undecided")
 ROBUSTNESS_STATUSES = ("robust", "reading-dependent", "not-assessed")
-_PAVING_PARAMS = ("k_rep", "rho0", "k_att")
+_PAVING_PARAMS = ("k_rep", "rho0", "k_att", "kappa")
 _MAX_TEXT = 10_000  # characters of one string in a cache record
 _MAX_DEPTH = 12  # apfcheck region --depth
 
