@@ -391,87 +391,239 @@ def _overlap_verdict(runs, budget, what: str) -> Verdict:
 SMALL_DT_EPISODES = 3
 
 
-def _start_goals(s) -> tuple[np.ndarray, np.ndarray]:
-    """The preset's main-loop starts and the goals of its first main-loop step (reference
-    stepper; start-up phases are replayed, so the flow starts where the main loop does)."""
-    t0 = s.sim.startup_steps
-    tr = reference_run(s, steps=t0 + 1)
-    return tr.control_points[t0], tr.targets[t0 + 1]
+@functools.lru_cache(maxsize=4)
+def _recorded_episode(toml: str) -> SimResult:
+    """The preset's own episode with traces (the goal switches of Theorem 2's segments)."""
+    return simulate(loads_scenario(toml), record=True)
+
+
+def _command_identity(s) -> dict:
+    """The decisive step, proved symbolically: the kernel's command of every robot is
+    -dJ/dq_i for the joint potential J with each pair once (see
+    :func:`apfcheck.sim.symbolic_command.command_is_minus_gradient`)."""
+    from apfcheck.potential import JointPotentialModel
+    from apfcheck.sim.symbolic_command import command_is_minus_gradient, simulator_command
+
+    joint = JointPotentialModel.from_scenario(s)
+    ident = command_is_minus_gradient(simulator_command(s), joint.expr)
+    return {"holds": ident.holds,
+            "statement": "u_i = -dJ/dq_i for every robot i, J = sum_i (attraction_i + static "
+                         "terms_i) + sum_{i<j} pair_ij, each pair once",
+            "command": "the expressions the kernel's force code is printed from "
+                       "(apfcheck.sim.codegen.generic_terms), assembled as the kernel does: "
+                       "attraction, every static repeller, every other robot j != i once, "
+                       "each switched on rho <= rho0",
+            "method": "terms grouped by the condition that switches them; each group's "
+                      "difference reduces to 0 identically (square roots as symbols bound by "
+                      "their radicands), for symbolic positions and goals, no probe points",
+            "robots": s.robots.count, "branches": len(ident.branches),
+            "branches_proved": sum(b.holds for b in ident.branches),
+            "failures": ident.describe_failures() or None}
+
+
+def _far_point(s) -> tuple:
+    """A grid point of the arena (step 1/20, 1/10 inside its edges) farthest from every static
+    repeller's reach."""
+    import sympy as sp
+
+    from apfcheck.potential import static_repellers
+
+    xmin, xmax, ymin, ymax = (b + m for b, m in zip(s.arena.bounds, (0.1, -0.1, 0.1, -0.1),
+                                                     strict=True))
+    reps = static_repellers(s)
+    best, where = -1.0, (0.0, 0.0)
+    for gx in np.arange(math.ceil(xmin * 20), math.floor(xmax * 20) + 1) / 20:
+        for gy in np.arange(math.ceil(ymin * 20), math.floor(ymax * 20) + 1) / 20:
+            d = min((math.hypot(gx - r.center[0], gy - r.center[1]) - r.offset - r.rho0
+                     for r in reps), default=math.inf)
+            if d > best:
+                best, where = d, (gx, gy)
+    return tuple(sp.Rational(round(v * 20), 20) for v in where), best
+
+
+def _rho_dot_counterexample(s) -> dict | None:
+    """Eq. (9) near contact, on the simulator's own command: three robots in a line, robot 3
+    closer to robot 1 than robot 2 is, push robot 1 toward robot 2, so rho_12 shrinks although
+    rho_12 -> 0 (exact value at rho_12 = 1/100, and the limit along the line)."""
+    import sympy as sp
+
+    from apfcheck.sim.symbolic_command import simulator_command
+
+    if s.robots.count < 3:
+        return None
+    (px, py), clearance = _far_point(s)
+    eps_w = sp.Rational(1, 100)
+    if clearance <= 2 * float(eps_w):
+        return None
+    cmd = simulator_command(s, n_robots=3)
+    eps = sp.Symbol("epsilon", positive=True)
+    q, g = cmd.positions, cmd.goals
+    where = {q[0]: px, q[1]: py, q[2]: px + eps, q[3]: py, q[4]: px - eps / 2, q[5]: py}
+    where |= {v: (px if k % 2 == 0 else py) for k, v in enumerate(g)}
+    at_w = {k: v.subs(eps, eps_w) for k, v in where.items()}
+
+    # For 0 < eps <= eps_w every pair is within rho0 and every static repeller out of reach
+    # (the clearance), so the terms switched on at eps_w are those switched on along the line.
+    def inner(i):
+        return -sp.Add(*(t.value[0] for t in cmd.terms[i]
+                         if bool(t.condition.xreplace(at_w)))).xreplace(where)
+    rho_dot = sp.simplify(inner(1) - inner(0))  # (q2 - q1)/rho . (u2 - u1), along x
+    value = rho_dot.subs(eps, eps_w)
+    return {"configuration": f"robots 3, 1, 2 on a line at x = p - eps/2, p, p + eps, "
+                             f"p = ({px}, {py}) (clear of every static repeller), goals at p",
+            "rho_12": str(eps_w), "rho_12_dot": float(value),
+            "rho_12_dot_exact": str(value),
+            "limit_eps_to_0": str(sp.limit(rho_dot, eps, 0, "+"))}
+
+
+def _segment_rows(s, toml: str) -> list[dict]:
+    """The preset's episode cut at its goal switches: J(t_k+) exact, the bound it gives, and
+    whether that keeps the bodies apart."""
+    import sympy as sp
+
+    from apfcheck.potential.symbolic import exact
+    from apfcheck.sim.goal_segments import GoalSegment, goal_segments, segment_energy
+
+    r = _recorded_episode(toml)
+    k, rho0 = exact(s.potential.k_rep), exact(s.potential.rho0)
+    two_r = 2 * exact(s.robots.radius)
+    offset = two_r if s.potential.distance == "surface" else sp.Integer(0)
+    rows, previous = [], None
+    for seg in goal_segments(r):
+        pts = r.control_points[seg.start]
+        j_exact = segment_energy(s, pts, seg)
+        j_val = float(sp.N(j_exact, 30))
+        jump = None
+        if previous is not None:
+            before = segment_energy(s, pts, GoalSegment(seg.start, seg.start, previous.roles,
+                                                        previous.goals))
+            jump = float(sp.N(j_exact - before, 30))
+        moving = seg.moving
+        bound = None
+        if moving and math.isfinite(j_val):
+            b = 1 / (1 / rho0 + sp.sqrt(2 * j_exact / k))
+            bound = float(sp.N(offset + b, 30))
+        still = [i for i in range(len(seg.roles)) if i not in moving]
+        held = min((float(np.hypot(*(pts[i] - pts[j]))) for a, i in enumerate(still)
+                    for j in still[a + 1:]), default=None)
+        apart = ((bound is None or bound >= float(two_r))
+                 and (held is None or held >= float(two_r)) and math.isfinite(j_val))
+        rows.append({"start_step": seg.start, "end_step": seg.end,
+                     "goals": [list(gl) if gl is not None else role
+                               for gl, role in zip(seg.goals, seg.roles, strict=True)],
+                     "J_at_start": j_val, "J_jump_at_switch": jump,
+                     "pair_distance_bound": bound, "held_still_min_distance": held,
+                     "bodies_apart": bool(apart)})
+        previous = seg
+    return rows
+
+
+def _segment_words(rows: list[dict], two_r: float) -> str:
+    kept = [r for r in rows if r["bodies_apart"]]
+    lost = [r for r in rows if not r["bodies_apart"]]
+
+    def why(r):
+        if r["pair_distance_bound"] is not None and r["pair_distance_bound"] < two_r:
+            return f"{r['start_step']} (bound {r['pair_distance_bound']:.4g})"
+        return (f"{r['start_step']} (held-still pair {r['held_still_min_distance']:.4g} "
+                "apart from the start)")
+    text = (f"along the scenario's own episode ({len(rows)} segments between goal switches) the "
+            f"bound keeps the bodies apart (>= 2r = {two_r:g}) on {len(kept)}")
+    if lost:
+        text += f", not on the segments starting at steps {', '.join(why(r) for r in lost)}"
+    return text
 
 
 def _thm2_proof(s) -> Verdict:
-    """Point-collision form under the gradient flow, where robots repel (computed argument).
+    """Point-collision form under the flow of the simulator's own command (computed argument).
 
-    (a) the pair term k/2 (1/rho - 1/rho0)^2 -> +inf as rho -> 0+ (SymPy limit);
-    (b) along q' = -grad U, dU/dt = -||grad U||^2 (chain rule on the SymPy joint model of two
-        robots with the scenario's static repellers, checked to simplify to 0);
-    (c) U(q0) is finite at the preset's start (exact evaluation, rational inputs).
-    Then every pair term stays <= U(q0), so rho_ij >= 1 / (1/rho0 + sqrt(2 U(q0) / k_rep)).
+    (a) the simulator's command is -dJ/dq_i for one joint potential J, each pair once
+        (symbolic identity on the kernel's expressions, branch by branch);
+    (b) J is C^1 (the pair term and its slope vanish at rho0), so along the flow between goal
+        switches dJ/dt = -sum_i s_i ||dJ/dq_i||^2 <= 0 (s_i in (0, 1] the speed clip; a
+        held-still robot adds 0);
+    (c) the pair term k/2 (1/rho - 1/rho0)^2 -> +inf as rho -> 0+ (SymPy limit);
+    (d) J(t_k+) is finite at each goal switch of the preset's episode (exact evaluation), so
+        every pair stays >= 1/(1/rho0 + sqrt(2 J(t_k+)/k_rep)) apart on segment k.
+    The paper's own step (rho_dot > 0 near contact) is not used: it is false.
     """
     import sympy as sp
 
-    from apfcheck.potential import JointPotentialModel
     from apfcheck.potential.symbolic import exact, repulsive_term
 
     pot = s.potential
+    toml = dumps_scenario(s)
     r = sp.Symbol("rho", positive=True)
     k, rho0 = exact(pot.k_rep), exact(pot.rho0)
+    two_r = 2 * s.robots.radius
     inside = repulsive_term(r, k_rep=k, rho0=rho0).args[0][0]
     lim = sp.limit(inside, r, 0, "+")
-    # C^1 across the influence boundary: value and slope of the pair term vanish at rho0, so
-    # U is C^1 and the chain rule holds along every solution of the flow.
     c1 = inside.subs(r, rho0) == 0 and sp.diff(inside, r).subs(r, rho0) == 0
-    two = JointPotentialModel.from_scenario(s, n_robots=2)
-    t = sp.Symbol("t", real=True)
-    q = two.positions
-    funcs = [sp.Function(f"q{i}")(t) for i in range(len(q))]
-    u_t = two.expr.subs(dict(zip(q, funcs, strict=True)), simultaneous=True)
-    grad = [g.subs(dict(zip(q, funcs, strict=True)), simultaneous=True) for g in two.gradient]
-    du_dt = sp.diff(u_t, t).subs({sp.Derivative(f, t): -g for f, g in
-                                  zip(funcs, grad, strict=True)})
-    # The identity dU/dt + ||grad U||^2 = 0 is evaluated exactly at probe states (rational
-    # inputs) in the branches that matter: the pair within rho0, a robot near each tree, the
-    # pair apart.  Piecewise terms block a global simplify.
-    residual_expr = du_dt + sum(g ** 2 for g in grad)
-    goals = dict(zip(two.goals, [sp.Rational(-4, 5), sp.Rational(1, 2), 0, -sp.Rational(1, 2)],
-                     strict=True))
-    probes = [(sp.Rational(1, 10), sp.Rational(2, 5), sp.Rational(1, 5), sp.Rational(9, 20))]
-    probes += [(exact(tr.center[0]) + sp.Rational(1, 10), exact(tr.center[1]),
-                sp.Rational(7, 10), sp.Rational(-3, 5)) for tr in s.trees]
-    residuals = [sp.nsimplify(sp.simplify(residual_expr.subs(dict(zip(funcs, pr, strict=True)))
-                                          .subs(goals).doit())) for pr in probes]
-    identity = all(x == 0 for x in residuals)
-    residual = [str(x) for x in residuals]
-    starts, goals0 = _start_goals(s)
-    full = JointPotentialModel.from_scenario(s)
-    values = {v: exact(float(x)) for v, x in zip(full.positions, starts.ravel(), strict=True)}
-    values |= {v: exact(float(x)) for v, x in zip(full.goals, goals0.ravel(), strict=True)}
-    u0 = full.expr.subs(values)
-    u0_val = float(sp.N(u0, 30))
-    finite = bool(u0.is_finite) and math.isfinite(u0_val)
-    rho_min = 1.0 / (1.0 / float(rho0) + math.sqrt(2.0 * u0_val / float(k))) if finite else 0.0
-    evidence = {"basis": "symbolic limit, chain-rule identity and exact evaluation (SymPy)",
-                "pair_term_limit_at_contact": str(lim), "pair_term_C1_at_rho0": bool(c1),
-                "dU_dt_plus_grad_norm2_at_probes": residual, "U_at_start": u0_val,
-                "pair_distance_lower_bound": rho_min,
-                "body_contact_distance": 2 * s.robots.radius,
-                "scope": "gradient flow q' = -grad U with goals held fixed; at a goal switch "
-                         "the positions are distinct, so the new U is finite and the argument "
-                         "restarts: no finite sequence of switches gives a point collision"}
-    if lim is sp.oo and c1 and identity and finite:
-        body = ("and this bound also keeps the bodies apart" if rho_min >= 2 * s.robots.radius
-                else f"a bound below the body contact distance {2 * s.robots.radius:g}, so "
-                     "the proof excludes point collisions, not body overlap")
+    khatib = pot.repulsive == "khatib"
+    identity = _command_identity(s) if khatib else {"holds": False}
+    rows = _segment_rows(s, toml) if khatib else []
+    finite = bool(rows) and all(math.isfinite(row["J_at_start"]) for row in rows)
+    rho_dot = _rho_dot_counterexample(s) if khatib else None
+    tree_contact = [float(sp.N(repulsive_term(exact(t.radius) + exact(s.robots.radius),
+                                              k_rep=k, rho0=rho0), 20)) for t in s.trees]
+    paper_step = ("invalid: eq. (9) mixes the whole field at q_i and q_j, and a large pair "
+                  "force does not by itself make rho_dot > 0 (other pairs, trees and the "
+                  "attraction enter too); the verdict rests on the energy/level-set argument "
+                  "instead (J non-increasing, pair term -> +inf at contact)")
+    evidence = {
+        "basis": "symbolic identity (the simulator's command is -dJ/dq_i, each pair once), "
+                 "symbolic limit, exact evaluation of J at every goal switch (SymPy)",
+        "command_identity": identity,
+        "pair_term_limit_at_contact": str(lim), "pair_term_C1_at_rho0": bool(c1),
+        "argument": "energy/level set: between goal switches dJ/dt = -sum_i s_i ||dJ/dq_i||^2 "
+                    "<= 0 (s_i in (0, 1] the per-robot speed clip, 0 for a held-still robot), "
+                    "every term of J is >= 0, so each pair term stays <= J(t_k+) and rho_ij >= "
+                    "1/(1/rho0 + sqrt(2 J(t_k+)/k_rep)) until the next switch",
+        "segments": rows,
+        "segments_bodies_apart": sum(row["bodies_apart"] for row in rows),
+        "body_contact_distance": two_r,
+        "segment_states": "the simulated episode's state at each switch (Euler steps at the "
+                          "preset's dt) with the new goals; the bound is that of the "
+                          "continuous flow started there (at a large dt the Euler states chatter "
+                          "near a goal, so J(t_k+) depends on the step the switch falls on). J "
+                          "keeps only the terms that move (a held-still robot's own terms and "
+                          "held-still pairs are constant)",
+        "paper_step_rho_dot": paper_step,
+        "rho_dot_counterexample": rho_dot,
+        "tree_entry": ("tree bodies can be entered: the tree term's pole sits at the tree "
+                       "centre (potential.distance = 'center'), not at its surface, where it "
+                       f"is finite ({', '.join(f'{v:.4g}' for v in tree_contact)} at body "
+                       "contact), so a finite J keeps a robot off the centre only"
+                       if pot.distance == "center" else
+                       "the tree term's pole sits at body contact (potential.distance = "
+                       "'surface'), so a finite J keeps robots out of tree bodies"),
+        "scope": "the APF law q_i' = -s_i dJ/dq_i with goals held between switches; a safety "
+                 "filter or unicycle dynamics of the scenario is not part of this flow. At a "
+                 "switch the positions are distinct, so the new J is finite and the argument "
+                 "restarts: no finite sequence of switches gives a point collision"}
+    if lim is sp.oo and c1 and identity["holds"] and finite:
+        body = _segment_words(rows, two_r)
+        witness = (f" (three robots in a line: rho_dot = {rho_dot['rho_12_dot']:.4g} at rho = "
+                   f"{rho_dot['rho_12']}, -> {rho_dot['limit_eps_to_0']} as rho -> 0)"
+                   if rho_dot else "")
         return Verdict.proved(
-            "point-collision form, continuous time: the pair term -> +inf at contact, U does "
-            f"not increase along the flow (dU/dt = -||grad U||^2), and U(q0) = {u0_val:.6g} < "
-            f"inf at the preset's start, so while the goals stay fixed every pair stays >= "
-            f"{rho_min:.4g} apart ({body}); each goal switch restarts the argument from a "
-            "finite U",
+            "point-collision form, continuous time: the simulator's command is -dJ/dq_i for "
+            "one joint potential J with each robot pair once (symbolic identity, "
+            f"{identity['branches']} branches), so J does not increase between goal switches "
+            "while the pair term -> +inf at contact, and every pair stays >= 1/(1/rho0 + "
+            f"sqrt(2 J(t_k+)/k_rep)) apart; {body}. "
+            + ("Tree bodies can be entered (the tree poles sit at the centres). "
+               if pot.distance == "center" else "")
+            + f"The paper's own step (rho_dot > 0 near contact) is invalid{witness}; this "
+            "verdict rests on the energy/level-set argument instead",
             evidence=evidence)
+    why = ("the per-segment bound inverts eq. (6)'s pair term; potential.repulsive = "
+           f"{pot.repulsive!r} has another" if not khatib else
+           f"the simulator's command is not -dJ/dq_i: {identity['failures']}"
+           if not identity["holds"] else
+           f"limit {lim}, C1 {c1}, J finite at every switch: {finite}")
     return Verdict.inconclusive("the computed argument for the point-collision form did not "
-                                "go through", reason=f"limit {lim}, identity residual "
-                                f"{residual}, C1 {c1}, U(q0) finite: {finite}", evidence=evidence)
+                                f"go through: {why}", reason=why, evidence=evidence)
 
 
 def _sampled_data(ctx) -> Corrected:
