@@ -452,6 +452,55 @@ def test_i20_p01_the_per_robot_qp_of_section_2_6_lets_robots_into_contact_on_pap
     assert mins["centralised"] >= 0 > mins["per-robot"]
 
 
+# 4 ------------------------------------------------------------------------------------------
+def test_i20_p04_theorem2_rests_on_the_simulators_own_gradient_segment_by_segment():
+    import itertools
+    import math
+
+    r = _result("thm2.collision-avoidance", "paper")
+    assert r.status is Status.PROVED
+    ev = r.evidence
+    # The decisive step, proved symbolically: the kernel's command is -dJ/dq_i, pairs once
+    # (not the chain rule dU/dt = -||grad U||^2 at probe points, true of any C^1 U).
+    ident = ev["command_identity"]
+    assert ident["holds"] is True and ident["failures"] is None
+    assert ident["branches_proved"] == ident["branches"] == 5 * (1 + 2 + 4)
+    assert "each pair once" in ident["statement"] and "no probe points" in ident["method"]
+    assert not any("probe" in key for key in ev)
+    # The bound segment by segment, between the goal switches of the preset's episode.
+    rows = ev["segments"]
+    assert rows[0]["start_step"] == 0 and rows[-1]["end_step"] == 3000
+    assert all(a["end_step"] == b["start_step"] for a, b in itertools.pairwise(rows))
+    k, rho0, two_r = 0.3, 0.2, 2 * 0.055
+    for row in rows:
+        assert set(row) >= {"start_step", "end_step", "goals", "J_at_start",
+                            "pair_distance_bound", "bodies_apart"}
+        if row["pair_distance_bound"] is not None:
+            bound = 1 / (1 / rho0 + math.sqrt(2 * row["J_at_start"] / k))
+            assert row["pair_distance_bound"] == pytest.approx(bound, rel=1e-12)
+            if row["bodies_apart"]:
+                assert row["pair_distance_bound"] >= two_r
+    # Fire 1 goes out at step 497: the new goals raise J there, and the bound no longer keeps
+    # the bodies apart; the first segment's does.
+    fire1 = rows[1]
+    assert fire1["start_step"] == 497 and fire1["J_jump_at_switch"] > 1
+    assert fire1["bodies_apart"] is False and rows[0]["bodies_apart"] is True
+    assert ev["segments_bodies_apart"] == sum(row["bodies_apart"] for row in rows)
+    assert 0 < ev["segments_bodies_apart"] < len(rows)
+    assert f"{len(rows)} segments between goal switches" in r.message
+    # Tree bodies can be entered: the poles sit at the tree centres.
+    assert "can be entered" in ev["tree_entry"] and "centre" in ev["tree_entry"]
+    assert "Tree bodies can be entered" in r.message
+    # The paper's step (rho_dot > 0 near contact) is invalid; the verdict rests on another.
+    assert ev["paper_step_rho_dot"].startswith("invalid")
+    assert ev["rho_dot_counterexample"]["rho_12_dot"] < 0
+    assert ev["rho_dot_counterexample"]["limit_eps_to_0"] == "-oo"
+    assert "(rho_dot > 0 near contact) is invalid" in r.message
+    assert "energy/level-set argument" in r.message
+    # The sampled-data sub-result is kept as it was.
+    assert r.corrected.statement.startswith("Sampled-data sub-result")
+
+
 # 5 ------------------------------------------------------------------------------------------
 def test_i20_p05_the_headline_counts_distinct_claims_and_every_rerun_without_a_verdict():
     from apfcheck.claims import AuditResult, ClaimOutcome, ClaimResult, ClaimSpec
