@@ -22,7 +22,11 @@ say so with both values: the violation reproduces, its size does not.
 Step numbers are trace indices (they include the start-up phase of ``paper-code``).
 
 Theorem 2 is not applicable (:class:`~apfcheck.claims.PremiseFails`) on a scenario without
-robot-robot repulsion: its premise is false there.
+robot-robot repulsion: its premise is false there.  Where robots repel, its proof rests on
+:mod:`apfcheck.sim.symbolic_command` (the kernel's command is -dJ/dq_i, each pair once, proved
+symbolically) and :mod:`apfcheck.sim.goal_segments` (the exact J at each goal switch of the
+scenario's own episode and the distance bound it gives); the paper's own step (rho_dot > 0
+near contact) is false and is not used.
 
 ``cbf.sampled-safety`` (§2.6 in the simulated loop) runs one episode with the scenario's safety
 filter, or with §2.6's linear CBF where the scenario runs none, and measures the filter's own
@@ -444,33 +448,40 @@ def _far_point(s) -> tuple:
 def _rho_dot_counterexample(s) -> dict | None:
     """Eq. (9) near contact, on the simulator's own command: three robots in a line, robot 3
     closer to robot 1 than robot 2 is, push robot 1 toward robot 2, so rho_12 shrinks although
-    rho_12 -> 0 (exact value at rho_12 = 1/100, and the limit along the line)."""
+    rho_12 -> 0 (exact value at rho_12 = 1/100, and the limit along the line).  None where the
+    arena has no room for the line clear of the static repellers."""
     import sympy as sp
 
+    from apfcheck.potential.symbolic import exact
     from apfcheck.sim.symbolic_command import simulator_command
 
     if s.robots.count < 3:
         return None
-    (px, py), clearance = _far_point(s)
+    # rho is the centre distance minus the pair offset (two radii in surface mode).
+    off = 2 * exact(s.robots.radius) if s.potential.distance == "surface" else sp.Integer(0)
     eps_w = sp.Rational(1, 100)
-    if clearance <= 2 * float(eps_w):
+    (px, py), clearance = _far_point(s)
+    # Every pair's rho (eps, eps/2, off + 3 eps/2) grows with eps: all within rho0 at eps_w
+    # means all within it for 0 < eps <= eps_w; the clearance keeps every static term off.
+    if clearance <= float(off + 2 * eps_w) or off + 3 * eps_w / 2 > exact(s.potential.rho0):
         return None
     cmd = simulator_command(s, n_robots=3)
     eps = sp.Symbol("epsilon", positive=True)
     q, g = cmd.positions, cmd.goals
-    where = {q[0]: px, q[1]: py, q[2]: px + eps, q[3]: py, q[4]: px - eps / 2, q[5]: py}
+    where = {q[0]: px, q[1]: py, q[2]: px + off + eps, q[3]: py, q[4]: px - off - eps / 2,
+             q[5]: py}
     where |= {v: (px if k % 2 == 0 else py) for k, v in enumerate(g)}
     at_w = {k: v.subs(eps, eps_w) for k, v in where.items()}
 
-    # For 0 < eps <= eps_w every pair is within rho0 and every static repeller out of reach
-    # (the clearance), so the terms switched on at eps_w are those switched on along the line.
     def inner(i):
         return -sp.Add(*(t.value[0] for t in cmd.terms[i]
                          if bool(t.condition.xreplace(at_w)))).xreplace(where)
-    rho_dot = sp.simplify(inner(1) - inner(0))  # (q2 - q1)/rho . (u2 - u1), along x
+
+    rho_dot = sp.simplify(inner(1) - inner(0))  # (q2 - q1)/|q2 - q1| . (u2 - u1), along x
     value = rho_dot.subs(eps, eps_w)
-    return {"configuration": f"robots 3, 1, 2 on a line at x = p - eps/2, p, p + eps, "
-                             f"p = ({px}, {py}) (clear of every static repeller), goals at p",
+    return {"configuration": "robots 3, 1, 2 on a line with rho_13 = eps/2 and rho_12 = eps "
+                             f"(x direction) around p = ({px}, {py}), clear of every static "
+                             "repeller, goals at p",
             "rho_12": str(eps_w), "rho_12_dot": float(value),
             "rho_12_dot_exact": str(value),
             "limit_eps_to_0": str(sp.limit(rho_dot, eps, 0, "+"))}
@@ -492,22 +503,25 @@ def _segment_rows(s, toml: str) -> list[dict]:
     for seg in goal_segments(r):
         pts = r.control_points[seg.start]
         j_exact = segment_energy(s, pts, seg)
-        j_val = float(sp.N(j_exact, 30))
+        j_num = sp.N(j_exact, 30)
+        # A robot on a pole (a tree centre, another robot) gives J = zoo: no bound, and the
+        # proof stops there.
+        j_val = float(j_num) if j_num.is_finite else None
         jump = None
-        if previous is not None:
-            before = segment_energy(s, pts, GoalSegment(seg.start, seg.start, previous.roles,
-                                                        previous.goals))
-            jump = float(sp.N(j_exact - before, 30))
+        if previous is not None and j_val is not None:
+            before = sp.N(segment_energy(s, pts, GoalSegment(seg.start, seg.start,
+                                                             previous.roles, previous.goals)), 30)
+            jump = float(j_num - before) if before.is_finite else None
         moving = seg.moving
         bound = None
-        if moving and math.isfinite(j_val):
+        if moving and j_val is not None:
             b = 1 / (1 / rho0 + sp.sqrt(2 * j_exact / k))
             bound = float(sp.N(offset + b, 30))
         still = [i for i in range(len(seg.roles)) if i not in moving]
         held = min((float(np.hypot(*(pts[i] - pts[j]))) for a, i in enumerate(still)
                     for j in still[a + 1:]), default=None)
         apart = ((bound is None or bound >= float(two_r))
-                 and (held is None or held >= float(two_r)) and math.isfinite(j_val))
+                 and (held is None or held >= float(two_r)) and j_val is not None)
         rows.append({"start_step": seg.start, "end_step": seg.end,
                      "goals": [list(gl) if gl is not None else role
                                for gl, role in zip(seg.goals, seg.roles, strict=True)],
@@ -562,7 +576,7 @@ def _thm2_proof(s) -> Verdict:
     khatib = pot.repulsive == "khatib"
     identity = _command_identity(s) if khatib else {"holds": False}
     rows = _segment_rows(s, toml) if khatib else []
-    finite = bool(rows) and all(math.isfinite(row["J_at_start"]) for row in rows)
+    finite = bool(rows) and all(row["J_at_start"] is not None for row in rows)
     rho_dot = _rho_dot_counterexample(s) if khatib else None
     tree_contact = [float(sp.N(repulsive_term(exact(t.radius) + exact(s.robots.radius),
                                               k_rep=k, rho0=rho0), 20)) for t in s.trees]
@@ -580,6 +594,13 @@ def _thm2_proof(s) -> Verdict:
                     "every term of J is >= 0, so each pair term stays <= J(t_k+) and rho_ij >= "
                     "1/(1/rho0 + sqrt(2 J(t_k+)/k_rep)) until the next switch",
         "segments": rows,
+        "segment_columns": "start_step, end_step: trace indices of the segment's first state "
+                           "and of the next switch; goals: each robot's goal, or 'still' / "
+                           "'repel' (idle under sim.idle = 'avoid'); J_at_start: J(t_k+), exact, "
+                           "to 30 digits; J_jump_at_switch: J(t_k+) - J(t_k-) at the same state; "
+                           "pair_distance_bound: lower bound on the centre distance of every "
+                           "pair with a moving robot; held_still_min_distance: the closest "
+                           "pair of held-still robots (constant); bodies_apart: both >= 2r",
         "segments_bodies_apart": sum(row["bodies_apart"] for row in rows),
         "body_contact_distance": two_r,
         "segment_states": "the simulated episode's state at each switch (Euler steps at the "
@@ -610,8 +631,8 @@ def _thm2_proof(s) -> Verdict:
             "point-collision form, continuous time: the simulator's command is -dJ/dq_i for "
             "one joint potential J with each robot pair once (symbolic identity, "
             f"{identity['branches']} branches), so J does not increase between goal switches "
-            "while the pair term -> +inf at contact, and every pair stays >= 1/(1/rho0 + "
-            f"sqrt(2 J(t_k+)/k_rep)) apart; {body}. "
+            "while the pair term -> +inf at rho = 0, and every pair keeps rho_ij >= 1/(1/rho0 "
+            f"+ sqrt(2 J(t_k+)/k_rep)); {body}. "
             + ("Tree bodies can be entered (the tree poles sit at the centres). "
                if pot.distance == "center" else "")
             + f"The paper's own step (rho_dot > 0 near contact) is invalid{witness}; this "

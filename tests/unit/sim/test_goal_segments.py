@@ -73,6 +73,13 @@ def test_segment_energy_leaves_out_what_holds_still(paper):
     assert sp.simplify(got - expected - tree_term_1) == 0
 
 
+def test_segment_energy_is_infinite_on_a_pole(paper):
+    # A robot on a tree centre: J has no finite value, so Theorem 2 gives no bound there.
+    seg = GoalSegment(0, 1, ("goal", "goal"), ((0.0, 0.0), (0.0, 0.0)))
+    energy = segment_energy(paper, [paper.trees[0].center, [0.5, 0.5]], seg)
+    assert sp.N(energy, 30).is_finite is False
+
+
 def test_bad_inputs_are_rejected(paper):
     with pytest.raises(InvalidArgument, match="record=True"):
         goal_segments(simulate(paper, steps=5, record=False))
