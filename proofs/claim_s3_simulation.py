@@ -539,8 +539,8 @@ def _segment_words(rows: list[dict], two_r: float) -> str:
     def why(r):
         if r["pair_distance_bound"] is not None and r["pair_distance_bound"] < two_r:
             return f"{r['start_step']} (bound {r['pair_distance_bound']:.4g})"
-        return (f"{r['start_step']} (held-still pair {r['held_still_min_distance']:.4g} "
-                "apart from the start)")
+        return (f"{r['start_step']} (two held-still robots {r['held_still_min_distance']:.4g} "
+                "apart throughout)")
     text = (f"along the scenario's own episode ({len(rows)} segments between goal switches) the "
             f"bound keeps the bodies apart (>= 2r = {two_r:g}) on {len(kept)}")
     if lost:
