@@ -21,7 +21,7 @@ def test_the_first_reproduced_violation_is_kept_not_the_worst(monkeypatch):
         tried.append(toml)
         return f"w:{toml}", Replayed(toml == "toml1", m.margin, 7, "")
 
-    toml, m, w, rep = sim._first_reproduced(_bad([-0.3, -0.2, -0.1]), witness_of)
+    toml, _, w, rep = sim._first_reproduced(_bad([-0.3, -0.2, -0.1]), witness_of)
     assert (toml, w, rep.ok) == ("toml1", "w:toml1", True)
     assert tried == ["toml0", "toml1"]
 
