@@ -20,8 +20,9 @@ from apfcheck.errors import InvalidArgument
 __all__ = ["PROFILES", "Settings", "get_profile", "register_hypothesis_profiles"]
 
 #: The work budgets that are counts (validated as ints; ``replay_window`` may be 0).
-_COUNTS = ("max_boxes", "max_undecided_boxes", "lyapunov_max_boxes", "basin_flow_steps",
-           "max_sweep_seeds", "witness_tries", "replay_window", "liveness_jitters")
+_COUNTS = ("max_boxes", "max_undecided_boxes", "region_max_boxes", "lyapunov_max_boxes",
+           "basin_flow_steps", "max_sweep_seeds", "witness_tries", "replay_window",
+           "liveness_jitters")
 
 
 @dataclass(frozen=True)
@@ -67,6 +68,9 @@ class Settings:
     arc_width
         Width below which a box on an arc of zeros of grad U (a continuum around a repelling
         goal, which no box can ever settle) is left undecided rather than split further.
+    region_max_boxes
+        Arena boxes ``apfcheck region`` paves for one parameter box and goal before that
+        parameter box is left undecided (or split, above the depth limit).
     lyapunov_max_boxes
         Boxes the interval check of a declared Lyapunov function
         (:func:`~apfcheck.analysis.lyapunov.check_lyapunov`) examines per candidate.
@@ -111,6 +115,7 @@ class Settings:
     max_boxes: int = 200_000
     max_undecided_boxes: int = 500
     arc_width: float = 0.01
+    region_max_boxes: int = 20_000
     lyapunov_max_boxes: int = 20_000
     basin_flow_steps: int = 3000
     saddle_check_horizon: float = 400.0

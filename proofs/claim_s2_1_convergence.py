@@ -31,7 +31,8 @@ def _analysis(scenario, settings):
     n = _basin_n(settings)
     for spec, goal in scenario_goals(scenario):
         report = find_critical_points(scenario, goal, settings=settings)
-        flow = basins(scenario, goal, n=n, report=report, max_steps=3000)
+        flow = basins(scenario, goal, n=n, report=report, max_steps=settings.basin_flow_steps,
+                      saddle_check_horizon=settings.saddle_check_horizon)
         disc = basins(scenario, goal, n=n, report=report, discrete=True)
         out.append((spec, goal, report, flow, disc))
     return tuple(out)
@@ -180,19 +181,21 @@ def _describe_witness(cp, rank: str, frac: float, n_starts: int) -> str:
     return f"{where}, in the free space, trapping {frac:.1%} of the grid starts of the flow"
 
 
-def _basins_corrected(analysis, statement: str) -> Corrected:
+def _basins_corrected(analysis, statement: str, settings) -> Corrected:
     rows = {e[0]: {"flow_goal_fraction": e[3].goal_fraction,
                    "discrete_goal_fraction": e[4].goal_fraction,
                    "flow_not_converged": e[3].stats["not_converged"],
                    "discrete_not_converged": e[4].stats["not_converged"]} for e in analysis}
     n = len(analysis[0][3].x) if analysis else 0
     budget = {"starts_per_goal": n * n, "grid": f"{n}x{n}", "goals": len(analysis),
-              "flow_max_steps": 3000, "discrete_steps": analysis[0][4].steps if analysis else 0}
+              "flow_max_steps": settings.basin_flow_steps,
+              "discrete_steps": analysis[0][4].steps if analysis else 0}
     stuck = [k for k, v in rows.items() if v["flow_not_converged"]]
     if stuck:
         return Corrected(statement, Verdict.inconclusive(
             f"gradient flow from some starts did not reach a certified critical point within "
-            f"the step budget (goals {', '.join(stuck)})", reason="integration budget",
+            f"the step budget (goals {', '.join(stuck)})",
+            reason=f"integration budget basin_flow_steps={settings.basin_flow_steps} exhausted",
             evidence={"basins": rows, "budget": budget}))
     means = {e[0]: e[3].stats.get("goal_fraction_means", "") for e in analysis}
     for k in rows:
@@ -225,6 +228,13 @@ def _incomplete(analysis) -> list[str]:
     return [e[0] for e in analysis if not e[2].complete]
 
 
+def _why(analysis, reason: str) -> str:
+    """``reason``, followed by the work budget (Settings field and value) that stopped an
+    enumeration, when one did."""
+    spent = sorted({n for e in analysis for n in e[2].exhausted_budgets})
+    return f"{reason}: {'; '.join(spent)}" if spent else reason
+
+
 @claim(
     id="thm1.convergence",
     source="§2.1.1 Theorem 1",
@@ -238,7 +248,7 @@ def check_thm1_convergence(ctx):
     corrected = _basins_corrected(
         analysis, "Every gradient-flow trajectory converges to the certified critical set; "
         "the basins (fraction of free starts reaching the goal, for the flow and for the "
-        "simulator's speed-capped update) are as listed.")
+        "simulator's speed-capped update) are as listed.", ctx.settings)
     found = _strongest(ctx.scenario, analysis)
     if found is not None:
         spec, goal, cp, rank, frac = found
@@ -255,7 +265,7 @@ def check_thm1_convergence(ctx):
     if missing:
         return Verdict.inconclusive("no critical point other than the goal was certified, but "
                                     f"the enumeration is incomplete for {', '.join(missing)}",
-                                    reason="undecided boxes or failed index check",
+                                    reason=_why(analysis, "undecided boxes or failed index check"),
                                     evidence=evidence, corrected=corrected)
     return Verdict.proved("for every goal the goal is the only critical point in the arena "
                           "(certified complete enumeration)", evidence=evidence,
@@ -308,7 +318,7 @@ def check_thm3_stability(ctx):
     missing = _incomplete(analysis)
     if missing:
         return Verdict.inconclusive(f"enumeration incomplete for {', '.join(missing)}",
-                                    reason="undecided boxes or failed index check",
+                                    reason=_why(analysis, "undecided boxes or failed index check"),
                                     evidence=evidence, corrected=corrected)
     return Verdict.proved("every equilibrium is a certified strict minimum", evidence=evidence,
                           corrected=corrected)
@@ -355,7 +365,7 @@ def check_lasalle(ctx):
             e[0] for e in analysis], "critical_set_sizes": sizes})
         if not missing else Verdict.inconclusive(
             f"enumeration incomplete for {', '.join(missing)}",
-            reason="undecided boxes or failed index check"))
+            reason=_why(analysis, "undecided boxes or failed index check")))
     found = _pick(ctx.scenario, analysis, ("saddle", "minimum", "ring", "maximum"))
     if found is not None:
         spec, goal, cp, free = found
@@ -370,7 +380,7 @@ def check_lasalle(ctx):
             evidence=evidence, corrected=corrected)
     if missing:
         return Verdict.inconclusive(f"enumeration incomplete for {', '.join(missing)}",
-                                    reason="undecided boxes or failed index check",
+                                    reason=_why(analysis, "undecided boxes or failed index check"),
                                     evidence=evidence, corrected=corrected)
     return Verdict.proved("the goal is the only equilibrium for every goal", evidence=evidence,
                           corrected=corrected)
@@ -423,7 +433,7 @@ def _listing_verdict(analysis, *, evidence=None) -> Verdict:
         return Verdict.inconclusive(
             f"listing not complete (incomplete: {', '.join(missing) or '-'}; not re-validated: "
             f"{', '.join(sorted(set(unvalidated))) or '-'})",
-            reason="undecided boxes, failed index check or failed re-validation",
+            reason=_why(analysis, "undecided boxes, failed index check or failed re-validation"),
             evidence=evidence)
     wider = [e[0] for e in analysis if _enlarged(e[2])]
     where = (f"; {', '.join(wider)} listed on the arena joined with a square around the "

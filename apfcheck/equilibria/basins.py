@@ -10,13 +10,15 @@ Each end point is labelled with the certified critical point (or ring) it reache
 A stop near a saddle or a maximum is not taken as an arrival: a slow passage close to a saddle
 looks the same over a few steps.  For the gradient flow every start that stopped near a saddle
 or maximum is continued with :func:`scipy.integrate.solve_ivp` over a long horizon
-(``SADDLE_CHECK_HORIZON``) and labelled where that continuous flow ends.  When the goal is a
+(``saddle_check_horizon``, a :class:`~apfcheck.settings.Settings` budget the claims pass) and
+labelled where that continuous flow ends.  When the goal is a
 pole of U (a repelling fire) no start reaches the goal itself; ``stats["goal_fraction_means"]``
 then says the fraction counts arrival on the ring of minima around it.
 """
 
 from __future__ import annotations
 
+import math
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import Any
@@ -87,9 +89,7 @@ def _goal_like(cp, goal: np.ndarray, radius: float) -> bool:
     return cp.type == "minimum" and float(np.hypot(*(np.asarray(cp.point) - goal))) <= radius
 
 
-#: Length (time units of q' = -grad U) of the continuous check of starts ending near a saddle.
-SADDLE_CHECK_HORIZON = 400.0
-#: Piece of that horizon integrated between two checks for arrival at a minimum.
+#: Piece of the saddle check's horizon integrated between two checks for arrival at a minimum.
 SADDLE_CHECK_CHUNK = 20.0
 
 
@@ -100,9 +100,10 @@ def _stable(cp) -> bool:
     return cp.type == "minimum"
 
 
-def _continue_flow(f, q: np.ndarray, g: np.ndarray, cps, tol: float) -> np.ndarray:
+def _continue_flow(f, q: np.ndarray, g: np.ndarray, cps, tol: float, horizon: float
+                   ) -> np.ndarray:
     """End points of the continuous flow from each row of ``q``: integrated in pieces of
-    ``SADDLE_CHECK_CHUNK`` until it rests near a minimum or SADDLE_CHECK_HORIZON is used."""
+    ``SADDLE_CHECK_CHUNK`` until it rests near a minimum or ``horizon`` is used."""
     from scipy.integrate import solve_ivp
 
     def rhs(_t, y):
@@ -112,7 +113,7 @@ def _continue_flow(f, q: np.ndarray, g: np.ndarray, cps, tol: float) -> np.ndarr
     out = q.copy()
     for k in range(len(q)):
         t = 0.0
-        while t < SADDLE_CHECK_HORIZON:
+        while t < horizon:
             sol = solve_ivp(rhs, (0.0, SADDLE_CHECK_CHUNK), out[k], method="LSODA",
                             rtol=1e-8, atol=1e-10)
             moved = float(np.hypot(*(sol.y[:, -1] - out[k])))
@@ -142,7 +143,7 @@ def _label(points: np.ndarray, cps, tol: float) -> np.ndarray:
 
 def basins(scenario, goal, *, n: int = 41, dt: float | None = None, discrete: bool = False,
            parked: Sequence[Sequence[float]] = (), report=None, max_steps: int | None = None,
-           tol: float | None = None) -> BasinMap:
+           tol: float | None = None, saddle_check_horizon: float = 400.0) -> BasinMap:
     """Run every free start of an ``n x n`` grid and label where it ends.
 
     Parameters
@@ -162,6 +163,10 @@ def basins(scenario, goal, *, n: int = 41, dt: float | None = None, discrete: bo
     tol
         Distance to a critical point that counts as arrival (default 1e-3 for the flow,
         ``max(1e-3, 2 * max_speed * dt)`` for the discrete update).
+    saddle_check_horizon
+        Flow time over which a start of the gradient flow that stopped near a saddle or a
+        maximum is continued (``Settings.saddle_check_horizon``; the default is the ``quick``
+        profile's).
 
     Examples
     --------
@@ -179,6 +184,10 @@ def basins(scenario, goal, *, n: int = 41, dt: float | None = None, discrete: bo
         dt = float(scenario.sim.dt)
     if not (isinstance(dt, int | float) and dt > 0):
         raise InvalidArgument(f"dt must be positive, got dt={dt!r}")
+    if (isinstance(saddle_check_horizon, bool) or not isinstance(saddle_check_horizon, int | float)
+            or not 0 < saddle_check_horizon < math.inf):
+        raise InvalidArgument(f"saddle_check_horizon must be a positive finite number, got "
+                              f"saddle_check_horizon={saddle_check_horizon!r}")
     if report is None:
         report = find_critical_points(scenario, goal, parked=parked, revalidate=False)
     cps = report.critical_points
@@ -238,7 +247,8 @@ def basins(scenario, goal, *, n: int = 41, dt: float | None = None, discrete: bo
         near_saddle = np.flatnonzero((labels_free >= 0) & ~stable[labels_free])
         if len(near_saddle):
             with np.errstate(invalid="ignore", divide="ignore", over="ignore"):
-                q[near_saddle] = _continue_flow(f, q[near_saddle], g, cps, tol)
+                q[near_saddle] = _continue_flow(f, q[near_saddle], g, cps, tol,
+                                                saddle_check_horizon)
             labels_free = _label(q, cps, tol)
             rechecked = len(near_saddle)
     labels = np.full(len(grid), -1, dtype=int)

@@ -45,11 +45,10 @@ __all__ = ["TYPES", "CriticalPoint", "EquilibriumReport", "Ring", "find_critical
            "interval_model", "krawczyk"]
 
 TYPES = ("minimum", "saddle", "maximum", "degenerate", "undecided")
-#: Boxes narrower than this on an arc of zeros of grad U (see ``_Arc``) are left undecided
-#: as they are: the arc is a continuum, so no box on it can ever be settled.
-ARC_WIDTH = 0.01
 _NATURAL = codac.EvalMode.NATURAL
 Box = tuple[tuple[float, float], tuple[float, float]]
+#: How the notes of a budget that stopped the branch and prune begin.
+_BUDGET_NOTES = ("box budget ", "undecided-box budget ")
 
 
 @dataclass(frozen=True)
@@ -150,6 +149,13 @@ class EquilibriumReport:
         """Critical points (and rings) other than the goal."""
         g = self.at_goal(tol=tol)
         return tuple(cp for cp in self.critical_points if cp is not g)
+
+    @property
+    def exhausted_budgets(self) -> tuple[str, ...]:
+        """The notes saying which work budget (a :class:`~apfcheck.settings.Settings` field,
+        with its value) stopped the branch and prune, e.g. ``box budget max_boxes=10
+        exhausted``; empty when the paving ran to its end."""
+        return tuple(n for n in self.notes if n.startswith(_BUDGET_NOTES))
 
     def to_json_dict(self) -> dict[str, Any]:
         """The equilibria JSON (docs/json.md), with ``undecided``, ``outer_winding``, ``holes``,
@@ -351,8 +357,8 @@ class _Arc:
     r_in: float
     f1: Any
     free: np.ndarray
-    #: Samples of whole rings that come within ARC_WIDTH of the edge of their radial region
-    #: (another repeller's reach), and their spacing.
+    #: Samples of whole rings that come within ``Settings.arc_width`` of the edge of their
+    #: radial region (another repeller's reach), and their spacing.
     edge: np.ndarray = field(default_factory=lambda: np.zeros((0, 2)))
     edge_spacing: float = 0.0
 
@@ -689,6 +695,11 @@ def _domain(bounds, squares, notes: list[str]) -> tuple[tuple[float, float, floa
     return tuple(out)
 
 
+def _undecided_note(cap: int) -> str:
+    return (f"undecided-box budget max_undecided_boxes={cap} exhausted: more than {cap} "
+            "undecided boxes, stopped")
+
+
 def _check_goal(goal) -> tuple[float, float]:
     try:
         gx, gy = (float(v) for v in goal)
@@ -702,7 +713,7 @@ def _check_goal(goal) -> tuple[float, float]:
 @with_interval_rounding
 def find_critical_points(scenario, goal, *, parked: Sequence[Sequence[float]] = (),
                          settings: Settings | None = None, revalidate: bool = True,
-                         max_boxes: int = 200_000, min_width: float = 1e-7,
+                         max_boxes: int | None = None, min_width: float = 1e-7,
                          progress: Callable[[int, float], None] | None = None
                          ) -> EquilibriumReport:
     """Every critical point of one robot's U for ``goal``, certified, with completeness proof.
@@ -716,11 +727,16 @@ def find_critical_points(scenario, goal, *, parked: Sequence[Sequence[float]] = 
     parked
         Positions of stationary robots that repel (when ``potential.robots_repel``).
     settings
-        Budget profile; ``search_samples`` sets the multistart grid (default profile ``ci``).
+        Budget profile (default profile ``ci``): ``search_samples`` sets the multistart grid,
+        ``max_boxes`` the boxes examined, ``max_undecided_boxes`` how many undecided boxes
+        stop the paving, and ``arc_width`` the width below which a box on an arc of zeros is
+        given up.  A budget that stops the paving is named, with its value, in ``notes`` and
+        :attr:`EquilibriumReport.exhausted_budgets`.
     revalidate
         Re-check every reported point in 50-digit mpmath (independent implementation).
     max_boxes, min_width
-        Branch-and-prune budget: total boxes, and the width below which a box that cannot be
+        Branch-and-prune budget: total boxes (default ``settings.max_boxes``, 200,000 in the
+        ``quick`` and ``ci`` profiles), and the width below which a box that cannot be
         settled is reported as undecided.
     progress
         ``progress(boxes, settled)`` during branch and prune, with the boxes examined so far
@@ -742,12 +758,20 @@ def find_critical_points(scenario, goal, *, parked: Sequence[Sequence[float]] = 
     >>> rep = find_critical_points(load_scenario("paper"), (0.0, -0.5), revalidate=False)
     >>> sorted(cp.type for cp in rep.critical_points), rep.complete
     (['minimum', 'saddle', 'saddle'], True)
+    >>> from apfcheck.settings import get_profile
+    >>> tight = get_profile("quick").replace(max_boxes=10)
+    >>> find_critical_points(load_scenario("paper"), (0.0, -0.5), settings=tight,
+    ...                      revalidate=False).exhausted_budgets
+    ('box budget max_boxes=10 exhausted',)
     """
     goal = _check_goal(goal)
     if settings is None:
         settings = get_profile("ci")
     if not isinstance(settings, Settings):
         raise InvalidArgument(f"settings must be a Settings, got settings={settings!r}")
+    if max_boxes is None:
+        max_boxes = settings.max_boxes
+    max_undecided, arc_width = settings.max_undecided_boxes, settings.arc_width
     if max_boxes < 1 or not min_width > 0:
         raise InvalidArgument(f"max_boxes and min_width must be positive, got "
                               f"max_boxes={max_boxes!r}, min_width={min_width!r}")
@@ -796,7 +820,7 @@ def find_critical_points(scenario, goal, *, parked: Sequence[Sequence[float]] = 
         reach = min((math.dist(g.center, o.center) - o.offset - max(o.rho0)
                      for j, o in enumerate(im.groups) if j != k), default=math.inf)
         r_out = min(reach, far) * (1 - 1e-9)
-        edge_r = [r for r in radii if hole < r < r_out and r_out - r < ARC_WIDTH]
+        edge_r = [r for r in radii if hole < r < r_out and r_out - r < arc_width]
         if free is not None or edge_r:
             edge = (np.concatenate([_circle(g.center, r) for r in edge_r]) if edge_r
                     else np.zeros((0, 2)))
@@ -945,14 +969,14 @@ def find_critical_points(scenario, goal, *, parked: Sequence[Sequence[float]] = 
                                   for a in anchors):
             n_excluded += 1
             continue
-        if arc is not None and not holds_zero and w < ARC_WIDTH:
+        if arc is not None and not holds_zero and w < arc_width:
             span = arc.holds_zeros(b)
             if span is not None:
                 undecided.append(b)
                 arc_boxes += 1
                 arc_span = (min(arc_span[0], span[0]), max(arc_span[1], span[1]))
-                if len(undecided) > 500:
-                    notes.append("more than 500 undecided boxes: stopped")
+                if len(undecided) > max_undecided:
+                    notes.append(_undecided_note(max_undecided))
                     undecided.extend(stack)
                     break
                 continue
@@ -977,8 +1001,8 @@ def find_critical_points(scenario, goal, *, parked: Sequence[Sequence[float]] = 
             continue
         if w < min_width:
             undecided.append(b)
-            if len(undecided) > 500:
-                notes.append("more than 500 undecided boxes: stopped")
+            if len(undecided) > max_undecided:
+                notes.append(_undecided_note(max_undecided))
                 undecided.extend(stack)
                 break
             continue

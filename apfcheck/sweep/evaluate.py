@@ -172,7 +172,10 @@ def _basins(scenario, settings) -> dict[str, Any]:
     fractions = []
     for _, goal in scenario_goals(scenario):
         rep = find_critical_points(scenario, goal, settings=settings)
-        fractions.append(basins(scenario, goal, n=n, report=rep, max_steps=3000).goal_fraction)
+        fractions.append(basins(scenario, goal, n=n, report=rep,
+                                max_steps=settings.basin_flow_steps,
+                                saddle_check_horizon=settings.saddle_check_horizon
+                                ).goal_fraction)
     return {"min_goal_fraction": min(fractions) if fractions else None,
             "mean_goal_fraction": sum(fractions) / len(fractions) if fractions else None,
             "grid": f"{n}x{n}"}

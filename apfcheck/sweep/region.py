@@ -598,7 +598,8 @@ def certify_box(scenario, goal, params: Mapping[str, tuple[float, float]], *,
     ``model`` is :func:`region_model` for ``scenario`` and the names of ``params`` (built
     here when not given; ``pave`` builds it once). Returns ``(proved, detail, boxes)``:
     ``proved`` is False when a pole got no zero-free disc, an arena box narrower than
-    ``min_width`` stayed undecided, or ``max_boxes`` ran out.
+    ``min_width`` stayed undecided, or ``max_boxes`` ran out (``pave`` passes its settings'
+    ``region_max_boxes``; the detail names that field).
     """
     # SymPy work (building the model) stays outside codac's rounding mode.
     model = model if model is not None else region_model(scenario, tuple(params))
@@ -627,7 +628,7 @@ def _certify(model, bounds, goal, params, *, goal_radius: float, min_width: floa
         X, Y = stack.pop()
         n += 1
         if n > max_boxes:
-            return False, f"arena box budget {max_boxes} exhausted", n
+            return False, f"arena box budget region_max_boxes={max_boxes} exhausted", n
         if _box_inside_disc(X, Y, goal, goal_radius) or model.excluded(X, Y):
             continue
         if any(_box_inside_disc(X, Y, c, r) for c, r in holes):
@@ -707,6 +708,10 @@ def pave(scenario, domain: Mapping[str, tuple[float, float]], *, depth: int = 4,
         Splits per axis at most: a box at depth ``depth`` is ``2^-depth`` of the domain's width.
     goals
         Goal specs (``fire:K``, ``dock``); default every goal of the scenario.
+    settings
+        Budget profile (default ``quick``): ``region_max_boxes`` bounds the arena paving of
+        each (parameter box, goal), and the refutations at the depth limit run
+        :func:`~apfcheck.equilibria.find_critical_points` with these settings.
     refute
         At the depth limit, look for a certified false minimum at the box centre.
 
@@ -754,7 +759,8 @@ def pave(scenario, domain: Mapping[str, tuple[float, float]], *, depth: int = 4,
         for spec, goal in chosen:
             proved, detail, n = certify_box(scenario, goal, box,
                                             goal_radius=goal_radius(scenario, goal),
-                                            min_width=min_width, model=model)
+                                            min_width=min_width,
+                                            max_boxes=settings.region_max_boxes, model=model)
             stats["arena_boxes"] += n
             details.append(f"{spec}: {detail}")
             if not proved:
