@@ -55,7 +55,7 @@ def _mp_closed_loop(scenario, table, state, goal):
 )
 def check_lyapunov_decrease(ctx):
     scenario = ctx.scenario
-    budget = {"quick": 8_000, "ci": 20_000, "deep": 100_000}.get(ctx.settings.profile, 20_000)
+    budget = ctx.settings.lyapunov_max_boxes
     results = [check_lyapunov(scenario, k, max_boxes=budget)
                for k in range(len(scenario.lyapunov))]
     evidence = {r.id: {"dynamics": r.dynamics, "status": r.status, "dV/dt": r.dvdt[:400],
@@ -106,9 +106,13 @@ def check_lyapunov_decrease(ctx):
                            "attraction of that ball", evidence={
                                r.id: {"sublevel": r.sublevel, "V_at_goal": r.V_goal}
                                for r in with_level}))
+    spent = [r.id for r in undecided if any(n.startswith("box budget ") for n in r.notes)]
+    reason = ("boxes where dV/dt may vanish (critical points of U, where every gradient "
+              "candidate has dV/dt = 0) or the interval budget ran out")
+    if spent:
+        reason += (f": box budget lyapunov_max_boxes={budget} exhausted for "
+                   f"{', '.join(spent)}")
     return Verdict.inconclusive(
         "the sign of dV/dt could not be certified everywhere: " + "; ".join(
             f"{r.id}: {r.undecided} undecided box(es)" for r in undecided),
-        reason=("boxes where dV/dt may vanish (critical points of U, where every gradient "
-                "candidate has dV/dt = 0) or the interval budget ran out"),
-        evidence=evidence, corrected=corrected)
+        reason=reason, evidence=evidence, corrected=corrected)

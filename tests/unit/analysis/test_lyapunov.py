@@ -72,3 +72,18 @@ def test_a_kinked_candidate_is_certified_through_its_heaviside_terms():
     assert lm.dvdt.has(sp.Heaviside)
     r = check_lyapunov(with_candidate("max(U, U/2)"), 0, max_boxes=5000)
     assert r.status == "certified", r
+
+
+def test_the_claim_reads_its_box_budget_from_the_settings_and_names_it():
+    # The same candidate is certified with the quick budget (8,000 boxes) and stops after
+    # 10 with a smaller Settings.lyapunov_max_boxes, which the INCONCLUSIVE reason names.
+    s = with_candidate("U")
+    quick = get_profile("quick")
+    assert quick.lyapunov_max_boxes == 8_000
+    assert check_lyapunov_decrease(ClaimContext(scenario=s, settings=quick,
+                                                scenarios={})).status == "PROVED"
+    v = check_lyapunov_decrease(ClaimContext(
+        scenario=s, settings=quick.replace(lyapunov_max_boxes=10), scenarios={}))
+    assert v.status == "INCONCLUSIVE"
+    assert v.evidence["V"]["stats"]["max_boxes"] == 10
+    assert "box budget lyapunov_max_boxes=10 exhausted for V" in v.evidence["reason"]

@@ -134,3 +134,17 @@ def test_navigation_function_varies_kappa():
     assert [b.status for b in p.boxes] == ["proved"]
     with pytest.raises(InvalidArgument, match="domain kappa: expected 1 <= LO"):
         pave(s, {"kappa": (0.5, 3.0)}, depth=0)
+
+
+def test_the_arena_paving_reads_its_box_budget_from_the_settings():
+    from apfcheck.settings import get_profile
+
+    quick = get_profile("quick")
+    assert quick.region_max_boxes == 20_000
+    s = parse(ONE_TREE)
+    assert pave(s, {"k_rep": (0.155, 0.3)}, depth=0, refute=False,
+                settings=quick).boxes[0].status == "proved"
+    (box,) = pave(s, {"k_rep": (0.155, 0.3)}, depth=0, refute=False,
+                  settings=quick.replace(region_max_boxes=5)).boxes
+    assert box.status == "undecided"
+    assert "arena box budget region_max_boxes=5 exhausted" in box.detail
