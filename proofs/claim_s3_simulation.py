@@ -9,8 +9,8 @@ and re-measures the violation with plain numpy on that replay.
 The closed loop at dt = 1 amplifies rounding: the reference stepper and the kernels agree to
 about 1e-16 for the first few hundred steps of ``paper`` and then drift apart (a few 0.1 after
 1500 steps), as any two correct implementations of a chattering Euler loop do.  A violation is
-therefore re-measured within +-REPLAY_WINDOW steps of the witness step (same robots, same kind
-of violation); the detail names the step found and how far the replay is from the finder's
+therefore re-measured within +-``Settings.replay_window`` steps of the witness step (same robots,
+same kind of violation); the detail names the step found and how far the replay is from the finder's
 state at the witness step.
 
 A message quotes the violation as the independent replay measures it (gap, distance, barrier
@@ -54,28 +54,28 @@ from apfcheck.sim.monitors import (
     no_tree_entry,
 )
 
-#: Seeds swept for presets without a safety filter (filtered runs solve one QP per step, so
-#: only the preset's own seed is run for them).
-MAX_SWEEP = 24
+# The work budgets are Settings fields, read from ctx.settings: max_sweep_seeds (seeds swept
+# for presets without a safety filter; filtered runs solve one QP per step, so only the
+# preset's own seed is run for them), replay_window (steps either side of a witness step
+# within which the reference replay must show the same violation, see the module docstring;
+# the re-checks built by a claim carry it) and witness_tries (violating episodes tried, worst
+# first, for one whose violation the independent replay reproduces).
 #: The small-dt limit of Theorem 2 divides the preset's step by this factor (same duration).
 SMALL_DT_FACTOR = 10
-#: Steps either side of a witness step within which the reference replay must show the same
-#: violation (see the module docstring).
-REPLAY_WINDOW = 50
-#: Violating episodes tried, worst first, for one whose violation the independent replay
-#: reproduces (a work budget: each try is one reference replay).
-WITNESS_TRIES = 3
 #: What the reference stepper is: its own restatement of the dynamics; it imports only the
 #: scenario loader, whose data (listed positions, robots.headings, sim.startup_targets, e.g.
 #: paper-code's seed-42 draw) it reads as the simulator does.
 _REFERENCE = ("independent reference stepper (apfcheck.replay, shares no code with the "
               "simulator kernels; imports only the scenario loader, for the scenario's data "
               "and listed starts)")
-_METHOD = f"{_REFERENCE}, violation re-measured with numpy within +-{REPLAY_WINDOW} steps"
+
+
+def _method(window: int) -> str:
+    return f"{_REFERENCE}, violation re-measured with numpy within +-{window} steps"
 
 
 def _sweep_size(settings) -> int:
-    return max(4, min(MAX_SWEEP, settings.search_samples // 200))
+    return max(4, min(settings.max_sweep_seeds, settings.search_samples // 200))
 
 
 @functools.lru_cache(maxsize=16)
@@ -137,18 +137,18 @@ def _reference(toml: str, steps: int | None):
     return _trace(loads_scenario(toml), steps=steps)
 
 
-def _replay(w: Witness, *, upto: int | None = None):
+def _replay(w: Witness, window: int, *, upto: int | None = None):
     """The reference replay of the witness's scenario, up to step ``upto`` (default: to the
-    end of the window after the witness step)."""
-    end = w.data["step"] + REPLAY_WINDOW + 1 if upto is None else upto
+    end of the ``window`` steps after the witness step)."""
+    end = w.data["step"] + window + 1 if upto is None else upto
     s = loads_scenario(w.data["scenario_toml"])
     total = s.sim.startup_steps + s.sim.steps
     return _reference(w.data["scenario_toml"], None if end >= total else int(end))
 
 
-def _window(w: Witness, tr) -> range:
+def _window(w: Witness, tr, window: int) -> range:
     t = w.data["step"]
-    return range(max(0, t - REPLAY_WINDOW), min(tr.steps_run, t + REPLAY_WINDOW) + 1)
+    return range(max(0, t - window), min(tr.steps_run, t + window) + 1)
 
 
 def _drift(w: Witness, tr) -> str:
@@ -160,8 +160,8 @@ def _drift(w: Witness, tr) -> str:
     return f"; replay vs finder positions at step {t}: max |difference| {d:.2g}"
 
 
-def _result(ok: bool, detail: str) -> RecheckResult:
-    return RecheckResult(bool(ok), _METHOD, detail, shares_code_with_finder=False)
+def _result(ok: bool, detail: str, window: int) -> RecheckResult:
+    return RecheckResult(bool(ok), _method(window), detail, shares_code_with_finder=False)
 
 
 def _chaotic(w: Witness, rep: Replayed) -> bool:
@@ -189,32 +189,34 @@ def _chaos_words(w: Witness, rep: Replayed) -> str:
             f"{'es' if ' and ' not in what else ''} not")
 
 
-def _replay_check(measure):
-    """The re-check of a witness whose violation ``measure(w) -> Replayed`` re-measures: it
-    confirms the violation on the replay and, where the finder's value is recorded and the
-    replay's differs from it, says the witness is chaotic rather than simply confirmed."""
+def _replay_check(measure, window: int):
+    """The re-check of a witness whose violation ``measure(w, window) -> Replayed``
+    re-measures within ``window`` steps of the witness step: it confirms the violation on the
+    replay and, where the finder's value is recorded and the replay's differs from it, says
+    the witness is chaotic rather than simply confirmed."""
     def recheck(w: Witness) -> RecheckResult:
-        rep = measure(w)
+        rep = measure(w, window)
         detail = rep.detail
         if rep.ok and _chaotic(w, rep):
             detail = f"{_chaos_words(w, rep)}; {detail}"
-        return _result(rep.ok, detail)
+        return _result(rep.ok, detail, window)
     return recheck
 
 
-def _replayed_witness(toml: str, step: int, robots, measure, *, finder=None,
+def _replayed_witness(toml: str, step: int, robots, measure, *, window: int, finder=None,
                       finder_value: float | None = None, **extra) -> tuple[Witness, Replayed]:
-    """A trajectory witness re-measured by ``measure`` on the independent replay, and that
-    replay's measurement: what the claim's message quotes.  The witness records both the
-    finder's and the replay's value and step, and ``chaotic`` when they differ."""
-    probe = _witness(toml, step, robots, _replay_check(measure), finder=finder, **extra)
+    """A trajectory witness re-measured by ``measure`` on the independent replay within
+    ``window`` steps (``Settings.replay_window``), and that replay's measurement: what the
+    claim's message quotes.  The witness records both the finder's and the replay's value and
+    step, and ``chaotic`` when they differ."""
+    check = _replay_check(measure, window)
+    probe = _witness(toml, step, robots, check, finder=finder, **extra)
     probe = Witness("trajectory", {**probe.data, "finder_step": int(step),
                                    "finder_value": finder_value})
-    rep = measure(probe)
+    rep = measure(probe, window)
     data = {**probe.data, "replay_value": rep.value, "replay_step": rep.step,
             "replay_tolerance": REPLAY_TOLERANCE, "chaotic": bool(rep.ok and _chaotic(probe, rep))}
-    return (Witness("trajectory", data, recheck=_also_on_robotarium(_replay_check(measure))),
-            rep)
+    return Witness("trajectory", data, recheck=_also_on_robotarium(check)), rep
 
 
 def _quote(w: Witness, rep: Replayed, fmt: str = ".4g") -> tuple[str, int]:
@@ -358,11 +360,11 @@ def _small_dt(s, *, keep_filter: bool = False):
 # Theorem 2
 
 
-def _measure_overlap(w: Witness) -> Replayed:
-    tr = _replay(w)
+def _measure_overlap(w: Witness, window: int) -> Replayed:
+    tr = _replay(w, window)
     i, j = w.data["robots"]
     contact = 2 * loads_scenario(w.data["scenario_toml"]).robots.radius
-    win = _window(w, tr)
+    win = _window(w, tr, window)
     d = [float(np.hypot(*(tr.positions[t, i] - tr.positions[t, j]))) for t in win]
     k = int(np.argmin(d))
     return Replayed(d[k] < contact, d[k], win[k],
@@ -370,14 +372,11 @@ def _measure_overlap(w: Witness) -> Replayed:
                     f"{contact:g}{_drift(w, tr)}")
 
 
-_recheck_overlap = _replay_check(_measure_overlap)
-
-
-def _overlap_verdict(runs, budget, what: str) -> Verdict:
+def _overlap_verdict(runs, budget, what: str, window: int) -> Verdict:
     toml, m = _worst(runs, no_robot_overlap)
     if not m.holds:
         ftoml = _fixed_toml(toml)
-        w, rep = _replayed_witness(ftoml, m.step, m.robots, _measure_overlap,
+        w, rep = _replayed_witness(ftoml, m.step, m.robots, _measure_overlap, window=window,
                                    finder=_recorded(ftoml),
                                    finder_value=float(m.detail["min_distance"]))
         value, step = _quote(w, rep)
@@ -484,7 +483,8 @@ def _sampled_data(ctx) -> Corrected:
     s = ctx.scenario
     runs, budget = _runs(ctx)
     verdict = _overlap_verdict(runs, budget, f"sampled data, the preset's own step "
-                               f"(dt={s.sim.dt:g}, filter {s.sim.filter}), {len(runs)} episodes")
+                               f"(dt={s.sim.dt:g}, filter {s.sim.filter}), {len(runs)} episodes",
+                               ctx.settings.replay_window)
     small = _small_dt(s)
     seeds = [small.sim.seed + k for k in range(SMALL_DT_EPISODES)]
     scen = [with_overrides(small, seed=k) for k in seeds]
@@ -604,7 +604,7 @@ def filtered_episode(s, filt: str) -> SimResult:
     return simulate(s, filter=filt, record=True)
 
 
-def _measure_sampled_barrier(w: Witness) -> Replayed:
+def _measure_sampled_barrier(w: Witness, window: int) -> Replayed:
     s = loads_scenario(w.data["scenario_toml"])
     if s.sim.filter == "none" or w.data.get("filter") != s.sim.filter:
         return Replayed(False, None, None, f"the witness names filter {w.data.get('filter')!r}, "
@@ -614,7 +614,7 @@ def _measure_sampled_barrier(w: Witness) -> Replayed:
         return Replayed(False, None, None, f"the witness names barrier "
                         f"{w.data.get('barrier_points')} with d_min {w.data.get('d_min')}, the "
                         f"scenario's filter uses {what}")
-    tr = _replay(w)
+    tr = _replay(w, window)
     i, j = w.data["robots"]
     pts = getattr(tr, key)
     # Only steps after the replay itself first has every pair at h >= 0 count (starts inside
@@ -625,7 +625,7 @@ def _measure_sampled_barrier(w: Witness) -> Replayed:
                    for a in range(n) for b in range(a + 1, n))]
     if not safe:
         return Replayed(False, None, None, f"the replay never has every pair at h >= 0 ({what})")
-    win = [t for t in _window(w, tr) if t > safe[0]]
+    win = [t for t in _window(w, tr, window) if t > safe[0]]
     if not win:
         return Replayed(False, None, None, f"no step of the window around {w.data['step']} "
                         f"comes after the replay enters the safe set (step {safe[0]})")
@@ -771,6 +771,7 @@ def check_sampled_safety(ctx):
         # The filter written into the file and the starts fixed: the witness replays alone.
         toml = _fixed_toml(dumps_scenario(with_overrides(s, filter=filt)))
         w, rep = _replayed_witness(toml, t, (i, j), _measure_sampled_barrier, finder=r,
+                                   window=ctx.settings.replay_window,
                                    finder_value=float(h[t, k]), h=float(h[t, k]),
                                    d_min=d_min, barrier_points=key, filter=filt)
         value, step = _quote(w, rep)
@@ -792,11 +793,11 @@ def check_sampled_safety(ctx):
 # Energy
 
 
-def _measure_depleted(w: Witness) -> Replayed:
+def _measure_depleted(w: Witness, window: int) -> Replayed:
     s = loads_scenario(w.data["scenario_toml"])
-    tr = _replay(w)
+    tr = _replay(w, window)
     (i,) = w.data["robots"]
-    flat = [t for t in _window(w, tr) if tr.battery[t, i] <= 0.0]
+    flat = [t for t in _window(w, tr, window) if tr.battery[t, i] <= 0.0]
     if not flat:
         return Replayed(False, None, None, f"robot {i + 1}'s battery stays above 0 near step "
                         f"{w.data['step']} in the reference replay")
@@ -824,7 +825,7 @@ def check_never_depleted(ctx):
         ftoml = _fixed_toml(toml)
         idle = _idle_reading(ftoml, _depleted_in)
         w, rep = _replayed_witness(ftoml, m.step, m.robots, _measure_depleted,
-                                   finder=_recorded(ftoml))
+                                   window=ctx.settings.replay_window, finder=_recorded(ftoml))
         _, step = _quote(w, rep)
         return Verdict.refuted(
             f"robot {m.robots[0] + 1} runs flat (battery 0) at step {step} on the independent "
@@ -862,16 +863,16 @@ def _depletions(runs) -> list[dict]:
 # Section 3 outcomes
 
 
-def _recheck_burning(w: Witness) -> RecheckResult:
+def _recheck_burning(w: Witness, window: int) -> RecheckResult:
     s = loads_scenario(w.data["scenario_toml"])
-    tr = _replay(w, upto=s.sim.startup_steps + s.sim.steps)
+    tr = _replay(w, window, upto=s.sim.startup_steps + s.sim.steps)
     burning = np.flatnonzero(tr.intensity[-1] > s.fire.threshold)
     d = np.hypot(*(tr.control_points[:, :, None, :]
                    - np.array([f.center for f in s.fires])[None, None]).transpose(3, 0, 1, 2))
     ok = burning.size > 0 and tr.steps_run >= s.sim.startup_steps + s.sim.steps
     return _result(ok, f"fires {[int(k) + 1 for k in burning]} still burn after "
                    f"{tr.steps_run} reference steps; closest robot approach to them "
-                   f"{[round(float(d[:, :, k].min()), 4) for k in burning]}")
+                   f"{[round(float(d[:, :, k].min()), 4) for k in burning]}", window)
 
 
 def _forest_exits(r: SimResult) -> tuple[dict, str]:
@@ -904,7 +905,8 @@ def check_fires_extinguished(ctx):
         return Verdict.refuted(
             f"fires {[k + 1 for k in m.detail['burning']]} still burn after the "
             f"{m.detail['budget']}-step budget{said}",
-            _witness(_fixed_toml(toml), m.step, (), _recheck_burning),
+            _witness(_fixed_toml(toml), m.step, (), functools.partial(
+                _recheck_burning, window=ctx.settings.replay_window)),
             evidence={"search_budget": budget, "forest_exits": exits})
     own = runs[0][1]
     order = sorted(range(len(own.fires_out_step)), key=lambda k: own.fires_out_step[k])
@@ -916,12 +918,12 @@ def check_fires_extinguished(ctx):
                   "forest_exits": exits})
 
 
-def _measure_tree(w: Witness) -> Replayed:
+def _measure_tree(w: Witness, window: int) -> Replayed:
     s = loads_scenario(w.data["scenario_toml"])
-    tr = _replay(w)
+    tr = _replay(w, window)
     (i,) = w.data["robots"]
     tree = s.trees[w.data["tree"]]
-    win = _window(w, tr)
+    win = _window(w, tr, window)
     gaps = [float(np.hypot(*(tr.positions[t, i] - np.asarray(tree.center))))
             - tree.radius - s.robots.radius for t in win]
     k = int(np.argmin(gaps))
@@ -930,12 +932,10 @@ def _measure_tree(w: Witness) -> Replayed:
                     f"at step {win[k]}{_drift(w, tr)}")
 
 
-_recheck_tree = _replay_check(_measure_tree)
-
-
-def _tree_witness(toml: str, m) -> tuple[Witness, Replayed]:
-    return _replayed_witness(toml, m.step, m.robots, _measure_tree, tree=m.detail["tree"],
-                             finder=_recorded(toml), finder_value=float(m.margin))
+def _tree_witness(toml: str, m, window: int) -> tuple[Witness, Replayed]:
+    return _replayed_witness(toml, m.step, m.robots, _measure_tree, window=window,
+                             tree=m.detail["tree"], finder=_recorded(toml),
+                             finder_value=float(m.margin))
 
 
 def _violations(runs, monitor) -> list[tuple[str, Any]]:
@@ -944,14 +944,16 @@ def _violations(runs, monitor) -> list[tuple[str, Any]]:
     return sorted((x for x in found if not x[1].holds), key=lambda x: x[1].margin)
 
 
-def _first_reproduced(bad, witness_of) -> tuple[str, Any, Witness, Replayed] | None:
-    """The worst of the first WITNESS_TRIES violating episodes whose violation the
-    independent replay reproduces (``witness_of(toml, m) -> (witness, replay)``), or None.
+def _first_reproduced(bad, witness_of, *, tries: int
+                      ) -> tuple[str, Any, Witness, Replayed] | None:
+    """The worst of the first ``tries`` (``Settings.witness_tries``) violating episodes whose
+    violation the independent replay reproduces (``witness_of(toml, m) -> (witness,
+    replay)``), or None.
 
     In a chaotic closed loop the finder's worst episode may not replay: rounding sends the
     reference stepper down another path.  The next episodes are then tried, and a witness
     is kept only where the replay itself shows the violation."""
-    for toml, m in bad[:WITNESS_TRIES]:
+    for toml, m in bad[:tries]:
         ftoml = _fixed_toml(toml)
         w, rep = witness_of(ftoml, m)
         if rep.ok:
@@ -959,24 +961,29 @@ def _first_reproduced(bad, witness_of) -> tuple[str, Any, Witness, Replayed] | N
     return None
 
 
-def _unreproduced(bad, runs, budget, what: str, **kwargs) -> Verdict:
+def _unreproduced(bad, runs, budget, what: str, *, tries: int, window: int,
+                  **kwargs) -> Verdict:
     """INCONCLUSIVE: the simulator's episodes violate, the independent replay reproduces none
-    of the tried ones, so there is no re-checkable witness (and no grounds to say it holds)."""
-    tried = min(len(bad), WITNESS_TRIES)
+    of the ``tries`` tried ones within ``window`` steps, so there is no re-checkable witness
+    (and no grounds to say it holds).  The reason names both budgets."""
+    tried = min(len(bad), tries)
     return Verdict.inconclusive(
         f"the simulator shows {what} in {len(bad)} of {len(runs)} episodes, but the "
         f"independent replay reproduces {'it' if tried == 1 else f'none of the {tried} worst'} "
-        f"within +-{REPLAY_WINDOW} steps (the closed loop is chaotic there), so no witness "
+        f"within +-{window} steps (the closed loop is chaotic there), so no witness "
         "can be re-checked",
-        reason="violations found but not reproducible on the independent replay",
+        reason=(f"violations found but not reproducible on the independent replay (witness "
+                f"budget witness_tries={tries} exhausted: {tried} tried, each within "
+                f"replay_window={window} steps)"),
         evidence={"search_budget": budget, "violating_episodes": len(bad),
                   "witness_tries": tried,
                   "finder_margins": [float(m.margin) for _, m in bad[:tried]]}, **kwargs)
 
 
-def _tree_verdict(toml: str, m, idle: dict | None = None, found=None, **kwargs) -> Verdict:
+def _tree_verdict(toml: str, m, window: int, idle: dict | None = None, found=None,
+                  **kwargs) -> Verdict:
     """REFUTED by a tree entry, quoting the independent replay's gap and step."""
-    w, rep = found if found is not None else _tree_witness(toml, m)
+    w, rep = found if found is not None else _tree_witness(toml, m, window)
     value, step = _quote(w, rep)
     prefix = kwargs.pop("prefix", "")
     return Verdict.refuted(
@@ -996,13 +1003,15 @@ def check_no_tree_collisions(ctx):
     _, m = _worst(runs, no_tree_entry)
     if not m.holds:
         bad = _violations(runs, no_tree_entry)
-        hit = _first_reproduced(bad, _tree_witness)
+        window, tries = ctx.settings.replay_window, ctx.settings.witness_tries
+        hit = _first_reproduced(bad, lambda toml, m: _tree_witness(toml, m, window),
+                                tries=tries)
         if hit is None:
             return _unreproduced(bad, runs, budget, "a robot body entering a tree",
-                                 corrected=_tree_small_dt(ctx))
+                                 tries=tries, window=window, corrected=_tree_small_dt(ctx))
         ftoml, m, w, rep = hit
         idle = _idle_reading(ftoml, _tree_entry_in)
-        return _tree_verdict(ftoml, m, idle, found=(w, rep),
+        return _tree_verdict(ftoml, m, window, idle, found=(w, rep),
                              evidence={"search_budget": budget, "idle_rule": idle,
                                        "violating_episodes": len(bad)},
                              corrected=_tree_small_dt(ctx))
@@ -1025,18 +1034,19 @@ def _tree_small_dt(ctx) -> Corrected:
         return Corrected(statement, Verdict.not_refuted(
             f"no tree entry at dt = {small.sim.dt:g}; smallest gap {m.margin:.4g}",
             budget=budget))
-    return Corrected(statement, _tree_verdict(toml, m, prefix=f"even at dt = {small.sim.dt:g} ",
+    return Corrected(statement, _tree_verdict(toml, m, ctx.settings.replay_window,
+                                              prefix=f"even at dt = {small.sim.dt:g} ",
                                               evidence={"search_budget": budget}))
 
 
-def _measure_no_return(w: Witness) -> Replayed:
+def _measure_no_return(w: Witness, window: int) -> Replayed:
     s = loads_scenario(w.data["scenario_toml"])
     (i,) = w.data["robots"]
     k = w.data["within"]
-    tr = _replay(w, upto=w.data["step"] + REPLAY_WINDOW + k + 1)
+    tr = _replay(w, window, upto=w.data["step"] + window + k + 1)
     b = tr.battery[:, i]
     low = s.energy.low_threshold
-    crossings = [t for t in _window(w, tr) if b[t] < low and (t == 0 or b[t - 1] >= low)]
+    crossings = [t for t in _window(w, tr, window) if b[t] < low and (t == 0 or b[t - 1] >= low)]
     for t in crossings:
         end = min(t + k, tr.steps_run)
         if end - t >= k and not np.any(np.diff(b[t: end + 1]) > 0):
@@ -1064,7 +1074,7 @@ def check_return_to_charge(ctx):
         ftoml = _fixed_toml(toml)
         idle = _idle_reading(ftoml, _unreturned_in(k))
         w, rep = _replayed_witness(ftoml, m.step, m.robots, _measure_no_return, within=k,
-                                   finder=_recorded(ftoml))
+                                   window=ctx.settings.replay_window, finder=_recorded(ftoml))
         _, step = _quote(w, rep)
         return Verdict.refuted(
             f"robot {m.robots[0] + 1} went low at step {step} on the independent replay and "
@@ -1094,7 +1104,7 @@ def _return_small_dt(ctx) -> Corrected:
             f"{len(r.events_of('low_battery'))} low crossings, all recharged in time",
             budget=budget))
     w, rep = _replayed_witness(toml, m.step, m.robots, _measure_no_return, within=k,
-                               finder=_recorded(toml))
+                               window=ctx.settings.replay_window, finder=_recorded(toml))
     _, step = _quote(w, rep)
     return Corrected(statement, Verdict.refuted(
         f"even at dt = {small.sim.dt:g} robot {m.robots[0] + 1} goes low at step {step} on the "

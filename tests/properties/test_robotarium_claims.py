@@ -4,6 +4,7 @@
 from __future__ import annotations
 
 import dataclasses
+import functools
 import importlib.util
 import os
 from pathlib import Path
@@ -11,7 +12,11 @@ from pathlib import Path
 import pytest
 
 from apfcheck.scenario import dumps_scenario, load_scenario
+from apfcheck.settings import get_profile
 from apfcheck.sim.robotarium_engine import rps_available
+
+#: The re-checks carry the profile's replay window (Settings.replay_window).
+WINDOW = get_profile("quick").replay_window
 
 if not rps_available():
     if os.environ.get("CI") == "true":
@@ -37,7 +42,8 @@ def _short_code(steps: int):
 
 def test_burning_witness_is_confirmed_on_rps_too(proof):
     # 30 main-loop steps cannot put a fire out: a true sim.fires-extinguished witness.
-    w = proof._witness(dumps_scenario(_short_code(30)), 180, (), proof._recheck_burning)
+    w = proof._witness(dumps_scenario(_short_code(30)), 180, (), functools.partial(
+        proof._recheck_burning, window=WINDOW))
     res = w.recheck(w)
     assert res.ok, res.detail
     assert "Robotarium simulator (rps)" in res.method
@@ -46,7 +52,8 @@ def test_burning_witness_is_confirmed_on_rps_too(proof):
 
 def test_a_false_witness_is_rejected_by_both(proof):
     # Claim that robots 1 and 2 overlap at step 10 of the script's start: they do not.
-    w = proof._witness(dumps_scenario(_short_code(5)), 10, (0, 1), proof._recheck_overlap)
+    w = proof._witness(dumps_scenario(_short_code(5)), 10, (0, 1), proof._replay_check(
+        proof._measure_overlap, WINDOW))
     res = w.recheck(w)
     assert not res.ok
     assert "on rps:" in res.detail
@@ -55,7 +62,8 @@ def test_a_false_witness_is_rejected_by_both(proof):
 def test_point_robot_witnesses_keep_one_recheck(proof):
     s = load_scenario("paper")
     s = dataclasses.replace(s, sim=dataclasses.replace(s.sim, steps=3))
-    w = proof._witness(dumps_scenario(s), 2, (0, 1), proof._recheck_overlap)
+    w = proof._witness(dumps_scenario(s), 2, (0, 1), proof._replay_check(
+        proof._measure_overlap, WINDOW))
     res = w.recheck(w)
     assert "rps" not in res.method
 
@@ -75,6 +83,7 @@ def test_the_second_recheck_replays_on_rps_itself(proof):
 
 
 def test_combined_recheck_keeps_the_independence_flag(proof):
-    w = proof._witness(dumps_scenario(_short_code(30)), 180, (), proof._recheck_burning)
+    w = proof._witness(dumps_scenario(_short_code(30)), 180, (), functools.partial(
+        proof._recheck_burning, window=WINDOW))
     res = w.recheck(w)
     assert res.ok and res.shares_code_with_finder is False
