@@ -295,8 +295,8 @@ def check_feasibility(ctx):
         f"decentralised rows; {tail}", evidence=evidence)
 
 
-#: Jittered re-runs of a liveness rest point, and the size of each robot's displacement.
-LIVENESS_JITTERS = 16
+#: The size of each robot's displacement in a jittered re-run of a liveness rest point (how
+#: many re-runs is the work budget ``Settings.liveness_jitters``).
 LIVENESS_JITTER_SIZE = 1e-3
 #: Where on the segment between two goals a constructed swap is centred, tried in this order.
 _SWAP_FRACTIONS = ((1, 2), (2, 5), (3, 5), (3, 10), (7, 10), (1, 5), (4, 5), (1, 10), (9, 10))
@@ -628,12 +628,13 @@ def _rest_point_verdict(ctx, rest, params, nominal, evidence, corrected) -> Verd
     p_rest, goals = np.array(rest["positions"]), np.array(rest["goals"])
     jitter_steps = _horizon(goals, params)
     fates = []
-    for _ in range(LIVENESS_JITTERS):
+    jitters = ctx.settings.liveness_jitters
+    for _ in range(jitters):
         ang = rng.uniform(0, 2 * math.pi, len(p_rest))
         start = p_rest + LIVENESS_JITTER_SIZE * np.stack([np.cos(ang), np.sin(ang)], axis=1)
         fates.append(_fate(start, goals, params, jitter_steps, nominal=nominal, rest=p_rest))
     stuck = sum(f["at_rest_away_from_goals"] for f in fates)
-    perturbation = {"jitters": LIVENESS_JITTERS, "size": LIVENESS_JITTER_SIZE,
+    perturbation = {"jitters": jitters, "size": LIVENESS_JITTER_SIZE,
                     "steps": jitter_steps, "still_at_rest": stuck,
                     "left_the_rest_point": sum(not f["at_rest_away_from_goals"] for f in fates),
                     "steps_run": [f["steps_run"] for f in fates]}
@@ -649,7 +650,7 @@ def _rest_point_verdict(ctx, rest, params, nominal, evidence, corrected) -> Verd
         f"{_swap_words(rest)}: an exact rest point of the filtered loop with the scenario's "
         f"own APF nominal, {gap:.3f} from their goals (h = 0, u* = 0, KKT multiplier "
         f"{rest['lambda']}); it is one for every alpha, since at h = 0 the pair row reads "
-        f"a.u >= 0 whatever alpha is; {kind} ({stuck} of {LIVENESS_JITTERS} jitters of size "
+        f"a.u >= 0 whatever alpha is; {kind} ({stuck} of {jitters} jitters of size "
         f"{LIVENESS_JITTER_SIZE:g} stay at rest, each run until it left the rest point or for "
         f"{jitter_steps} steps)",
         Witness("state", data, recheck=_recheck_deadlock), evidence=evidence,

@@ -78,3 +78,16 @@ def test_forward_invariance_paper_code_is_searched_with_a_budget(audit):
     else:
         assert r.revalidation.ok
     assert r.evidence["preset_episode_min_h_control_points"] > 0
+
+
+def test_the_liveness_perturbation_test_runs_settings_liveness_jitters():
+    (liveness,) = [c for c in collect_claims([CLAIMS], include_builtin=False)
+                   if c.spec.id == "cbf.liveness"]
+    settings = get_profile("quick").replace(search_samples=100, hypothesis_max_examples=10,
+                                            sensitivity_runs=0, liveness_jitters=3)
+    run = run_claims([liveness], {"paper-code": load_scenario("paper-code")}, settings)
+    (r,) = run.claims[0].results
+    assert r.status == "REFUTED"
+    perturbation = r.evidence["perturbation"]
+    assert perturbation["jitters"] == 3 and len(perturbation["steps_run"]) == 3
+    assert " of 3 jitters of size " in r.message
