@@ -993,12 +993,18 @@ def _measure_depleted(w: Witness, window: int) -> Replayed:
 )
 def check_never_depleted(ctx):
     runs, budget = _runs(ctx)
-    toml, m = _worst(runs, battery_never_zero)
+    _, m = _worst(runs, battery_never_zero)
     if not m.holds:
-        ftoml = _fixed_toml(toml)
+        bad = _violations(runs, battery_never_zero)
+        window, tries = ctx.settings.replay_window, ctx.settings.witness_tries
+        hit = _first_reproduced(bad, lambda t, mm: _replayed_witness(
+            t, mm.step, mm.robots, _measure_depleted, window=window, finder=_recorded(t)),
+            tries=tries)
+        if hit is None:
+            return _unreproduced(bad, runs, budget, "a battery at 0", tries=tries,
+                                 window=window)
+        ftoml, m, w, rep = hit
         idle = _idle_reading(ftoml, _depleted_in)
-        w, rep = _replayed_witness(ftoml, m.step, m.robots, _measure_depleted,
-                                   window=ctx.settings.replay_window, finder=_recorded(ftoml))
         _, step = _quote(w, rep)
         return Verdict.refuted(
             f"robot {m.robots[0] + 1} runs flat (battery 0) at step {step} on the independent "
@@ -1207,7 +1213,13 @@ def _tree_small_dt(ctx) -> Corrected:
         return Corrected(statement, Verdict.not_refuted(
             f"no tree entry at dt = {small.sim.dt:g}; smallest gap {m.margin:.4g}",
             budget=budget))
-    return Corrected(statement, _tree_verdict(toml, m, ctx.settings.replay_window,
+    window = ctx.settings.replay_window
+    found = _tree_witness(toml, m, window)
+    if not found[1].ok:
+        return Corrected(statement, _unreproduced([(toml, m)], [toml], budget,
+                                                  "a robot body entering a tree", tries=1,
+                                                  window=window))
+    return Corrected(statement, _tree_verdict(toml, m, window, found=found,
                                               prefix=f"even at dt = {small.sim.dt:g} ",
                                               evidence={"search_budget": budget}))
 
@@ -1240,14 +1252,23 @@ def _measure_no_return(w: Witness, window: int) -> Replayed:
 def check_return_to_charge(ctx):
     runs, budget = _runs(ctx)
     k = default_dock_window(runs[0][1])
-    toml, m = _worst(runs, lambda r: low_battery_reaches_dock(r, within=k))
+    def monitor(r):
+        return low_battery_reaches_dock(r, within=k)
+
+    _, m = _worst(runs, monitor)
     budget = {**budget, "within_steps": k}
     lows = sum(len(r.events_of("low_battery")) for _, r in runs)
     if not m.holds:
-        ftoml = _fixed_toml(toml)
+        window, tries = ctx.settings.replay_window, ctx.settings.witness_tries
+        bad = _violations(runs, monitor)
+        hit = _first_reproduced(bad, lambda t, mm: _no_return_witness(t, mm, k, window),
+                                tries=tries)
+        if hit is None:
+            return _unreproduced(bad, runs, budget, f"a low robot not recharged within {k} "
+                                 "steps", tries=tries, window=window,
+                                 corrected=_return_small_dt(ctx))
+        ftoml, m, w, rep = hit
         idle = _idle_reading(ftoml, _unreturned_in(k))
-        w, rep = _replayed_witness(ftoml, m.step, m.robots, _measure_no_return, within=k,
-                                   window=ctx.settings.replay_window, finder=_recorded(ftoml))
         _, step = _quote(w, rep)
         return Verdict.refuted(
             f"robot {m.robots[0] + 1} went low at step {step} on the independent replay and "
@@ -1260,6 +1281,11 @@ def check_return_to_charge(ctx):
                                    "exercised", budget=budget)
     return Verdict.not_refuted(f"all {lows} low-battery crossings were recharged within {k} "
                                f"steps (worst margin {m.margin:g} steps)", budget=budget)
+
+
+def _no_return_witness(toml: str, m, k: int, window: int) -> tuple[Witness, Replayed]:
+    return _replayed_witness(toml, m.step, m.robots, _measure_no_return, within=k,
+                             window=window, finder=_recorded(toml))
 
 
 def _return_small_dt(ctx) -> Corrected:
@@ -1276,8 +1302,12 @@ def _return_small_dt(ctx) -> Corrected:
         return Corrected(statement, Verdict.not_refuted(
             f"{len(r.events_of('low_battery'))} low crossings, all recharged in time",
             budget=budget))
-    w, rep = _replayed_witness(toml, m.step, m.robots, _measure_no_return, within=k,
-                               window=ctx.settings.replay_window, finder=_recorded(toml))
+    window = ctx.settings.replay_window
+    w, rep = _no_return_witness(toml, m, k, window)
+    if not rep.ok:
+        return Corrected(statement, _unreproduced([(toml, m)], [(toml, r)], budget,
+                                                  f"a low robot not recharged within {k} steps",
+                                                  tries=1, window=window))
     _, step = _quote(w, rep)
     return Corrected(statement, Verdict.refuted(
         f"even at dt = {small.sim.dt:g} robot {m.robots[0] + 1} goes low at step {step} on the "
