@@ -29,11 +29,15 @@ def _apfcheck(*args, cwd):
                           capture_output=True, text=True, timeout=HANG_S)
 
 
+# The session's one audit (tests/conftest.py: the README's own `apfcheck verify`, into a
+# temporary folder) is read here too, rather than a second whole audit of both presets: keep
+# these tests on its xdist worker so that it is computed once.
+pytestmark = pytest.mark.xdist_group("quick-audit")
+
+
 @pytest.fixture(scope="module")
-def paper_report(tmp_path_factory):
-    out = tmp_path_factory.mktemp("paper")
-    proc = _apfcheck("verify", "--out", str(out), "--profile", "ci", cwd=out)
-    assert proc.returncode == 0, proc.stderr
+def paper_report(fresh_quick_audit):
+    out = fresh_quick_audit
     return json.loads((out / "report.json").read_text(encoding="utf-8")), out
 
 
@@ -42,7 +46,7 @@ def test_report_follows_the_design_contract(paper_report):
     assert (out / "report.md").is_file()
     assert {"apfcheck_version", "profile", "scenarios", "claims"} <= set(report)
     assert report["scenarios"] == ["paper", "paper-code"]
-    assert report["profile"] == "ci"
+    assert report["profile"] == "quick"  # the README's command takes the default profile
     for c in report["claims"]:
         assert {"id", "source", "statement", "results"} <= set(c)
         for r in c["results"]:
