@@ -190,7 +190,7 @@ def census_text(census: Any) -> str:
     ... # doctest: +ELLIPSIS
     ["robots.count ... 5 ... text, fixed[0] §1.5 ... 'Number of robots (N): 5'  [-]"]
     >>> text.splitlines()[-1]
-    'paper: 23 keys fixed by the text, 35 declared by assumptions, 0 uncovered.'
+    'paper: 24 keys fixed by the text, 38 declared by assumptions, 0 uncovered.'
     """
     header = ("key", "value", "covered by", "quote / reading in force", "other readings")
     rows = []

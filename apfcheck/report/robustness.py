@@ -98,9 +98,9 @@ def paper_refutations_line(audit: AuditResult) -> str:
     Examples
     --------
     >>> from apfcheck.claims import AuditResult
-    >>> paper_refutations_line(AuditResult("0.1.0", "quick", 1, ("paper",), (), ""))
-    "0 claims of the paper refuted, each counted once however many scenarios refute it: \
-0 robust, 0 reading-dependent, 0 not assessed."
+    >>> print(paper_refutations_line(AuditResult("0.1.0", "quick", 1, ("paper",), (), "")))
+    0 claims of the paper refuted, each counted once however many scenarios refute it: \
+0 robust, 0 reading-dependent, 0 not assessed.
     """
     c = audit.paper_refutations()
     n = c["claims"]

@@ -188,6 +188,10 @@ def test_checkout_proofs_folder_is_collected_only_without_paths(shipped, tmp_pat
 
 
 def test_checkout_that_is_the_builtin_folder_is_not_collected_twice(shipped, monkeypatch):
+    # Another test of this process may have imported the checkout's real proofs package: set
+    # it aside (restored afterwards), so that "proofs" here is the fake checkout's.
+    for name in [n for n in sys.modules if n == "proofs" or n.startswith("proofs.")]:
+        monkeypatch.delitem(sys.modules, name)
     monkeypatch.chdir(shipped.parent)
     shipped.rename(shipped.parent / "proofs")  # the layout of a checkout: proofs/ is the package
     monkeypatch.setattr(collect, "BUILTIN_PACKAGE", "proofs")
