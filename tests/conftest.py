@@ -35,16 +35,27 @@ def readme_verify_args() -> list[str]:
     return shlex.split(command)
 
 
+def readme_verify_command(out: Path) -> list[str]:
+    """The README's ``apfcheck verify`` as a subprocess command, writing into ``out``."""
+    args = readme_verify_args()
+    at = args.index("--out")
+    args[at:at + 2] = ["--out", str(out)]
+    return [sys.executable, "-m", "apfcheck.cli", "verify", *args]
+
+
+@pytest.fixture(scope="session")
+def readme_verify():
+    """:func:`readme_verify_command`, for tests that run the README's audit again."""
+    return readme_verify_command
+
+
 @pytest.fixture(scope="session")
 def fresh_quick_audit(tmp_path_factory) -> Path:
     """One ``apfcheck verify`` per test session, with the README's own arguments but into a
     temporary folder, run as a user runs it; the browser test and the committed-report test
     both read it."""
     out = tmp_path_factory.getbasetemp() / "fresh-quick-audit"
-    args = readme_verify_args()
-    at = args.index("--out")
-    args[at:at + 2] = ["--out", str(out)]
-    proc = subprocess.run([sys.executable, "-m", "apfcheck.cli", "verify", *args],
-                          capture_output=True, text=True, timeout=HANG_S, cwd=ROOT)
+    proc = subprocess.run(readme_verify_command(out), capture_output=True, text=True,
+                          timeout=HANG_S, cwd=ROOT)
     assert proc.returncode == 0, proc.stderr
     return out

@@ -95,23 +95,18 @@ def busy_loops(count: int = 2):
             proc.wait()
 
 
-def test_a_loaded_machine_gives_the_same_report(tmp_path):
-    # The whole quick audit of the paper preset, sensitivity pass included, once idle and once
-    # with two busy loops on the cores beside it: every budget is counted in work, so the
-    # verdicts, their evidence and the robustness labels do not move.
-    args = ["--format", "json", "--fail-on", "never"]
-    verify_all(tmp_path / "idle", *args)
+@pytest.mark.xdist_group("quick-audit")
+def test_a_loaded_machine_gives_the_same_report(fresh_quick_audit, readme_verify, tmp_path):
+    # The README's whole quick audit (both presets, sensitivity pass included): the session's
+    # run of it (tests/conftest.py), and the same command again with two busy loops pinned on
+    # the cores beside it.  Every budget is counted in work, so the verdicts, their evidence
+    # and the robustness labels do not move.  (Reusing the session's run saves a whole audit.)
+    loaded = tmp_path / "loaded"
     with busy_loops(2) as loops:
-        verify_all(tmp_path / "loaded", *args)
+        proc = subprocess.run(readme_verify(loaded), cwd=ROOT, capture_output=True, text=True,
+                              timeout=HANG_S)
         assert all(p.poll() is None for p in loops)  # the load was there the whole time
-    idle = (tmp_path / "idle" / "report.json").read_bytes()
-    loaded = (tmp_path / "loaded" / "report.json").read_bytes()
-    assert json.loads(idle)["complete"] is True
-    assert idle == loaded
-
-
-def verify_all(out: Path, *extra: str) -> None:
-    args = [sys.executable, "-m", "apfcheck.cli", "verify", "-s", "paper", "--out", str(out)]
-    proc = subprocess.run([*args, *extra], cwd=ROOT, capture_output=True, text=True,
-                          timeout=3600)
     assert proc.returncode == 0, proc.stderr
+    idle = (fresh_quick_audit / "report.json").read_bytes()
+    assert json.loads(idle)["complete"] is True
+    assert idle == (loaded / "report.json").read_bytes()
