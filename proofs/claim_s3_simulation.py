@@ -993,9 +993,10 @@ def _measure_depleted(w: Witness, window: int) -> Replayed:
 )
 def check_never_depleted(ctx):
     runs, budget = _runs(ctx)
-    _, m = _worst(runs, battery_never_zero)
+    found = _measured(runs, battery_never_zero)
+    _, m = found[0]
     if not m.holds:
-        bad = _violations(runs, battery_never_zero)
+        bad = _violations(found)
         window, tries = ctx.settings.replay_window, ctx.settings.witness_tries
         hit = _first_reproduced(bad, lambda t, mm: _replayed_witness(
             t, mm.step, mm.robots, _measure_depleted, window=window, finder=_recorded(t)),
@@ -1117,10 +1118,15 @@ def _tree_witness(toml: str, m, window: int) -> tuple[Witness, Replayed]:
                              finder_value=float(m.margin))
 
 
-def _violations(runs, monitor) -> list[tuple[str, Any]]:
-    """``(toml, measurement)`` of every run whose monitor fails, worst margin first."""
-    found = [(toml, monitor(r)) for toml, r in runs]
-    return sorted((x for x in found if not x[1].holds), key=lambda x: x[1].margin)
+def _measured(runs, monitor) -> list[tuple[str, Any]]:
+    """``(toml, measurement)`` of every run, smallest margin first (the first is
+    :func:`_worst`'s), so that a claim measures each run once."""
+    return sorted(((toml, monitor(r)) for toml, r in runs), key=lambda x: x[1].margin)
+
+
+def _violations(found) -> list[tuple[str, Any]]:
+    """The measurements of :func:`_measured` whose monitor fails, worst margin first."""
+    return [x for x in found if not x[1].holds]
 
 
 def _first_reproduced(bad, witness_of, *, tries: int
@@ -1179,9 +1185,10 @@ def _tree_verdict(toml: str, m, window: int, idle: dict | None = None, found=Non
 )
 def check_no_tree_collisions(ctx):
     runs, budget = _runs(ctx)
-    _, m = _worst(runs, no_tree_entry)
+    found = _measured(runs, no_tree_entry)
+    _, m = found[0]
     if not m.holds:
-        bad = _violations(runs, no_tree_entry)
+        bad = _violations(found)
         window, tries = ctx.settings.replay_window, ctx.settings.witness_tries
         hit = _first_reproduced(bad, lambda toml, m: _tree_witness(toml, m, window),
                                 tries=tries)
@@ -1255,12 +1262,13 @@ def check_return_to_charge(ctx):
     def monitor(r):
         return low_battery_reaches_dock(r, within=k)
 
-    _, m = _worst(runs, monitor)
+    found = _measured(runs, monitor)
+    _, m = found[0]
     budget = {**budget, "within_steps": k}
     lows = sum(len(r.events_of("low_battery")) for _, r in runs)
     if not m.holds:
         window, tries = ctx.settings.replay_window, ctx.settings.witness_tries
-        bad = _violations(runs, monitor)
+        bad = _violations(found)
         hit = _first_reproduced(bad, lambda t, mm: _no_return_witness(t, mm, k, window),
                                 tries=tries)
         if hit is None:

@@ -63,8 +63,7 @@ def test_the_tree_claim_tries_witness_tries_episodes(monkeypatch):
                                         detail={"tree": 0})) for k in range(6)]
     monkeypatch.setattr(sim, "_runs", lambda ctx: ([(t, None) for t, _ in bad], {}))
     monkeypatch.setattr(sim, "no_tree_entry", lambda r: None)
-    monkeypatch.setattr(sim, "_worst", lambda runs, monitor: bad[0])
-    monkeypatch.setattr(sim, "_violations", lambda runs, monitor: bad)
+    monkeypatch.setattr(sim, "_measured", lambda runs, monitor: bad)
     settings = QUICK.replace(witness_tries=4, replay_window=7)
     # @claim attaches metadata only: the function is called as the runner calls it.
     v = sim.check_no_tree_collisions(SimpleNamespace(settings=settings))

@@ -55,4 +55,4 @@ def test_violations_are_sorted_worst_first_and_holding_runs_dropped():
         return SimpleNamespace(margin=r, holds=r >= 0)
 
     runs = [("a", 0.2), ("b", -0.1), ("c", -0.4)]
-    assert [t for t, _ in sim._violations(runs, monitor)] == ["c", "b"]
+    assert [t for t, _ in sim._violations(sim._measured(runs, monitor))] == ["c", "b"]
