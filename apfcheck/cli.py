@@ -240,6 +240,19 @@ def verify(
                      help="Override the profile's budget of re-runs under other assumption "
                      "readings (0 turns the sensitivity pass off)."),
     ] = None,
+    workers: Annotated[
+        int | None,
+        typer.Option("--workers", metavar="N",
+                     help="Worker processes for the claim runs and the sensitivity re-runs "
+                     "(default: the number of cores; 1 runs everything in this process). "
+                     "The report is the same for any N."),
+    ] = None,
+    scheduler: Annotated[
+        str | None,
+        typer.Option("--scheduler", metavar="ADDRESS",
+                     help="Run the claim runs and re-runs on the Dask cluster at ADDRESS "
+                     "(e.g. tcp://10.0.0.5:8786); its workers need apfcheck installed."),
+    ] = None,
     where: Annotated[
         list[Path] | None,
         typer.Option("--where", metavar="DIR",
@@ -258,6 +271,10 @@ def verify(
     settings = get_profile(profile)
     if seed is not None:
         settings = settings.replace(seed=seed)
+    if workers is not None and workers < 1:
+        raise InvalidArgument(f"--workers must be at least 1, got --workers {workers}")
+    if scheduler is not None and not scheduler.strip():
+        raise InvalidArgument(f"--scheduler must be an address, got --scheduler {scheduler!r}")
     if sensitivity_runs is not None:
         if sensitivity_runs < 0:
             raise InvalidArgument(f"sensitivity-runs: expected an integer >= 0, got "
@@ -315,7 +332,8 @@ def verify(
         with lock:
             try:
                 with limits.forced() if force else contextlib.nullcontext():
-                    audit = _run_with_progress(run_claims, collected, scenarios, settings)
+                    audit = _run_with_progress(run_claims, collected, scenarios, settings,
+                                               workers=workers, scheduler=scheduler)
             except (KeyboardInterrupt, Exception) as exc:
                 partial = getattr(exc, "partial_audit", None)
                 if partial is None:
@@ -456,7 +474,8 @@ def _load_scenarios(refs: list[str]) -> dict[str, object]:
     return scenarios
 
 
-def _run_with_progress(run_claims, collected, scenarios, settings):  # type: ignore[no-untyped-def]
+def _run_with_progress(run_claims, collected, scenarios, settings, *, workers, scheduler):  # type: ignore[no-untyped-def]
+    from apfcheck.claims.parallel import default_workers
     from apfcheck.progress import progress_reporter
 
     def check_signal(done: int, total: int, label: str) -> None:
@@ -472,7 +491,8 @@ def _run_with_progress(run_claims, collected, scenarios, settings):  # type: ign
             check_signal(done, total, label)
             update(done, total=total, info=_printable(label))
 
-        return run_claims(collected, scenarios, settings, progress=progress)
+        return run_claims(collected, scenarios, settings, progress=progress,
+                          workers=workers or default_workers(), scheduler=scheduler)
 
 
 def _print_summary(audit, paths: list[Path]) -> None:  # type: ignore[no-untyped-def]

@@ -340,8 +340,13 @@ def run_plans(plans: Sequence[SensitivityPlan], scenarios: Mapping[str, Any], *,
               budget: int,
               max_seconds: float = float("inf"),
               progress: Callable[[int, int, str], None] | None = None,
+              map_runs: Callable[..., list[Any]] | None = None,
               ) -> tuple[dict[tuple[str, str], list[ReadingOutcome]], int]:
     """Carry out ``plans`` within ``budget`` re-runs.
+
+    Which re-runs are made is decided before any runs: the first ``budget`` re-runs in plan
+    order that have a valid variant.  So the outcome does not depend on how the re-runs are
+    spread over workers or in which order they finish.
 
     Parameters
     ----------
@@ -355,52 +360,88 @@ def run_plans(plans: Sequence[SensitivityPlan], scenarios: Mapping[str, Any], *,
     budget
         Largest number of re-runs; the rest are recorded as not assessed.
     max_seconds
-        A safety time limit on the whole pass, far above what a profile needs; once reached,
-        the remaining re-runs are recorded as not assessed with a note that starts with
+        A safety time limit on the whole pass, far above what a profile needs; a re-run that
+        would start past it is recorded as not assessed with a note that starts with
         :data:`SAFETY_STOPPED` (``verify`` then exits 3: the audit is no verdict there).
     progress
         ``progress(done, total, label)``.
+    map_runs
+        ``map_runs(tasks, call, on_done) -> results``: how the re-runs are carried out, for
+        example :func:`apfcheck.claims.parallel.run_tasks` on worker processes; by default
+        one after the other, here.
 
     Returns
     -------
     tuple
         ``(claim_id, scenario) -> outcomes`` in plan order, and the number of re-runs made.
     """
-    out: dict[tuple[str, str], list[ReadingOutcome]] = {}
     total = sum(len(p.claim_ids) for p in plans)
-    done = step = 0
-    deadline = time.monotonic() + max_seconds
+    slots: list[tuple[tuple[str, str], SensitivityPlan, ReadingOutcome | int]] = []
+    tasks: list[tuple[str, Any, dict[str, Any]]] = []
+    labels: list[str] = []
     for plan in plans:
-        variants = types.MappingProxyType({**scenarios, plan.scenario: plan.variant})
+        variants = {**scenarios, plan.scenario: plan.variant}
         for claim_id in plan.claim_ids:
             key = (claim_id, plan.scenario)
-            if progress is not None:
-                progress(step, total, f"sensitivity {claim_id} @ {plan.scenario} "
-                                      f"[{plan.assumption}={plan.reading}]")
             if plan.variant is None:
-                outcome = ReadingOutcome(plan.assumption, plan.reading, "not-assessed",
-                                         note=plan.error)
-            elif done >= budget:
-                outcome = ReadingOutcome(plan.assumption, plan.reading, "not-assessed",
-                                         note=f"the profile's budget of {budget} re-runs was "
-                                              "used up")
-            elif time.monotonic() > deadline:
-                outcome = ReadingOutcome(plan.assumption, plan.reading, "not-assessed",
-                                         note=f"{SAFETY_STOPPED}: the pass's safety time limit "
-                                              f"of {max_seconds:g} s was reached (machine too "
-                                              "slow or overloaded)")
+                slots.append((key, plan, ReadingOutcome(plan.assumption, plan.reading,
+                                                        "not-assessed", note=plan.error)))
+            elif len(tasks) >= budget:
+                slots.append((key, plan, ReadingOutcome(
+                    plan.assumption, plan.reading, "not-assessed",
+                    note=f"the profile's budget of {budget} re-runs was used up")))
             else:
-                status, corrected, message = run(claim_id, plan.variant, variants)
-                done += 1
-                if status in _VERDICT_NAMES:
-                    note = ""
-                elif status == SAFETY_STOPPED:
-                    note = message  # already reads "stopped by the safety time limit of ..."
-                else:
-                    note = f"{status}: {message}" if message else ""
-                outcome = ReadingOutcome(plan.assumption, plan.reading,
-                                         status if status in _VERDICT_NAMES else "not-assessed",
-                                         note=note, corrected=corrected)
-            out.setdefault(key, []).append(outcome)
-            step += 1
+                slots.append((key, plan, len(tasks)))
+                tasks.append((claim_id, plan.variant, variants))
+                labels.append(f"sensitivity {claim_id} @ {plan.scenario} "
+                              f"[{plan.assumption}={plan.reading}]")
+    # Wall-clock time on purpose, and only as a safety net: comparable across the machines
+    # of a cluster, and never a budget.
+    deadline = time.time() + max_seconds
+
+    def one(task: tuple[str, Any, dict[str, Any]]) -> tuple[str, str | None, str] | None:
+        if time.time() > deadline:
+            return None
+        claim_id, variant, variants = task
+        return run(claim_id, variant, types.MappingProxyType(variants))
+
+    finished = [total - len(tasks)]
+    if progress is not None and labels:
+        progress(finished[0], total, labels[0])
+
+    def on_done(i: int, _: Any) -> None:
+        finished[0] += 1
+        if progress is not None:
+            progress(finished[0], total, labels[i])
+
+    if map_runs is None:
+        answers = []
+        for i, task in enumerate(tasks):
+            answers.append(one(task))
+            on_done(i, answers[-1])
+    else:
+        answers = map_runs(tasks, one, on_done)
+    out: dict[tuple[str, str], list[ReadingOutcome]] = {}
+    done = 0
+    for key, plan, slot in slots:
+        if isinstance(slot, ReadingOutcome):
+            outcome = slot
+        elif answers[slot] is None:
+            outcome = ReadingOutcome(plan.assumption, plan.reading, "not-assessed",
+                                     note=f"{SAFETY_STOPPED}: the pass's safety time limit "
+                                          f"of {max_seconds:g} s was reached (machine too "
+                                          "slow or overloaded)")
+        else:
+            status, corrected, message = answers[slot]
+            done += 1
+            if status in _VERDICT_NAMES:
+                note = ""
+            elif status == SAFETY_STOPPED:
+                note = message  # already reads "stopped by the safety time limit of ..."
+            else:
+                note = f"{status}: {message}" if message else ""
+            outcome = ReadingOutcome(plan.assumption, plan.reading,
+                                     status if status in _VERDICT_NAMES else "not-assessed",
+                                     note=note, corrected=corrected)
+        out.setdefault(key, []).append(outcome)
     return out, done

@@ -28,6 +28,7 @@ from typing import Any, Literal
 import apfcheck
 from apfcheck.claims import robustness as _robustness
 from apfcheck.claims.collect import CollectedClaim
+from apfcheck.claims.parallel import AuditPool, run_tasks
 from apfcheck.claims.robustness import Robustness
 from apfcheck.claims.spec import ClaimContext, ClaimSpec
 from apfcheck.claims.verdict import PremiseFails, Status, Verdict
@@ -532,6 +533,8 @@ def run_claims(
     settings: Settings,
     *,
     progress: ProgressCallback | None = None,
+    workers: int = 1,
+    scheduler: str | None = None,
 ) -> AuditResult:
     """Run every claim on every scenario whose content meets its ``needs``.
 
@@ -554,6 +557,11 @@ def run_claims(
         Budgets of the run.
     progress
         See :data:`ProgressCallback`.
+    workers
+        Number of processes the claim runs and the sensitivity re-runs are spread over
+        (:mod:`apfcheck.claims.parallel`); the result is the same for any number.
+    scheduler
+        Address of a running Dask scheduler to run them on instead.
 
     Returns
     -------
@@ -606,9 +614,12 @@ def run_claims(
         raise InvalidArgument(f"settings must be a Settings, got settings={settings!r}")
     if progress is not None and not callable(progress):
         raise InvalidArgument(f"progress must be callable or None, got progress={progress!r}")
+    if not isinstance(workers, int) or isinstance(workers, bool) or workers < 1:
+        raise InvalidArgument(f"workers must be a whole number >= 1, got workers={workers!r}")
+    if scheduler is not None and (not isinstance(scheduler, str) or not scheduler.strip()):
+        raise InvalidArgument(f"scheduler must be an address, got scheduler={scheduler!r}")
 
     started_at = _dt.datetime.now(_dt.UTC).isoformat(timespec="seconds")
-    frozen_scenarios = types.MappingProxyType(dict(scenarios))
     plan: list[tuple[CollectedClaim, str]] = []
     skipped: dict[int, list[NotApplicable]] = {id(c): [] for c in claims}
     for c in claims:
@@ -629,27 +640,54 @@ def run_claims(
                                    "max_s": settings.sensitivity_max_s}
     finished = 0
     in_pass = False
-    try:
-        for collected, name in plan:
-            if progress is not None:
-                progress(finished, total, f"{collected.spec.id} @ {name}")
-            ctx = ClaimContext(
-                scenario=scenarios[name], settings=settings, scenarios=frozen_scenarios
-            )
-            if sensitive:
-                result, keys = _run_traced(collected, name, ctx, settings)
+    pool: AuditPool | None = None
+    done_runs: dict[int, tuple[ClaimResult | NotApplicable, frozenset[str] | None]] = {}
+    plain_scenarios = dict(scenarios)
+
+    def one(task: tuple[CollectedClaim, str]
+            ) -> tuple[ClaimResult | NotApplicable, frozenset[str] | None]:
+        collected, name = task
+        # A mapping proxy does not pickle: each worker makes its own read-only view.
+        view = types.MappingProxyType(plain_scenarios)
+        ctx = ClaimContext(scenario=view[name], settings=settings, scenarios=view)
+        if sensitive:
+            return _run_traced(collected, name, ctx, settings)
+        return _run_one(collected, name, ctx, settings), None
+
+    def on_done(i: int, answer: tuple[ClaimResult | NotApplicable, frozenset[str] | None]
+                ) -> None:
+        nonlocal finished
+        done_runs[i] = answer
+        finished += 1
+        if progress is not None and finished < total:
+            collected, name = plan[min(finished, total - 1)]
+            progress(finished, total, f"{collected.spec.id} @ {name}")
+
+    def collect_main() -> None:
+        # In plan order, whichever finished first: the report does not depend on workers.
+        for i, (collected, name) in enumerate(plan):
+            if i not in done_runs:
+                continue
+            result, keys = done_runs.pop(i)
+            if keys is not None:
                 reads[(collected.spec.id, name)] = keys
-            else:
-                result = _run_one(collected, name, ctx, settings)
             if isinstance(result, NotApplicable):
                 skipped[id(collected)].append(result)
             else:
                 results[id(collected)].append(result)
-            finished += 1
+
+    try:
+        pool = AuditPool(workers=workers, scheduler=scheduler)
+        if progress is not None and plan:
+            progress(0, total, f"{plan[0][0].spec.id} @ {plan[0][1]}")
+        # One scenario's checks on one worker: they share its cached enumerations and kernels.
+        run_tasks(plan, one, on_done=on_done, pool=pool, group=lambda task: task[1])
+        collect_main()
         shown = total
         if sensitive:
             in_pass = True
-            sensitivity |= _assess(claims, scenarios, settings, results, reads, progress)
+            sensitivity |= _assess(claims, scenarios, settings, results, reads, progress,
+                                   pool)
             shown = max(total, sensitivity["reruns_planned"])
             in_pass = False
         else:
@@ -662,6 +700,9 @@ def run_claims(
     except (KeyboardInterrupt, Exception) as exc:
         # The results that finished are still worth a report: hand them over with the
         # exception, marked incomplete, and let the caller decide what to write.
+        collect_main()
+        if pool is not None:
+            pool.terminate()
         why = "interrupted" if isinstance(exc, KeyboardInterrupt) else _describe(exc)
         exc.partial_audit = dataclasses.replace(  # type: ignore[union-attr]
             _audit(claims, scenarios, settings, results, skipped, started_at, sensitivity),
@@ -670,6 +711,9 @@ def run_claims(
             + (" (in the sensitivity pass, so no result has its robustness)" if in_pass else ""),
         )
         raise
+    finally:
+        if pool is not None:
+            pool.close()
     return _audit(claims, scenarios, settings, results, skipped, started_at, sensitivity)
 
 
@@ -719,7 +763,8 @@ def _run_traced(collected: CollectedClaim, scenario: str, ctx: ClaimContext,
 
 def _assess(claims: Sequence[CollectedClaim], scenarios: Mapping[str, Any], settings: Settings,
             results: dict[int, list[ClaimResult]], reads: Mapping[tuple[str, str], frozenset],
-            progress: ProgressCallback | None) -> dict[str, Any]:
+            progress: ProgressCallback | None, pool: AuditPool | None = None
+            ) -> dict[str, Any]:
     """The sensitivity pass: re-run touched checks under alternative readings, attach results."""
     by_id = {c.spec.id: c for c in claims}
     touches = {key: _robustness.touched_assumptions(scenarios[key[1]], keys)
@@ -751,7 +796,10 @@ def _assess(claims: Sequence[CollectedClaim], scenarios: Mapping[str, Any], sett
     outcomes, made = _robustness.run_plans(plans, scenarios, run=run,
                                            budget=settings.sensitivity_runs,
                                            max_seconds=settings.sensitivity_max_s,
-                                           progress=progress)
+                                           progress=progress,
+                                           map_runs=lambda tasks, call, on_done: run_tasks(
+                                               tasks, call, on_done=on_done, pool=pool,
+                                               group=_same_variant))
     varied = {name for name, s in scenarios.items() if _robustness.has_readings(s)}
     for c in claims:
         results[id(c)] = [
@@ -775,6 +823,11 @@ def _assess(claims: Sequence[CollectedClaim], scenarios: Mapping[str, Any], sett
 #: the claim chose}``, for keys it reads but decides itself (the census then does not count
 #: them as undeclared).
 CHOICES_KEY = "choices"
+
+
+def _same_variant(task: tuple[str, Any, Mapping[str, Any]]) -> int:
+    # The re-runs under one reading share one variant object (and the caches keyed by it).
+    return id(task[1])
 
 
 def _undeclared(scenario: Any, keys: frozenset[str], result: ClaimResult) -> tuple[str, ...]:
@@ -955,14 +1008,18 @@ def _exception_evidence(exc: BaseException) -> dict[str, Any]:
 def _time_limit(seconds: float) -> Iterator[str | None]:
     """Raise ClaimTimeout in the block after ``seconds``.
 
-    Yields None, or why the limit cannot be enforced: signal handlers can only be set from the
-    main thread, and some platforms have no ``setitimer``.
+    In the main thread ``SIGALRM`` raises it; in another thread (a Dask worker runs tasks in
+    threads) a watchdog timer raises it asynchronously in the claim's thread.  Either way the
+    exception arrives between two Python bytecodes, so a long C call finishes first.
+
+    Yields None, or why the limit cannot be enforced (no ``setitimer`` on this platform).
     """
+    if threading.current_thread() is not threading.main_thread():
+        with _thread_watchdog(seconds):
+            yield None
+        return
     if not hasattr(signal, "setitimer"):
         yield "this platform has no signal.setitimer"
-        return
-    if threading.current_thread() is not threading.main_thread():
-        yield "the claim ran outside the main thread"
         return
 
     def on_alarm(signum: int, frame: object) -> None:
@@ -976,6 +1033,51 @@ def _time_limit(seconds: float) -> Iterator[str | None]:
         signal.setitimer(signal.ITIMER_REAL, 0)
         # None means the old handler was not set from Python; the default is the safe stand-in.
         signal.signal(signal.SIGALRM, signal.SIG_DFL if previous is None else previous)
+
+
+class _WatchdogTimeout(ClaimTimeout):
+    """ClaimTimeout raised by the thread watchdog (an async exception takes no arguments)."""
+
+    def __init__(self) -> None:
+        super().__init__(_WatchdogTimeout.reason)
+
+    reason = "stopped by the safety time limit"
+
+
+@contextlib.contextmanager
+def _thread_watchdog(seconds: float) -> Iterator[None]:
+    import ctypes
+
+    target = ctypes.c_ulong(threading.get_ident())
+    state = {"armed": True, "fired": False}
+    lock = threading.Lock()
+
+    def fire() -> None:
+        with lock:
+            if state["armed"]:
+                state["fired"] = True
+                ctypes.pythonapi.PyThreadState_SetAsyncExc(target,
+                                                           ctypes.py_object(_WatchdogTimeout))
+
+    def disarm() -> bool:
+        with lock:
+            state["armed"] = False
+        timer.cancel()
+        if state["fired"]:
+            # Clear an exception not delivered yet, so it cannot surface after the block.
+            ctypes.pythonapi.PyThreadState_SetAsyncExc(target, None)
+        return state["fired"]
+
+    timer = threading.Timer(seconds, fire)
+    timer.daemon = True
+    timer.start()
+    try:
+        yield
+    except BaseException:
+        disarm()
+        raise
+    if disarm():  # the limit passed as the block ended: still a safety stop
+        raise _WatchdogTimeout()
 
 
 def _scenario_info(scenario: Any) -> dict[str, Any]:

@@ -19,6 +19,7 @@ from apfcheck.claims import (
     run_claims,
 )
 from apfcheck.claims import witness as witness_module
+from apfcheck.claims.runner import SAFETY_STOP
 from apfcheck.errors import InvalidArgument, SolverFailure
 from apfcheck.scenario import load_scenario, loads_scenario
 from apfcheck.settings import get_profile
@@ -314,18 +315,26 @@ def test_progress_reports_each_run_and_the_end(scenarios):
     assert calls == [(0, 2, "t.claim @ paper"), (1, 2, "t.claim @ paper-code"), (2, 2, "done")]
 
 
-def test_time_limit_not_enforced_outside_main_thread_is_stated(scenarios):
+def test_time_limit_is_enforced_outside_the_main_thread_too(scenarios):
+    # A Dask worker runs claims in threads, where SIGALRM cannot reach: a watchdog stops them.
+    def spin(ctx):
+        while True:
+            pass
+
     results = []
 
     def target():
         results.append(run_one(lambda ctx: Verdict.proved("ok"), scenarios, timeout_s=1))
+        results.append(run_one(spin, scenarios, timeout_s=0.5))
 
     thread = threading.Thread(target=target)
     thread.start()
-    thread.join()
-    (result,) = results
-    assert result.status is Status.PROVED
-    assert "not enforced" in result.evidence["time_limit"]
+    thread.join(timeout=60)
+    quick, stuck = results
+    assert quick.status is Status.PROVED and "time_limit" not in quick.evidence
+    assert stuck.status is Status.INCONCLUSIVE
+    assert stuck.evidence["stopped_by"] == SAFETY_STOP
+    assert stuck.message.startswith("stopped by the safety time limit")
 
 
 def test_audit_records_run_metadata(scenarios):
