@@ -542,9 +542,9 @@ def run_claims(
     result (scenario names decide nothing); so does one on which the claim returns
     :class:`~apfcheck.claims.PremiseFails` (the reason then starts ``premise fails:``).
 
-    Each run has a time limit (the claim's ``timeout_s`` or ``settings.claim_timeout_s``),
-    enforced with ``SIGALRM`` when called from the main thread; elsewhere the claim runs
-    without one and its evidence says so.  The limit interrupts Python code only: a claim
+    Each run has a safety time limit (the claim's ``timeout_s`` or
+    ``settings.claim_timeout_s``), enforced with ``SIGALRM`` in the main thread and by a
+    watchdog in any other (a Dask worker's).  The limit interrupts Python code only: a claim
     inside one long C call (a solver) is stopped when that call returns.
 
     Parameters

@@ -30,7 +30,7 @@ from typing import Any, TypeVar
 
 from apfcheck.scenario import model as _m
 
-__all__ = ["record_reads", "traced_cache"]
+__all__ = ["cache_stats", "record_reads", "traced_cache"]
 
 F = TypeVar("F", bound=Callable[..., Any])
 
@@ -225,6 +225,23 @@ def traced_cache(maxsize: int = 128) -> Callable[[F], F]:
 
         wrapper.cache_clear = compute.cache_clear  # type: ignore[attr-defined]
         wrapper.cache_info = compute.cache_info  # type: ignore[attr-defined]
+        _caches.append(compute)
         return wrapper  # type: ignore[return-value]
 
     return decorate
+
+
+_caches: list[Any] = []
+
+
+def cache_stats() -> dict[str, int]:
+    """Hits and misses of every :func:`traced_cache` in this process (``benchmarks/``).
+
+    Examples
+    --------
+    >>> sorted(cache_stats())
+    ['caches', 'hits', 'misses']
+    """
+    infos = [c.cache_info() for c in _caches]
+    return {"caches": len(infos), "hits": sum(i.hits for i in infos),
+            "misses": sum(i.misses for i in infos)}
