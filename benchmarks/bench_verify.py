@@ -4,9 +4,10 @@ beside it; checks that all three write the same report.json.
 
 Run it on an idle machine: the ratios are only meaningful there.  The last line is JSON with
 ``verify_quick_s`` (2 workers, target <= 60), ``workers_scaling_2`` (serial / 2 workers,
-target >= 1.7), ``verify_loaded_identical``, ``workers_identical`` and ``cache_hits`` (hits of
+target >= 1.7), ``verify_loaded_identical``, ``workers_identical``, ``cache_hits`` (hits of
 the scenario-keyed caches in the serial run: sub-computations that later claims and the
-re-runs under the same reading did not repeat).
+re-runs did not repeat) and ``enumeration_cache_hits`` (certified enumerations reused by a
+re-run whose reading changes no key the enumeration reads).
 
     python benchmarks/bench_verify.py [--skip-loaded]
 """
@@ -92,11 +93,16 @@ def main() -> None:
     print(f"2 workers' report.json identical to the serial one: {same_two}")
     print(f"scenario-keyed caches in the serial run: {stats['hits']} hits, "
           f"{stats['misses']} misses over {stats['caches']} caches")
+    for name, c in stats["by_function"].items():
+        print(f"  {name}: {c['hits']} hits, {c['misses']} misses")
+    enumeration = stats["by_function"].get("apfcheck.equilibria.certify._enumerate_cached",
+                                           {"hits": None})
     print(json.dumps({"verify_quick_s": round(two_s, 1), "verify_serial_s": round(serial_s, 1),
                       "workers_scaling_2": round(scaling, 2),
                       "verify_loaded_s": None if loaded_s is None else round(loaded_s, 1),
                       "verify_loaded_identical": same_loaded, "workers_identical": same_two,
                       "cache_hits": stats["hits"], "cache_misses": stats["misses"],
+                      "enumeration_cache_hits": enumeration["hits"],
                       "load_average": round(load, 2)}))
 
 

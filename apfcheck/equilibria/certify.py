@@ -38,7 +38,7 @@ from apfcheck.equilibria.intervals import IntervalModel, sympy_to_codac
 from apfcheck.equilibria.scale_free import critical_point_model_for
 from apfcheck.errors import InvalidArgument
 from apfcheck.potential import exact
-from apfcheck.scenario.tracing import traced_cache
+from apfcheck.scenario.tracing import reads_cache, traced_cache
 from apfcheck.settings import Settings, get_profile
 
 __all__ = ["TYPES", "CriticalPoint", "EquilibriumReport", "Ring", "find_critical_points",
@@ -710,13 +710,17 @@ def _check_goal(goal) -> tuple[float, float]:
     return gx, gy
 
 
-@with_interval_rounding
 def find_critical_points(scenario, goal, *, parked: Sequence[Sequence[float]] = (),
                          settings: Settings | None = None, revalidate: bool = True,
                          max_boxes: int | None = None, min_width: float = 1e-7,
                          progress: Callable[[int, float], None] | None = None
                          ) -> EquilibriumReport:
     """Every critical point of one robot's U for ``goal``, certified, with completeness proof.
+
+    The enumeration is cached by the scenario keys it reads
+    (:func:`~apfcheck.scenario.tracing.reads_cache`): the same goal, robots parked and
+    budgets on a scenario equal in those keys (a re-run under a reading of ``sim.*`` only)
+    give the stored report, which is what the computation would return again.
 
     Parameters
     ----------
@@ -771,12 +775,29 @@ def find_critical_points(scenario, goal, *, parked: Sequence[Sequence[float]] = 
         raise InvalidArgument(f"settings must be a Settings, got settings={settings!r}")
     if max_boxes is None:
         max_boxes = settings.max_boxes
-    max_undecided, arc_width = settings.max_undecided_boxes, settings.arc_width
     if max_boxes < 1 or not min_width > 0:
         raise InvalidArgument(f"max_boxes and min_width must be positive, got "
                               f"max_boxes={max_boxes!r}, min_width={min_width!r}")
     if progress is not None and not callable(progress):
         raise InvalidArgument(f"progress must be callable or None, got progress={progress!r}")
+    parked = tuple((float(p[0]), float(p[1])) for p in parked)
+    if progress is not None:  # a progress display wants the paving itself, not a copy
+        return _enumerate(scenario, goal, parked, settings, revalidate, max_boxes, min_width,
+                          progress)
+    return _enumerate_cached(scenario, goal, parked, settings, revalidate, max_boxes,
+                             min_width)
+
+
+@reads_cache(maxsize=64)
+def _enumerate_cached(scenario, goal, parked, settings, revalidate, max_boxes, min_width
+                      ) -> EquilibriumReport:
+    return _enumerate(scenario, goal, parked, settings, revalidate, max_boxes, min_width, None)
+
+
+@with_interval_rounding
+def _enumerate(scenario, goal, parked, settings, revalidate, max_boxes, min_width, progress
+               ) -> EquilibriumReport:
+    max_undecided, arc_width = settings.max_undecided_boxes, settings.arc_width
     t0 = time.perf_counter()
     im = interval_model(scenario, parked=parked)
     bounds = scenario.arena.bounds

@@ -30,7 +30,7 @@ from typing import Any, TypeVar
 
 from apfcheck.scenario import model as _m
 
-__all__ = ["cache_stats", "record_reads", "traced_cache"]
+__all__ = ["cache_stats", "reads_cache", "record_reads", "traced_cache"]
 
 F = TypeVar("F", bound=Callable[..., Any])
 
@@ -225,7 +225,7 @@ def traced_cache(maxsize: int = 128) -> Callable[[F], F]:
 
         wrapper.cache_clear = compute.cache_clear  # type: ignore[attr-defined]
         wrapper.cache_info = compute.cache_info  # type: ignore[attr-defined]
-        _caches.append(compute)
+        _caches.append((f"{fn.__module__}.{fn.__qualname__}", compute))
         return wrapper  # type: ignore[return-value]
 
     return decorate
@@ -233,15 +233,129 @@ def traced_cache(maxsize: int = 128) -> Callable[[F], F]:
 
 _caches: list[Any] = []
 
+#: Top-level scenario fields that reads do not record (they are not keys a reading sets);
+#: a :func:`reads_cache` entry matches only a scenario equal in them too.
+_UNTRACED = ("name", "lyapunov")
+_MISSING = object()
 
-def cache_stats() -> dict[str, int]:
-    """Hits and misses of every :func:`traced_cache` in this process (``benchmarks/``).
+
+def _value_at(scenario: Any, key: str) -> Any:
+    section, _, name = key.partition(".")
+    value = object.__getattribute__(scenario, section) if section in _FIELDS[_m.Scenario] \
+        else _MISSING
+    if name and value is not _MISSING:
+        value = getattr(value, name, _MISSING)
+    return value
+
+
+def _strict(value: Any) -> Any:
+    # 0.0 and -0.0 are equal floats but not the same input: compare floats bit for bit.
+    if isinstance(value, float):
+        return ("float", value.hex())
+    if isinstance(value, (tuple, list)):
+        return (type(value).__name__, tuple(_strict(v) for v in value))
+    return value
+
+
+def _fingerprint(scenario: Any, keys: tuple[str, ...]) -> tuple[Any, ...]:
+    with _pause():
+        return (tuple(_strict(object.__getattribute__(scenario, f)) for f in _UNTRACED),
+                tuple(_strict(_value_at(scenario, k)) for k in keys))
+
+
+class _ReadsCache:
+    """The entries of one :func:`reads_cache`: (other arguments, keys read, their values,
+    value), newest last."""
+
+    def __init__(self, maxsize: int) -> None:
+        self.maxsize = maxsize
+        self.entries: list[tuple[Any, tuple[str, ...], tuple[Any, ...], Any]] = []
+        self.hits = self.misses = 0
+
+    def cache_info(self) -> functools._CacheInfo:
+        return functools._CacheInfo(self.hits, self.misses, self.maxsize, len(self.entries))
+
+    def cache_clear(self) -> None:
+        self.entries.clear()
+        self.hits = self.misses = 0
+
+
+def reads_cache(maxsize: int = 32) -> Callable[[F], F]:
+    """A cache for ``fn(scenario, *args, **kwargs)`` keyed by the scenario keys ``fn`` read.
+
+    A call hits an entry when its other arguments are equal and the scenario holds the same
+    values at every key the entry's computation read (and the same name): the computation
+    depends only on what it read, so it would give the same value.  So a check re-run under a
+    reading that changes only keys the computation never reads (``sim.*`` for a certified
+    enumeration of the potential) reuses the value.  The keys are added to the enclosing
+    :func:`record_reads` block on a hit as on a miss.  The value must not hold the scenario
+    (a hit hands it to another scenario object) and must not be mutated by callers.
+
+    Examples
+    --------
+    >>> import dataclasses
+    >>> from apfcheck.scenario import load_scenario
+    >>> @reads_cache(maxsize=4)
+    ... def reach(s, scale):
+    ...     return s.robots.max_speed * scale
+    >>> s = load_scenario("paper")
+    >>> other = dataclasses.replace(s, sim=dataclasses.replace(s.sim, dt=s.sim.dt / 2))
+    >>> reach(s, 2.0) == reach(other, 2.0), reach.cache_info().hits  # dt was never read
+    (True, 1)
+    >>> with record_reads() as keys:
+    ...     _ = reach(other, 2.0)
+    >>> sorted(keys)
+    ['robots.max_speed']
+    """
+
+    def decorate(fn: F) -> F:
+        cache = _ReadsCache(maxsize)
+
+        @functools.wraps(fn)
+        def wrapper(scenario: Any, *args: Any, **kwargs: Any) -> Any:
+            if not isinstance(scenario, _m.Scenario):
+                return fn(scenario, *args, **kwargs)
+            other = (args, tuple(sorted(kwargs.items())))
+            found = None
+            for k, (o, keys, fp, _) in enumerate(cache.entries):
+                with _pause():
+                    if o == other and _fingerprint(scenario, keys) == fp:
+                        found = k
+                        break
+            if found is not None:
+                cache.hits += 1
+                cache.entries.append(cache.entries.pop(found))
+                _, keys, _, value = cache.entries[-1]
+            else:
+                cache.misses += 1
+                with record_reads() as read:
+                    value = fn(scenario, *args, **kwargs)
+                keys = tuple(sorted(read))
+                cache.entries.append((other, keys, _fingerprint(scenario, keys), value))
+                del cache.entries[:-maxsize]
+            if _recording():
+                _frames[-1].update(keys)
+            return value
+
+        wrapper.cache_clear = cache.cache_clear  # type: ignore[attr-defined]
+        wrapper.cache_info = cache.cache_info  # type: ignore[attr-defined]
+        _caches.append((f"{fn.__module__}.{fn.__qualname__}", cache))
+        return wrapper  # type: ignore[return-value]
+
+    return decorate
+
+
+def cache_stats() -> dict[str, Any]:
+    """Hits and misses of every :func:`traced_cache` and :func:`reads_cache` in this process,
+    in all and by function (for ``benchmarks/``).
 
     Examples
     --------
     >>> sorted(cache_stats())
-    ['caches', 'hits', 'misses']
+    ['by_function', 'caches', 'hits', 'misses']
     """
-    infos = [c.cache_info() for c in _caches]
-    return {"caches": len(infos), "hits": sum(i.hits for i in infos),
-            "misses": sum(i.misses for i in infos)}
+    infos = {name: c.cache_info() for name, c in _caches}
+    return {"caches": len(infos), "hits": sum(i.hits for i in infos.values()),
+            "misses": sum(i.misses for i in infos.values()),
+            "by_function": {name: {"hits": i.hits, "misses": i.misses}
+                            for name, i in sorted(infos.items())}}
