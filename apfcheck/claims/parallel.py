@@ -12,10 +12,11 @@ Two back ends:
   user's claim file included), the loaded scenarios and every imported module, so nothing is
   re-imported or sent but a task; each task runs in the worker's main thread, where the
   ``SIGALRM`` safety limit works as in a serial run.  The workers serve the whole audit, so
-  their compiled kernels and caches outlive one task, and a group of tasks (one scenario's
-  checks, one reading's re-runs) goes to one worker, the next group to whichever worker is
-  free first.  (A Dask ``LocalCluster`` would spawn fresh interpreters, re-import everything
-  per worker, run tasks in threads and place them without regard to those caches.)
+  their compiled kernels and caches outlive one task, and a group of tasks (one claim file's
+  checks on one scenario, one reading's re-runs) goes to one worker, the next group to
+  whichever worker is free first.  (A Dask ``LocalCluster`` would spawn fresh interpreters,
+  re-import everything per worker, run tasks in threads and place them without regard to
+  those caches.)
 - ``scheduler``: the tasks go to the Dask cluster at that address
   (:class:`distributed.Client`); claim modules that the workers cannot import by name travel
   by value (``cloudpickle.register_pickle_by_value``).

@@ -680,8 +680,10 @@ def run_claims(
         pool = AuditPool(workers=workers, scheduler=scheduler)
         if progress is not None and plan:
             progress(0, total, f"{plan[0][0].spec.id} @ {plan[0][1]}")
-        # One scenario's checks on one worker: they share its cached enumerations and kernels.
-        run_tasks(plan, one, on_done=on_done, pool=pool, group=lambda task: task[1])
+        # The checks of one claim file on one scenario go to one worker: they share the file's
+        # cached helpers (one filtered episode for two CBF claims, one basin analysis).
+        run_tasks(plan, one, on_done=on_done, pool=pool,
+                  group=lambda task: (task[1], str(task[0].path)))
         collect_main()
         shown = total
         if sensitive:

@@ -107,9 +107,10 @@ def scenarios(base: Scenario, *, vary: Iterable[str] = ("starts", "battery"),
 
     Examples
     --------
-    >>> from hypothesis import find
+    >>> from hypothesis import Phase, find, settings
     >>> from apfcheck.scenario import load_scenario
-    >>> s = find(scenarios(load_scenario("paper")), lambda s: True)
+    >>> once = settings(phases=[Phase.generate], database=None)  # the first draw, unshrunk
+    >>> s = find(scenarios(load_scenario("paper")), lambda s: True, settings=once)
     >>> s.robots.count, s.robots.positions is not None
     (5, True)
     """

@@ -31,8 +31,10 @@ def _validator(name: str):
 @pytest.fixture(scope="module")
 def verify_report(tmp_path_factory) -> dict:
     out = tmp_path_factory.mktemp("verify")
+    # No sensitivity pass: the committed audit (validated below) has the robustness shapes.
     assert run(["verify", "-s", "paper", "--claims-id", "eq7.repulsive-gradient",
-                "--claims-id", "sim.*", "--format", "json", "--out", str(out)]) == 0
+                "--claims-id", "sim.*", "--sensitivity-runs", "0", "--format", "json",
+                "--out", str(out)]) == 0
     return json.loads((out / "report.json").read_text(encoding="utf-8"))
 
 
