@@ -7,6 +7,8 @@ dotted TOML key and the value it got. Nothing else may escape :func:`parse` or
 
 from __future__ import annotations
 
+import copy
+import functools
 import math
 import re
 import tomllib
@@ -986,15 +988,43 @@ def initial_positions(scenario: Scenario, *, max_tries: int = 100_000) -> np.nda
 def loads_scenario(text: str) -> Scenario:
     """Parse and validate scenario TOML text.
 
+    The same text gives the same scenario, so a text parsed before is not parsed again (the
+    claims reload the scenarios of their witnesses and re-checks many times, and each load
+    validates every reading by building its variant).  Each call returns its own copy: the
+    loader marks a scenario with where it came from.
+
     Examples
     --------
     >>> loads_scenario('name = "a"\\n[sim]\\ndt = nan')
     Traceback (most recent call last):
     ...
     apfcheck.errors.InvalidScenario: sim.dt: expected a finite number, got nan
+    >>> a = loads_scenario('name = "a"')
+    >>> b = loads_scenario('name = "a"')
+    >>> a == b and a is not b
+    True
     """
+    from apfcheck.scenario.tracing import _pause
+
     if not isinstance(text, str):
         raise InvalidScenario("scenario", f"expected TOML text, got {type(text).__name__}")
+    # Parsing reads the new scenario, not the audited one (whose keys went into the text when
+    # it was dumped): not recorded, so a cached load and a fresh one record the same keys.
+    with _pause():
+        if len(text) > _CACHED_TEXT_BYTES:
+            return _loads_scenario.__wrapped__(text)
+        return copy.copy(_loads_scenario(text))
+
+
+#: Longest text the load cache keeps (a scenario is a few KiB; a robot list near the limits
+#: would hold megabytes per entry).
+_CACHED_TEXT_BYTES = 262_144
+
+
+# Only valid texts are kept (an exception is not cached); a Scenario is frozen, and each
+# caller gets a shallow copy, so no caller sees another's marks.
+@functools.lru_cache(maxsize=256)
+def _loads_scenario(text: str) -> Scenario:
     if len(text) > limits.MAX_FILE_BYTES:
         raise InvalidScenario("scenario", f"text of {len(text)} characters, over the limit of "
                               f"{limits.MAX_FILE_BYTES} (MAX_FILE_BYTES)")
