@@ -138,7 +138,17 @@ def _trace(s, *, steps: int | None = None, allocation: str | None = None) -> Ref
 
 @functools.lru_cache(maxsize=8)
 def _reference(toml: str, steps: int | None):
-    return _trace(loads_scenario(toml), steps=steps)
+    s = loads_scenario(toml)
+    if s.sim.engine == "robotarium" or (steps is not None and int(steps) < 1):
+        return _trace(s, steps=steps)
+    # One whole replay per scenario text, cut to each length asked for: the re-checks of
+    # several witnesses (and the idle-rule replay) of one run share it.
+    return _whole_reference(toml).prefix(steps)
+
+
+@functools.lru_cache(maxsize=16)
+def _whole_reference(toml: str):
+    return _trace(loads_scenario(toml))
 
 
 def _replay(w: Witness, window: int, *, upto: int | None = None):

@@ -110,6 +110,33 @@ class ReferenceTrace:
         """Number of steps taken."""
         return self.positions.shape[0] - 1
 
+    def prefix(self, steps: int | None) -> ReferenceTrace:
+        """The trace a replay stopped after ``steps`` steps (at least 1) would give.
+
+        A step never looks at where the replay will stop, so the first rows of a longer
+        replay are those of a shorter one: ``reference_run(s, steps=k)`` equals
+        ``reference_run(s).prefix(k)``, array for array (the mode strings keep their own
+        width).  ``None``, or ``steps`` at or past the end, gives the trace itself.
+
+        Examples
+        --------
+        >>> from apfcheck.scenario import load_scenario
+        >>> tr = reference_run(load_scenario("paper"), steps=5)
+        >>> tr.prefix(2).steps_run, tr.prefix(None) is tr
+        (2, True)
+        """
+        if steps is None or int(steps) >= self.steps_run:
+            return self
+        k = int(steps)
+        if k < 1:
+            # A replay of no step shows no target or mode yet; this trace has them.
+            raise InvalidArgument(f"prefix needs steps >= 1, got steps={steps!r}")
+        return ReferenceTrace(
+            positions=self.positions[:k + 1], control_points=self.control_points[:k + 1],
+            headings=self.headings[:k + 1], battery=self.battery[:k + 1],
+            intensity=self.intensity[:k + 1], targets=self.targets[:k + 1],
+            modes=np.array(self.modes[:k + 1].tolist()))
+
 
 def _repellers(s, others: np.ndarray, i: int) -> list[tuple[float, float, float, float]]:
     """(cx, cy, offset, rho0) of everything robot ``i`` is repelled by."""

@@ -142,3 +142,44 @@ def test_reference_linear_cbf_poses_the_per_robot_qp_of_section_2_6_as_the_filte
                                                                     variant="centralised")),
                      steps=100, record=True)
     assert np.abs(joint.positions - sim.positions).max() > 1e-3  # the variant is used
+
+
+def _same_trace(a, b) -> None:
+    for name in ("positions", "control_points", "headings", "battery", "intensity",
+                 "targets", "modes"):
+        x, y = getattr(a, name), getattr(b, name)
+        assert x.dtype == y.dtype, name
+        np.testing.assert_array_equal(x, y, err_msg=name)
+
+
+@pytest.mark.parametrize("preset", ["paper", "paper-code"])
+def test_a_prefix_of_a_longer_replay_is_the_shorter_replay(preset):
+    # The claims cut one whole replay to each witness's length; that must be what a replay
+    # stopped there gives, mode strings' width included.
+    import dataclasses
+
+    s = load_scenario(preset)
+    s = dataclasses.replace(s, sim=dataclasses.replace(s.sim, steps=40))
+    whole = reference_run(s)
+    total = s.sim.startup_steps + s.sim.steps
+    assert whole.steps_run == total
+    for k in sorted({1, 2, s.sim.startup_steps, s.sim.startup_steps + 1, total - 1} - {0}):
+        _same_trace(whole.prefix(k), reference_run(s, steps=k))
+    assert whole.prefix(total + 5) is whole and whole.prefix(None) is whole
+    with pytest.raises(InvalidArgument, match="steps >= 1"):
+        whole.prefix(0)
+
+
+def test_a_prefix_past_an_early_stop_is_the_stopped_replay():
+    # With stop_when_fires_out the replay ends when the last fire is out; asking for more
+    # steps than that gives the stopped replay, as the stepper itself does.
+    import dataclasses
+
+    s = load_scenario("paper")
+    fires = tuple(dataclasses.replace(f, intensity=s.fire.threshold + 0.003) for f in s.fires)
+    s = dataclasses.replace(s, fires=fires,
+                            sim=dataclasses.replace(s.sim, stop_when_fires_out=True))
+    whole = reference_run(s)
+    assert whole.steps_run < s.sim.startup_steps + s.sim.steps
+    _same_trace(whole.prefix(whole.steps_run + 10), reference_run(s, steps=whole.steps_run + 10))
+    _same_trace(whole.prefix(whole.steps_run - 1), reference_run(s, steps=whole.steps_run - 1))
