@@ -232,7 +232,8 @@ def verify(
     ] = False,
     force: Annotated[
         bool, typer.Option("--force", help="Run scenarios over the work budgets of "
-                           "docs/limits.md (many trees, robots x steps) instead of refusing.")
+                           "docs/limits.md (many trees, robots x steps), and --workers over "
+                           "the cores, instead of refusing.")
     ] = False,
     sensitivity_runs: Annotated[
         int | None,
@@ -271,8 +272,12 @@ def verify(
     settings = get_profile(profile)
     if seed is not None:
         settings = settings.replace(seed=seed)
-    if workers is not None and workers < 1:
-        raise InvalidArgument(f"--workers must be at least 1, got --workers {workers}")
+    if workers is not None:
+        if workers < 1:
+            raise InvalidArgument(f"--workers must be at least 1, got --workers {workers}")
+        from apfcheck.sweep.commands import check_workers
+
+        check_workers(workers, force=force)  # N processes: at most the cores unless --force
     if scheduler is not None and not scheduler.strip():
         raise InvalidArgument(f"--scheduler must be an address, got --scheduler {scheduler!r}")
     if sensitivity_runs is not None:

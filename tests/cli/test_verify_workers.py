@@ -73,6 +73,8 @@ def test_a_dask_cluster_writes_the_serial_bytes(serial, tmp_path):
 
 
 @pytest.mark.parametrize("args, shown", [(["--workers", "0"], "--workers 0"),
+                                         (["--workers", "1000000"],
+                                          "workers: 1000000 worker processes, more than the"),
                                          (["--scheduler", " "], "--scheduler")])
 def test_bad_worker_options_are_one_line_errors(tmp_path, args, shown):
     proc = verify(tmp_path / "bad", *args)
