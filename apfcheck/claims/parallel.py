@@ -50,9 +50,10 @@ def default_workers() -> int:
     >>> default_workers() >= 1
     True
     """
-    if hasattr(os, "sched_getaffinity"):
+    try:
         return max(1, len(os.sched_getaffinity(0)))
-    return max(1, os.cpu_count() or 1)  # pragma: no cover - Linux has sched_getaffinity
+    except (AttributeError, OSError):  # pragma: no cover - Linux has sched_getaffinity
+        return max(1, os.cpu_count() or 1)
 
 
 def _worker_signals() -> None:

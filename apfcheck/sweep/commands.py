@@ -9,7 +9,6 @@ connection for 30 s and waits forever on a port that accepts but never answers.
 
 from __future__ import annotations
 
-import os
 import socket
 import sys
 import threading
@@ -38,10 +37,9 @@ def usable_cores() -> int:
     >>> usable_cores() >= 1
     True
     """
-    try:
-        return max(1, len(os.sched_getaffinity(0)))
-    except (AttributeError, OSError):
-        return max(1, os.cpu_count() or 1)
+    from apfcheck.claims.parallel import default_workers  # one rule for verify and sweep
+
+    return default_workers()
 
 
 def check_workers(workers: int | None, *, force: bool = False) -> None:
