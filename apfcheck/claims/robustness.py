@@ -30,6 +30,7 @@ from collections.abc import Callable, Iterable, Mapping, Sequence
 from dataclasses import KW_ONLY, dataclass
 from typing import Any, Literal
 
+from apfcheck.claims.parallel import run_tasks
 from apfcheck.claims.verdict import Status
 
 __all__ = [
@@ -368,7 +369,7 @@ def run_plans(plans: Sequence[SensitivityPlan], scenarios: Mapping[str, Any], *,
     map_runs
         ``map_runs(tasks, call, on_done) -> results``: how the re-runs are carried out, for
         example :func:`apfcheck.claims.parallel.run_tasks` on worker processes; by default
-        one after the other, here.
+        that function in this process, one after the other.
 
     Returns
     -------
@@ -415,10 +416,7 @@ def run_plans(plans: Sequence[SensitivityPlan], scenarios: Mapping[str, Any], *,
             progress(finished[0], total, labels[i])
 
     if map_runs is None:
-        answers = []
-        for i, task in enumerate(tasks):
-            answers.append(one(task))
-            on_done(i, answers[-1])
+        answers = run_tasks(tasks, one, on_done=on_done)
     else:
         answers = map_runs(tasks, one, on_done)
     out: dict[tuple[str, str], list[ReadingOutcome]] = {}

@@ -223,15 +223,21 @@ def traced_cache(maxsize: int = 128) -> Callable[[F], F]:
                 _frames[-1].update(keys)
             return value
 
-        wrapper.cache_clear = compute.cache_clear  # type: ignore[attr-defined]
-        wrapper.cache_info = compute.cache_info  # type: ignore[attr-defined]
-        _caches.append((f"{fn.__module__}.{fn.__qualname__}", compute))
-        return wrapper  # type: ignore[return-value]
+        return _registered(wrapper, fn, compute)
 
     return decorate
 
 
 _caches: list[Any] = []
+
+
+def _registered(wrapper: Any, fn: Callable[..., Any], cache: Any) -> Any:
+    """``wrapper`` with ``cache``'s ``cache_clear`` and ``cache_info``, listed for
+    :func:`cache_stats`."""
+    wrapper.cache_clear = cache.cache_clear
+    wrapper.cache_info = cache.cache_info
+    _caches.append((f"{fn.__module__}.{fn.__qualname__}", cache))
+    return wrapper
 
 #: Top-level scenario fields that reads do not record (they are not keys a reading sets);
 #: a :func:`reads_cache` entry matches only a scenario equal in them too.
@@ -337,10 +343,7 @@ def reads_cache(maxsize: int = 32) -> Callable[[F], F]:
                 _frames[-1].update(keys)
             return value
 
-        wrapper.cache_clear = cache.cache_clear  # type: ignore[attr-defined]
-        wrapper.cache_info = cache.cache_info  # type: ignore[attr-defined]
-        _caches.append((f"{fn.__module__}.{fn.__qualname__}", cache))
-        return wrapper  # type: ignore[return-value]
+        return _registered(wrapper, fn, cache)
 
     return decorate
 
