@@ -124,6 +124,27 @@ def _one(i: int, seed: int, tmp: str) -> tuple[str, object, Path, Path]:
     return kind, m, folder, materialize(m, folder)
 
 
+def _exercise(kind: str, m, path: Path, i: int, examples: list[str]) -> str:
+    """Read file ``i`` as the CLI would; what happened, as this script counts it."""
+    try:
+        if kind in sweep_mutations.KINDS:
+            outcome = _SWEEP_OUTCOMES[sweep_mutations.exercise(m, path)]
+            if outcome in ("unnamed", "injected") and len(examples) < 10:
+                examples.append(f"{kind} #{i}: {outcome}")
+            return outcome
+        load_scenario(path)
+        return "loaded"
+    except InvalidScenario as err:
+        outcome = "rejected" if _named(err) else "unnamed"
+        if outcome == "unnamed" and len(examples) < 10:
+            examples.append(f"{kind} #{i}: {err}"[:300])
+        return outcome
+    except (Exception, RecursionError, MemoryError) as exc:  # the finding itself
+        if len(examples) < 10:
+            examples.append(f"{kind} #{i}: {type(exc).__name__}: {exc}"[:300])
+        return "uncaught"
+
+
 def run(n_files: int, *, seed: int, time_limit: float, memory_mb: float,
         clock: str = "cpu") -> dict:
     timer, signum, now = _CLOCKS[clock]
@@ -143,27 +164,16 @@ def run(n_files: int, *, seed: int, time_limit: float, memory_mb: float,
                 c = per_kind[kind]
                 c["files"] += 1
                 t, t_wall = now(), time.perf_counter()
-                signal.setitimer(timer, time_limit)
+                # The alarm can fire anywhere until it is disarmed, inside an except clause
+                # too, so it is caught around all of it, disarming included.
                 try:
-                    if kind in sweep_mutations.KINDS:
-                        outcome = _SWEEP_OUTCOMES[sweep_mutations.exercise(m, path)]
-                        if outcome in ("unnamed", "injected") and len(examples) < 10:
-                            examples.append(f"{kind} #{i}: {outcome}")
-                    else:
-                        load_scenario(path)
-                        outcome = "loaded"
-                except InvalidScenario as err:
-                    outcome = "rejected" if _named(err) else "unnamed"
-                    if outcome == "unnamed" and len(examples) < 10:
-                        examples.append(f"{kind} #{i}: {err}"[:300])
+                    try:
+                        signal.setitimer(timer, time_limit)
+                        outcome = _exercise(kind, m, path, i, examples)
+                    finally:
+                        signal.setitimer(timer, 0)
                 except _OverTime:
                     outcome = "over_time"
-                except (Exception, RecursionError, MemoryError) as exc:  # the finding itself
-                    outcome = "uncaught"
-                    if len(examples) < 10:
-                        examples.append(f"{kind} #{i}: {type(exc).__name__}: {exc}"[:300])
-                finally:
-                    signal.setitimer(timer, 0)
                 dt = now() - t
                 slowest_wall = max(slowest_wall, time.perf_counter() - t_wall)
                 if dt > time_limit and outcome != "over_time":

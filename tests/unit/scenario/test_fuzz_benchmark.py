@@ -35,6 +35,7 @@ def test_one_file_per_class_meets_the_targets_and_ends_with_json():
 def test_check_mode_exits_non_zero_when_a_target_is_missed():
     # A limit no file can meet: every one is over time, and --check must say so.
     proc = fuzz("--files", "3", "--check", "--time-limit", "1e-6", "--clock", "cpu")
+    assert proc.stdout.strip(), proc.stderr[-2000:]  # an alarm that escaped ends it early
     result = json.loads(proc.stdout.strip().splitlines()[-1])
     assert result["over_time"] >= 1 and not result["targets_met"]
     assert proc.returncode == 1
