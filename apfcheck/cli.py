@@ -44,6 +44,7 @@ try:
     import apfcheck
     from apfcheck.errors import (
         ClaimCollectionError,
+        ExitCode,
         InvalidArgument,
         InvalidScenario,
         InvalidTrace,
@@ -53,14 +54,10 @@ try:
     from apfcheck.fileio import STORAGE_ERRNOS
 except KeyboardInterrupt:  # Ctrl-C while the command line itself loads: nothing written yet
     print("apfcheck: interrupted", file=sys.stderr)
-    raise SystemExit(2) from None
+    raise SystemExit(2) from None  # ExitCode.INTERRUPTED; the import may be what was stopped
 
 __all__ = ["app", "main", "run"]
 
-EXIT_INTERRUPTED = 2
-EXIT_INTERNAL = 3
-EXIT_USAGE = 4
-EXIT_NO_CLAIMS = 5
 #: Typer turns a KeyboardInterrupt into exit code 130; apfcheck documents 2.
 _TYPER_INTERRUPT = 130
 
@@ -103,13 +100,12 @@ scenario_app = typer.Typer(
 )
 app.add_typer(scenario_app, name="scenario")
 
-#: Subsystems that add commands of their own (``equilibria``, ``simulate``, ``falsify``). Each
-#: module defines ``register(app)``; keeping them apart keeps this module thin.
+#: Subsystems that add commands of their own (``equilibria``, ``simulate``, ``falsify``, ...).
+#: Each module defines ``register(app)``; keeping them apart keeps this module thin.
 COMMAND_MODULES = (
     "apfcheck.equilibria.commands",
     "apfcheck.sim.commands",
     "apfcheck.falsify.commands",
-    "apfcheck.cbf.commands",
     "apfcheck.sweep.commands",
     "apfcheck.init.commands",
 )
@@ -118,19 +114,8 @@ COMMAND_MODULES = (
 def _register_command_modules() -> None:
     import importlib
 
-    root = Path(apfcheck.__file__).parent
-    for name in COMMAND_MODULES:
-        # Importing a missing subsystem's module would still import its (heavy) package.
-        if not (root.joinpath(*name.split(".")[1:]).with_suffix(".py")).is_file():
-            continue
-        try:
-            module = importlib.import_module(name)
-        except ModuleNotFoundError as exc:
-            # Only a subsystem that is not there yet is skipped; a broken one must fail loudly.
-            if exc.name is not None and name.startswith(exc.name):
-                continue
-            raise
-        module.register(app)
+    for name in COMMAND_MODULES:  # every one ships with the package: a missing one is a bug
+        importlib.import_module(name).register(app)
 
 
 def _show_version(value: bool) -> None:
@@ -320,13 +305,13 @@ def verify(
         ]
     if not collected:
         _say("no claims collected")
-        return EXIT_NO_CLAIMS
+        return ExitCode.NO_CLAIMS
     if all(c.spec.unmet_needs(s) for c in collected for s in scenarios.values()):
         _say(
             f"no claims to run: none of the {len(collected)} selected applies to the "
             f"scenarios {', '.join(scenarios)} (their content lacks what the claims need)"
         )
-        return EXIT_NO_CLAIMS
+        return ExitCode.NO_CLAIMS
 
     from apfcheck.claims import run_claims
     from apfcheck.report import write_reports
@@ -360,22 +345,21 @@ def verify(
 
 
 def _failure_reason(audit, code: int, fail_on: str) -> str:  # type: ignore[no-untyped-def]
-    from apfcheck.claims.runner import EXIT_ERROR, EXIT_INCONCLUSIVE
 
     counts = audit.summary()
     stops = audit.safety_stops()
-    if code == EXIT_ERROR and stops:
+    if code == ExitCode.ERROR and stops:
         shown = ", ".join(stops[:5]) + (f" and {len(stops) - 5} more" if len(stops) > 5 else "")
         return (f"stopped by the safety time limit (machine too slow or overloaded): {shown}; "
                 "those runs are not verdicts, re-run on a quieter machine")
-    if code == EXIT_ERROR:
+    if code == ExitCode.ERROR:
         errors = counts.get("ERROR", 0) + sum(
             1 for r in audit.results()
             if r.corrected is not None and r.corrected.status.value == "ERROR"
         )
         return (f"errors occurred ({errors} ERROR result{'s' * (errors != 1)}: the audit "
                 "itself failed there, see the report)")
-    if code == EXIT_INCONCLUSIVE:
+    if code == ExitCode.INCONCLUSIVE:
         return f"{counts.get('INCONCLUSIVE', 0)} INCONCLUSIVE under --fail-on {fail_on}"
     return f"{counts.get('REFUTED', 0)} REFUTED under --fail-on {fail_on}"
 
@@ -394,11 +378,11 @@ def _write_partial(partial, exc, out, format_names, timings, write_reports) -> i
         interrupted = True
     if interrupted:
         _say(f"interrupted; {wrote}")
-        return EXIT_INTERRUPTED
+        return ExitCode.INTERRUPTED
     if os.environ.get("APFCHECK_DEBUG") == "1":
         traceback.print_exception(exc)
     _say(f"internal error: {type(exc).__name__}: {exc}; {wrote}")
-    return EXIT_INTERNAL
+    return ExitCode.ERROR
 
 
 @scenario_app.command("show")
@@ -541,7 +525,7 @@ try:
     _register_command_modules()
 except KeyboardInterrupt:  # as at the imports above
     print("apfcheck: interrupted", file=sys.stderr)
-    raise SystemExit(2) from None
+    raise SystemExit(ExitCode.INTERRUPTED) from None
 finally:
     if _IN_MAIN_THREAD:
         signal.signal(signal.SIGINT,
@@ -549,17 +533,18 @@ finally:
 
 
 def _printable(text: object) -> str:
-    r"""``text`` on one line with control characters shown as escapes, so a scenario name or
-    message holding ESC, BEL or CR cannot drive the terminal.
+    r"""``text`` on one line (runs of whitespace, newlines too, become one space) and made safe
+    for the terminal by :func:`apfcheck.textsafe.terminal_safe`, so a scenario name or message
+    holding ESC, BEL or CR cannot drive it.
 
     Examples
     --------
     >>> _printable("a\x1b[2Jb\nc\x07")
     'a\\x1b[2Jb c\\x07'
     """
-    one_line = " ".join(str(text).split())
-    return "".join(c if c.isprintable() else f"\\x{ord(c):02x}" if ord(c) < 256
-                   else f"\\u{ord(c):04x}" for c in one_line)
+    from apfcheck.textsafe import terminal_safe
+
+    return terminal_safe(" ".join(str(text).split()))
 
 
 def _say(message: str) -> None:
@@ -641,17 +626,17 @@ def run(argv: list[str] | None = None) -> int:
             if _STATE.signalled:
                 raise KeyboardInterrupt from exc
             _say(f"error: {exc}")
-            return EXIT_USAGE
+            return ExitCode.USAGE
         except SafetyTimeLimit as exc:
             # Output that would depend on the machine's speed is not written at all.
             _say(f"{exc}; no report written")
-            return EXIT_INTERNAL
+            return ExitCode.ERROR
         except typer.Abort:
             raise KeyboardInterrupt from None
         except typer.TyperException as exc:
             # Usage errors (unknown option, bad value): click would exit 2, apfcheck documents 4.
             _say(f"error: {_usage_message(exc)}")
-            return EXIT_USAGE
+            return ExitCode.USAGE
         except KeyboardInterrupt:
             raise
         except OSError as exc:
@@ -662,7 +647,7 @@ def run(argv: list[str] | None = None) -> int:
             # A write the commands did not name themselves: still the machine's fault.
             where = f" writing {str(exc.filename)!r}" if exc.filename else ""
             _say(f"error: {_FULL_DISK[exc.errno]}{where}")
-            return EXIT_USAGE
+            return ExitCode.USAGE
         except Exception as exc:
             if _STATE.signalled:  # e.g. codac's "initialization failed" after a Ctrl-C
                 raise KeyboardInterrupt from exc
@@ -675,7 +660,7 @@ def run(argv: list[str] | None = None) -> int:
             _say("interrupted")
         except KeyboardInterrupt:
             pass
-        return EXIT_INTERRUPTED
+        return ExitCode.INTERRUPTED
     finally:
         _restore_signal_handlers(previous)
 
@@ -684,7 +669,7 @@ def _internal_error(exc: Exception) -> int:
     if os.environ.get("APFCHECK_DEBUG") == "1":
         traceback.print_exception(exc)
     _say(f"internal error: {type(exc).__name__}: {exc}")
-    return EXIT_INTERNAL
+    return ExitCode.ERROR
 
 
 def main() -> None:

@@ -7,10 +7,13 @@ The CLI maps :class:`ApfcheckError` subclasses to exit codes; anything else is a
 
 from __future__ import annotations
 
+import enum
+
 __all__ = [
     "ApfcheckError",
     "ClaimCollectionError",
     "ClaimTimeout",
+    "ExitCode",
     "InvalidArgument",
     "InvalidScenario",
     "InvalidTrace",
@@ -20,6 +23,29 @@ __all__ = [
     "WitnessRejected",
     "safety_stop_reason",
 ]
+
+
+class ExitCode(enum.IntEnum):
+    """Every exit code of the ``apfcheck`` command, in one place.
+
+    ``OK``, ``REFUTED``, ``ERROR``, ``NO_CLAIMS`` and ``INCONCLUSIVE`` follow from the verdicts
+    (``verify --fail-on`` chooses which count); ``INTERRUPTED`` is Ctrl-C or SIGTERM; ``USAGE``
+    is bad input (a scenario, an option, a file), always with one line naming it; ``ERROR`` is
+    also an internal error or a safety time limit, when apfcheck could not reach a verdict.
+
+    Examples
+    --------
+    >>> int(ExitCode.USAGE), ExitCode(3).name
+    (4, 'ERROR')
+    """
+
+    OK = 0
+    REFUTED = 1
+    INTERRUPTED = 2
+    ERROR = 3
+    USAGE = 4
+    NO_CLAIMS = 5
+    INCONCLUSIVE = 6
 
 
 class ApfcheckError(Exception):

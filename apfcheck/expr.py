@@ -39,7 +39,7 @@ must be real on, are its caller's business.
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping, Sequence
+from collections.abc import Mapping
 from dataclasses import dataclass
 from functools import cached_property, lru_cache
 
@@ -855,11 +855,3 @@ def check_real(parsed: ParsedExpression, values: Mapping[str, np.ndarray], *, ke
     where = f" at {point}" if point else ""
     raise InvalidScenario(key, f"{what}{where} (got {value}): {_short(parsed.source)} must be "
                                f"real and finite for {domain}")
-
-
-def check_variables(parsed: ParsedExpression, *, key: str, required: Sequence[str] = ()
-                    ) -> None:
-    """Raise :class:`InvalidScenario` when ``parsed`` uses none of ``required``."""
-    if required and not (parsed.variables & set(required)):
-        raise InvalidScenario(key, f"expression {_short(parsed.source)} uses none of "
-                                   f"{', '.join(required)}")

@@ -30,10 +30,6 @@ from apfcheck.cbf.search import (
 from apfcheck.claims import Corrected, RecheckResult, Verdict, Witness, claim
 from apfcheck.scenario import dumps_scenario
 
-#: Default class-K gain of the paper's linear form (the paper gives none), per unit time; a
-#: scenario sets its own in ``[cbf] alpha`` (and ``d_min``).
-PAPER_ALPHA = 1.0
-
 
 def _filter_params(scenario) -> dict:
     """Form and gains the scenario's filter uses (robotarium for paper-code, linear else)."""

@@ -138,13 +138,6 @@ def _table(code) -> list[dict]:
     return rows
 
 
-def _raw(doc: dict, dotted: str):
-    node = doc
-    for part in dotted.split("."):
-        node = node.get(part) if isinstance(node, dict) else None
-    return node
-
-
 @claim(
     id="paper-vs-code",
     source="§1.1-§1.8, §2.2, §3 against the published simulation script",

@@ -15,7 +15,6 @@ import datetime as _dt
 import importlib.metadata
 import platform
 import re
-import signal
 import threading
 import time
 import traceback
@@ -39,16 +38,18 @@ from apfcheck.claims.witness import (
     recheck_witness,
     to_jsonable,
 )
-from apfcheck.errors import ClaimTimeout, InvalidArgument, SolverFailure, safety_stop_reason
+from apfcheck.errors import (
+    ClaimTimeout,
+    ExitCode,
+    InvalidArgument,
+    SolverFailure,
+    safety_stop_reason,
+)
 from apfcheck.settings import Settings
+from apfcheck.timelimit import alarm
 
 __all__ = [
     "CHOICES_KEY",
-    "EXIT_ERROR",
-    "EXIT_INCONCLUSIVE",
-    "EXIT_NO_CLAIMS",
-    "EXIT_OK",
-    "EXIT_REFUTED",
     "FAIL_ON",
     "TIMING_KEY",
     "TRACKED_LIBRARIES",
@@ -61,9 +62,6 @@ __all__ = [
     "library_versions",
     "run_claims",
 ]
-
-#: Documented exit codes that depend on the verdicts (2 and 4 belong to the CLI).
-EXIT_OK, EXIT_REFUTED, EXIT_ERROR, EXIT_NO_CLAIMS, EXIT_INCONCLUSIVE = 0, 1, 3, 5, 6
 
 #: ``evidence["stopped_by"]`` of a result cut off by a safety time limit.  Such a result is
 #: no verdict (every budget that decides one is counted in work), so ``exit_code`` gives 3.
@@ -454,23 +452,23 @@ class AuditResult:
             )
         results = list(self.results())
         if not results:
-            return EXIT_NO_CLAIMS
+            return ExitCode.NO_CLAIMS
         if self.safety_stops():
             # A safety time limit fired: those results are no verdicts, whatever fail_on says.
-            return EXIT_ERROR
+            return ExitCode.ERROR
         if fail_on == "never":
-            return EXIT_OK
+            return ExitCode.OK
         statuses = {r.status for r in results}
         statuses_with_corrected = statuses | {
             r.corrected.status for r in results if r.corrected is not None
         }
         if Status.ERROR in statuses_with_corrected:
-            return EXIT_ERROR
+            return ExitCode.ERROR
         if Status.REFUTED in statuses:
-            return EXIT_REFUTED
+            return ExitCode.REFUTED
         if fail_on == "inconclusive" and Status.INCONCLUSIVE in statuses:
-            return EXIT_INCONCLUSIVE
-        return EXIT_OK
+            return ExitCode.INCONCLUSIVE
+        return ExitCode.OK
 
     def to_json_dict(self) -> dict[str, Any]:
         """Return the report.json document (docs/json.md).
@@ -1020,21 +1018,8 @@ def _time_limit(seconds: float) -> Iterator[str | None]:
         with _thread_watchdog(seconds):
             yield None
         return
-    if not hasattr(signal, "setitimer"):
-        yield "this platform has no signal.setitimer"
-        return
-
-    def on_alarm(signum: int, frame: object) -> None:
-        raise ClaimTimeout(safety_stop_reason(seconds))
-
-    previous = signal.signal(signal.SIGALRM, on_alarm)
-    signal.setitimer(signal.ITIMER_REAL, seconds)
-    try:
-        yield None
-    finally:
-        signal.setitimer(signal.ITIMER_REAL, 0)
-        # None means the old handler was not set from Python; the default is the safe stand-in.
-        signal.signal(signal.SIGALRM, signal.SIG_DFL if previous is None else previous)
+    with alarm(seconds, lambda: ClaimTimeout(safety_stop_reason(seconds))) as enforced:
+        yield None if enforced else "this platform has no signal.setitimer"
 
 
 class _WatchdogTimeout(ClaimTimeout):

@@ -25,8 +25,6 @@ from __future__ import annotations
 import contextlib
 import importlib
 import inspect
-import signal
-import threading
 from collections.abc import Callable, Iterator, Mapping, Sequence
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any
@@ -593,21 +591,10 @@ def _time_limit(seconds: float) -> Iterator[None]:
     An outer alarm (the claims runner's) is restored afterwards; none is active while reports
     are written.
     """
-    usable = hasattr(signal, "setitimer") and threading.current_thread() is threading.main_thread()
-    if not usable:
-        yield
-        return
+    from apfcheck.timelimit import alarm
 
-    def on_alarm(signum: int, frame: object) -> None:
-        raise _FigureTimeout
-
-    previous = signal.signal(signal.SIGALRM, on_alarm)
-    signal.setitimer(signal.ITIMER_REAL, seconds)
-    try:
+    with alarm(seconds, _FigureTimeout):
         yield
-    finally:
-        signal.setitimer(signal.ITIMER_REAL, 0)
-        signal.signal(signal.SIGALRM, signal.SIG_DFL if previous is None else previous)
 
 
 def _pair(value: Any, what: str) -> tuple[float, float]:
