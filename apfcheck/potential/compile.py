@@ -27,9 +27,28 @@ def _dirac_delta(x, *order):
     return np.zeros_like(np.asarray(x, dtype=float))
 
 
+def _select(condlist, choicelist, default=0):
+    """``numpy.select`` as nested ``numpy.where``: the same elements, bit for bit.
+
+    A lambdified ``Piecewise`` calls ``select``; numpy's broadcasts every condition and choice
+    up front, which costs more than the arithmetic on the small arrays of a gradient flow.
+
+    Examples
+    --------
+    >>> x = np.array([-1.0, 0.5, 3.0])
+    >>> _select([x < 0, x < 1], [-x, 2 * x], default=np.nan).tolist()
+    [1.0, 1.0, nan]
+    """
+    out = np.asarray(default)
+    for cond, choice in zip(reversed(condlist), reversed(choicelist), strict=True):
+        out = np.where(cond, choice, out)  # the first true condition is applied last
+    return out
+
+
 #: ``modules`` for every numpy lambdify: numpy, plus the distributions SymPy's derivatives of
-#: piecewise functions contain (``Heaviside`` and ``sign`` numpy prints itself).
-NUMPY_MODULES = [{"DiracDelta": _dirac_delta}, "numpy"]
+#: piecewise functions contain (``Heaviside`` and ``sign`` numpy prints itself), and a
+#: cheaper ``select`` for ``Piecewise``.
+NUMPY_MODULES = [{"DiracDelta": _dirac_delta, "select": _select}, "numpy"]
 
 
 def _lambdify_components(args: Sequence[sp.Symbol], exprs: Sequence[sp.Expr]) -> Callable:
