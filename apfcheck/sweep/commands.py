@@ -9,10 +9,9 @@ connection for 30 s and waits forever on a port that accepts but never answers.
 
 from __future__ import annotations
 
+import contextlib
 import socket
-import sys
 import threading
-import time
 from pathlib import Path
 from typing import Annotated
 from urllib.parse import urlsplit
@@ -199,39 +198,24 @@ def start_client(*, scheduler: str | None, workers: int | None):
     return Client(cluster), cluster
 
 
-def _progress_printer():
-    """A ``progress(done, total)`` callback and a closer: rich bar on a TTY, plain lines else."""
-    if sys.stdout.isatty():
-        from rich.progress import (
-            BarColumn,
-            MofNCompleteColumn,
-            Progress,
-            TextColumn,
-            TimeElapsedColumn,
-            TimeRemainingColumn,
-        )
+@contextlib.contextmanager
+def _sweep_progress():
+    """A ``progress(done, total)`` callback for the sweep, shown by :mod:`apfcheck.progress`.
 
-        bar = Progress(TextColumn("sweep"), BarColumn(), MofNCompleteColumn(),
-                       TimeElapsedColumn(), TextColumn("ETA"), TimeRemainingColumn())
-        bar.start()
-        task = bar.add_task("sweep", total=None)
+    Points found in the cache at the start are left out of the counts (and named in the line),
+    so the rate and ETA are those of the points being computed.
+    """
+    from apfcheck.progress import progress_reporter
 
-        def update(done: int, total: int) -> None:
-            bar.update(task, completed=done, total=total)
+    cached: list[int] = []
+    with progress_reporter("sweep", None, unit="points") as update:
+        def progress(done: int, total: int) -> None:
+            if not cached:
+                cached.append(done)
+            info = f"{cached[0]} more from the cache" if cached[0] else ""
+            update(done - cached[0], total=total - cached[0], info=info)
 
-        return update, bar.stop
-    t0 = time.monotonic()
-    first: list[int] = []
-
-    def plain(done: int, total: int) -> None:
-        if not first:
-            first.append(done)  # points found in the cache do not count towards the rate
-        elapsed = time.monotonic() - t0
-        fresh = done - first[0]
-        eta = f", ETA {elapsed / fresh * (total - done):.0f} s" if fresh > 0 else ""
-        print(f"sweep: {done}/{total} points{eta}", flush=True)
-
-    return plain, lambda: None
+        yield progress
 
 
 _REFUSAL_WORDS = {"damaged": "edited or damaged", "other-code": "from other apfcheck code",
@@ -317,13 +301,12 @@ def register(app: typer.Typer) -> None:
         from apfcheck.sweep.run import run_sweep
 
         client, cluster = start_client(scheduler=scheduler, workers=workers)
-        update, close = _progress_printer()
         try:
-            result = run_sweep(doc, ranges, points, items, out, client=client,
-                               settings=settings, resume=resume, sample=how, seed=seed,
-                               base_name=base.name, progress=update)
+            with _sweep_progress() as update:
+                result = run_sweep(doc, ranges, points, items, out, client=client,
+                                   settings=settings, resume=resume, sample=how, seed=seed,
+                                   base_name=base.name, progress=update)
         finally:
-            close()
             client.close()
             if cluster is not None:
                 cluster.close()

@@ -415,3 +415,18 @@ def test_resume_refuses_entries_written_by_other_apfcheck_code(tmp_path, capsys,
     assert _sweep(tmp_path, *args, "--resume") == 0
     assert ("2 computed, 0 from cache, 0 invalid, 2 cache entries refused and recomputed "
             "(2 from other apfcheck code)") in capsys.readouterr().out
+
+
+@pytest.mark.parametrize(("env", "shown"), [({"APFCHECK_PROGRESS_INTERVAL": "0"}, True),
+                                            ({"APFCHECK_PROGRESS": "0"}, False)])
+def test_sweep_progress_follows_the_progress_settings(tmp_path, capsys, monkeypatch,
+                                                      in_process_cluster, env, shown):
+    # The sweep reports progress like every other long command: on stderr, and not at all
+    # under APFCHECK_PROGRESS=0.
+    for key, value in env.items():
+        monkeypatch.setenv(key, value)
+    assert _sweep(tmp_path, "--param", "sim.steps=5:6:2", "--measure", "simulate",
+                  "--out", str(tmp_path / "s")) == 0
+    captured = capsys.readouterr()
+    assert ("apfcheck: sweep: 2/2 points" in captured.err) is shown, captured.err
+    assert "sweep: 2/2" not in captured.out
