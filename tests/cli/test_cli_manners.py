@@ -1,4 +1,4 @@
-"""Consistent command-line manners (issue "newcomer" item 5): ``-s`` everywhere, one default
+"""Consistent command-line manners: ``-s`` everywhere, one default
 profile, typo suggestions from the command's own options, the reason for exit 3, and a start-up
 that does not pay for the heavy libraries."""
 

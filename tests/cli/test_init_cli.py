@@ -1,4 +1,4 @@
-"""``apfcheck init`` on odd targets and odd names (issue 19, item 8): a symlink to an empty
+"""``apfcheck init`` on odd targets and odd names: a symlink to an empty
 folder is followed, a dangling one refused with one line, and every path it prints shows
 ESC, U+202E and other control or bidi characters as escapes, neither raw nor dropped."""
 

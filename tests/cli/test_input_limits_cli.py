@@ -1,7 +1,6 @@
 """Odd and oversized scenario files end to end: exit 4, one line, no traceback, nothing hangs.
 
-Regression tests of issue "Hardening" defects 1-5 and 10 and of "check before working"
-(issue "A newcomer's first hour", item 2), run through ``python -m apfcheck.cli``.
+Each runs through ``python -m apfcheck.cli``.
 """
 
 import os

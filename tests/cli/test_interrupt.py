@@ -1,6 +1,6 @@
 """Ctrl-C (and SIGTERM) at any moment exits 2 with one line and no traceback, and never leaves
 a half-written report; a run stopped mid-way writes the claims that finished, marked
-incomplete (issue "Hardening" defect 18; "newcomer" item 2)."""
+incomplete."""
 
 import json
 import os

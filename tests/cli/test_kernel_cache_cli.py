@@ -1,5 +1,4 @@
-"""End-to-end: the kernels compiled for a user's potential are cached on disk (issue 19,
-item 10).
+"""End-to-end: the kernels compiled for a user's potential are cached on disk.
 
 Every distinct expression paid about 42 s of numba compilation in every process.  Now the
 first ``apfcheck simulate`` compiles and stores the kernels in ``APFCHECK_CACHE_DIR``, and a

@@ -1,4 +1,4 @@
-"""End-to-end: numbers at the edge (issue 19, items 5 and 6).
+"""End-to-end: numbers at the edge.
 
 ``k_att = 1e200`` froze every robot: the saturation took ``sqrt(ux*ux + uy*uy)``, the squares
 overflowed, and ``u *= max_speed / inf`` made every velocity 0.  A saturated force must give

@@ -1,7 +1,7 @@
 """Every command checks where it writes before it computes anything, and exits 4 with one
-line when it cannot write there (issue "Hardening" defects 14, 15; "newcomer" item 2); a
+line when it cannot write there; a
 forged manifest deletes nothing that is not apfcheck's, and a full disk is exit 4 with the old
-report set kept (issue 19, items 2 and 9)."""
+report set kept."""
 
 import hashlib
 import json

@@ -1,4 +1,4 @@
-"""The memory budget's estimate against measured runs (issue 19, item 6).
+"""The memory budget's estimate against measured runs.
 
 10,000 robots for 20 steps peaked at 5.19 GB while the estimate said 0.2 GB and let it
 through.  ``MEASURED`` holds the peak resident memory of real ``apfcheck simulate --force``

@@ -1,5 +1,5 @@
 """Hypothesis suite: norms neither overflow nor underflow, and keep their bits where the
-plain ``sqrt(x*x + y*y)`` was right (issue 19, item 5)."""
+plain ``sqrt(x*x + y*y)`` was right."""
 
 import dataclasses
 import math

@@ -1,6 +1,6 @@
 """Whatever text apfcheck prints through terminal_safe (paths, names), the line holds no
 character that can drive or reorder the terminal, and it reads back as the exact text: nothing
-is printed raw and nothing is dropped (issue 19, item 8; docs/limits.md)."""
+is printed raw and nothing is dropped (docs/limits.md)."""
 
 import ast
 import unicodedata

@@ -1,5 +1,5 @@
 """apfcheck.fileio: an atomic write that the machine refuses is a one-line OutputError and
-leaves the old file (issue 19, item 9)."""
+leaves the old file."""
 
 import errno
 import os

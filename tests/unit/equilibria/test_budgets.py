@@ -1,5 +1,5 @@
 """The enumeration's and the basins' work budgets come from the Settings they are given, and a
-budget that stops the work is named, with its value, where the verdict says why (issue 21)."""
+budget that stops the work is named, with its value, where the verdict says why."""
 
 import tomllib
 

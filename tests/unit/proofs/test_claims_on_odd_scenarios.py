@@ -1,5 +1,5 @@
 """Shipped claims on scenarios the presets never exercise: each gets a real verdict or a
-not-applicable record naming the missing need, never an ERROR (issue 11, defects 6-9, 11)."""
+not-applicable record naming the missing need, never an ERROR."""
 
 import dataclasses
 

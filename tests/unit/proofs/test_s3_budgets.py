@@ -1,5 +1,5 @@
 """The simulation claims read their work budgets (seeds swept, replay window, witness tries)
-from the Settings of the run, not from module constants (issue 21)."""
+from the Settings of the run, not from module constants."""
 
 import dataclasses
 from types import SimpleNamespace

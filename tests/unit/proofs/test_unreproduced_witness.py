@@ -45,7 +45,7 @@ def test_violations_are_tried_within_the_work_budget_only(monkeypatch, tries):
     assert v.status is Status.INCONCLUSIVE
     assert "5 of 11 episodes" in v.message and "not reproducible" in v.evidence["reason"]
     assert v.evidence["finder_margins"] == [-0.5, -0.4, -0.3][:tries]
-    # The reason names the budgets that ran out, with their values (issue 21).
+    # The reason names the budgets that ran out, with their values.
     assert (f"witness_tries={tries} exhausted: {tries} tried, each within replay_window=50 "
             "steps") in v.evidence["reason"]
 

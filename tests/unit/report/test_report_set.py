@@ -1,5 +1,5 @@
 """A report set is replaced as a whole, stale files are removed only if apfcheck wrote them,
-and a run that dies half-way is repaired by the next (issue "Hardening" defects 16, 17)."""
+and a run that dies half-way is repaired by the next."""
 
 import hashlib
 import json
@@ -107,7 +107,7 @@ def test_ctrl_c_while_the_set_is_swapped_in_waits_until_it_is_whole(audits, tmp_
 
     def replace_and_interrupt(src, dst):
         moves.append(dst)
-        if len(moves) == 1:  # Ctrl-C right after the first file is in place (defect 17)
+        if len(moves) == 1:  # Ctrl-C right after the first file is in place
             signal.raise_signal(signal.SIGINT)
         real(src, dst)
 

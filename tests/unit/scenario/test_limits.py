@@ -1,4 +1,4 @@
-"""Input limits (issue "Hardening" defects 1-5 and 10, the minor items; "check before working").
+"""Input limits.
 
 Each test here failed on the loader before the limits existed: it crashed, hung, took minutes,
 or accepted what it now refuses.  The files are built small enough to keep every test fast.

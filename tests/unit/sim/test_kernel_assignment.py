@@ -1,4 +1,4 @@
-"""The kernel's nearest-energy assignment is scipy's, to the bit (issue 15 item 5).
+"""The kernel's nearest-energy assignment is scipy's, to the bit.
 
 The simulator re-assigns inside the compiled kernel instead of returning to Python for
 ``linear_sum_assignment``; results must not change, ties included.

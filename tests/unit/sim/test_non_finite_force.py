@@ -1,4 +1,4 @@
-"""A robot on a pole of the field is held still and logged (issue 11, defect 10).
+"""A robot on a pole of the field is held still and logged.
 
 Validation rejects a start on a pole, so the pole is reached by placing a robot on a tree
 centre in the batch state, as a mid-run state would.

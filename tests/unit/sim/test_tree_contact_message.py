@@ -1,4 +1,4 @@
-"""sim.no-tree-collisions says "touched" when the smallest body gap is exactly 0 (defect 10).
+"""sim.no-tree-collisions says "touched" when the smallest body gap is exactly 0.
 
 Contact without entry is not a violation of "no robot body enters a tree", but the verdict
 must not claim that no body touched one.

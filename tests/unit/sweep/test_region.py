@@ -29,7 +29,7 @@ def test_repelling_goal_gives_a_ring_of_minima_outside_the_goal_ball():
                 refute=False).boxes[0].status == "undecided"
 
 
-# --- the region certifies the scenario's own potential (issue 21) -------------------------
+# --- the region certifies the scenario's own potential -------------------------
 
 import dataclasses  # noqa: E402
 

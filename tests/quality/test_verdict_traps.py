@@ -1,8 +1,9 @@
-"""The thirteen points of an independent review of apfcheck's verdicts on the paper's presets.
+"""Traps a verdict on the paper's presets can fall into, each pinned by a test.
 
-Each test pins one point: a verdict that rested on an apfcheck choice, a degenerate witness, or
-a re-check that shared the finder's code.  Claims run through the runner (so witnesses are
-re-validated) on the quick budget; runs are shared between tests of the same claim.
+A verdict that rests on an apfcheck choice, a degenerate witness, a re-check that shares the
+finder's code, a premise that fails, a headline that miscounts.  Claims run through the runner
+(so witnesses are re-validated) on the quick budget; runs are shared between tests of the same
+claim.
 """
 
 from __future__ import annotations
@@ -47,9 +48,8 @@ def _trajectory_checks(result):
             yield outcome
 
 
-# 1 ------------------------------------------------------------------------------------------
-def test_p01_nearest_fire_is_not_refuted_by_apfcheck_cap_alone():
-    # Issue 20 keeps the preset's own rule in the headline (see test_i20_p3_...): a refutation
+def test_nearest_fire_is_not_refuted_by_apfcheck_cap_alone():
+    # The headline keeps the preset's own rule (test_nearest_fire_headline_runs_...): a refutation
     # that rests on apfcheck's capped reading is labelled reading-dependent, not robust.
     r = _result("sim.nearest-fire", "paper")
     assert r.evidence["allocation_reading"] == "nearest-energy"
@@ -60,9 +60,8 @@ def test_p01_nearest_fire_is_not_refuted_by_apfcheck_cap_alone():
     assert "cap is apfcheck's" in r.corrected.statement
 
 
-# 2 ------------------------------------------------------------------------------------------
 @pytest.mark.parametrize("claim_id", ["energy.never-depleted", "sim.no-tree-collisions"])
-def test_p02_idle_rule_is_labelled_where_it_drives_the_verdict(claim_id):
+def test_idle_rule_is_labelled_where_it_drives_the_verdict(claim_id):
     r = _result(claim_id, "paper")
     assert r.status is Status.REFUTED
     idle = r.evidence["idle_rule"]
@@ -70,9 +69,8 @@ def test_p02_idle_rule_is_labelled_where_it_drives_the_verdict(claim_id):
     assert "sim.idle" in r.message
 
 
-# 3 ------------------------------------------------------------------------------------------
 @pytest.mark.parametrize("claim_id", ["thm1.hypotheses", "thm3.hypotheses"])
-def test_p03_hypotheses_report_both_domains_with_one_convention(claim_id):
+def test_hypotheses_report_both_domains_with_one_convention(claim_id):
     r = _result(claim_id, "paper")
     assert set(r.evidence["domains"]) == {"free space", "whole domain"}
     assert r.message.startswith("free space")
@@ -80,8 +78,7 @@ def test_p03_hypotheses_report_both_domains_with_one_convention(claim_id):
     assert r.corrected.statement.startswith("Sub-result, whole domain")
 
 
-# 4 ------------------------------------------------------------------------------------------
-def test_p04_regularity_states_c1_and_c2_is_a_finding():
+def test_regularity_states_c1_and_c2_is_a_finding():
     r = _result("model.regularity", "paper")
     assert r.status is Status.PROVED
     assert "continuously differentiable" in _claims()["model.regularity"].spec.statement
@@ -91,8 +88,7 @@ def test_p04_regularity_states_c1_and_c2_is_a_finding():
         assert spec.statement.startswith("apfcheck finding")
 
 
-# 5 ------------------------------------------------------------------------------------------
-def test_p05_energy_model_is_decided_from_eq26_whatever_the_costs():
+def test_energy_model_is_decided_from_eq26_whatever_the_costs():
     import dataclasses
 
     from apfcheck.claims.spec import ClaimContext
@@ -111,9 +107,8 @@ def test_p05_energy_model_is_decided_from_eq26_whatever_the_costs():
     assert not w.recheck(tampered).ok
 
 
-# 6 ------------------------------------------------------------------------------------------
-def test_p06_liveness_witness_is_an_exact_rest_point_and_says_it_is_non_generic():
-    # paper-code: no robot-robot repulsion, so its own APF nominal has the rest point (issue 20).
+def test_liveness_witness_is_an_exact_rest_point_and_says_it_is_non_generic():
+    # paper-code: no robot-robot repulsion, so its own APF nominal has the rest point.
     r = _result("cbf.liveness", "paper-code")
     assert r.status is Status.REFUTED
     v = r.witness.data["variables"]
@@ -125,8 +120,7 @@ def test_p06_liveness_witness_is_an_exact_rest_point_and_says_it_is_non_generic(
     assert r.corrected.status is Status.PROVED and "h = 0" in r.corrected.statement
 
 
-# 7 ------------------------------------------------------------------------------------------
-def test_p07_slow_passage_near_a_saddle_is_not_an_arrival():
+def test_slow_passage_near_a_saddle_is_not_an_arrival():
     from apfcheck.equilibria.basins import basins
 
     s = load_scenario("paper")
@@ -137,9 +131,8 @@ def test_p07_slow_passage_near_a_saddle_is_not_an_arrival():
     assert bm.goal_fraction == 1.0
 
 
-# 8 ------------------------------------------------------------------------------------------
 @pytest.mark.parametrize("scenario", ["paper", "paper-code"])
-def test_p08_convergence_witness_is_strongest_and_in_free_space(scenario):
+def test_convergence_witness_is_strongest_and_in_free_space(scenario):
     from apfcheck.equilibria.grid import free_mask
 
     r = _result("thm1.convergence", scenario)
@@ -155,10 +148,9 @@ def test_p08_convergence_witness_is_strongest_and_in_free_space(scenario):
         assert r.evidence["witness_trapped_fraction"] > 0
 
 
-# 9 ------------------------------------------------------------------------------------------
 @pytest.mark.parametrize("claim_id", ["energy.never-depleted", "sim.return-to-charge",
                                       "sim.no-tree-collisions", "thm2.collision-avoidance"])
-def test_p09_trajectory_witnesses_are_replayed_by_independent_code(claim_id):
+def test_trajectory_witnesses_are_replayed_by_independent_code(claim_id):
     checked = list(_trajectory_checks(_result(claim_id, "paper")))
     assert checked
     for outcome in checked:
@@ -167,16 +159,14 @@ def test_p09_trajectory_witnesses_are_replayed_by_independent_code(claim_id):
         assert "reference stepper" in outcome.revalidation.method
 
 
-# 10 -----------------------------------------------------------------------------------------
-def test_p10_forward_invariance_names_the_lemma_and_its_hypotheses():
+def test_forward_invariance_names_the_lemma_and_its_hypotheses():
     r = _result("cbf.forward-invariance", "paper")
     assert r.evidence["basis"] == "lemma"
     hyps = " ".join(r.evidence["lemma_hypotheses"])
     assert "locally Lipschitz" in hyps and "exists" in hyps
 
 
-# 11 -----------------------------------------------------------------------------------------
-def test_p11_paper_vs_code_rows_are_text_against_code():
+def test_paper_vs_code_rows_are_text_against_code():
     r = _result("paper-vs-code", "paper-code")
     rows = {row["aspect"]: row for row in r.evidence["rows"]}
     assert rows["fire positions"]["status"] == "text silent"
@@ -186,21 +176,19 @@ def test_p11_paper_vs_code_rows_are_text_against_code():
     assert all("text_source" in row for row in rows.values())
 
 
-# 12 -----------------------------------------------------------------------------------------
-def test_p12_theorem2_is_a_continuous_time_verdict():
+def test_theorem2_is_a_continuous_time_verdict():
     r = _result("thm2.collision-avoidance", "paper")
     assert r.status is Status.PROVED
     assert r.evidence["pair_term_limit_at_contact"] == "oo"
     assert r.corrected.statement.startswith("Sampled-data sub-result")
     assert r.corrected.evidence["search_budget"]["episodes"] > 1
-    # paper-code has no robot-robot repulsion: the theorem's premise fails there (issue 20).
+    # paper-code has no robot-robot repulsion: the theorem's premise fails there.
     code = _outcome("thm2.collision-avoidance", "paper-code")
     assert code.results == ()
     assert code.not_applicable_for("paper-code").reason.startswith("premise fails:")
 
 
-# 13 -----------------------------------------------------------------------------------------
-def test_p13_ring_arrival_is_not_called_reaching_the_goal():
+def test_ring_arrival_is_not_called_reaching_the_goal():
     from apfcheck.equilibria.basins import basins
 
     s = load_scenario("paper-code")
@@ -209,8 +197,7 @@ def test_p13_ring_arrival_is_not_called_reaching_the_goal():
     assert "ring" in bm.stats["goal_fraction_means"]
 
 
-# Issue 20 ===================================================================================
-# 8: the published script's own scoring rules -------------------------------------------------
+# The published script's own scoring rules --------------------------------------------------------
 SCRIPT_TRACE = Path(__file__).resolve().parents[1] / "data" / "script_trace.npz"
 #: The script's events in its own log: (main-loop iteration from 0, kind, fire or robot).
 SCRIPT_EVENTS = [(641, "fire_out", 0), (1200, "low_battery", 3), (1425, "recharge", 3),
@@ -222,7 +209,7 @@ def _script_events(result):
             for e in result.events]
 
 
-def test_i20_p08_paper_code_scores_the_scripts_own_trajectory_as_the_script_does():
+def test_paper_code_scores_the_scripts_own_trajectory_as_the_script_does():
     from apfcheck.scenario import dumps_scenario, loads_scenario
     from apfcheck.sim.recorded import read_trajectory, score_trajectory
 
@@ -243,7 +230,7 @@ def test_i20_p08_paper_code_scores_the_scripts_own_trajectory_as_the_script_does
     assert fire2 == 1605 - 49
 
 
-def test_i20_p08_robotarium_engine_closed_loop_is_within_1_percent_of_the_script():
+def test_robotarium_engine_closed_loop_is_within_1_percent_of_the_script():
     import dataclasses
 
     from apfcheck.sim import simulate
@@ -266,8 +253,8 @@ def test_i20_p08_robotarium_engine_closed_loop_is_within_1_percent_of_the_script
     assert all(abs(g - w) <= 0.01 * w for g, w in zip(got, want, strict=True)), (got, want)
 
 
-# Issue 20, point 9 ------------------------------------------------------------------------
-def test_i20_p09_ring_across_the_arena_edge_is_listed_on_a_domain_that_holds_it():
+# Rings across the arena edge ---------------------------------------------------------------------
+def test_ring_across_the_arena_edge_is_listed_on_a_domain_that_holds_it():
     # Paper-code's fire 1 ring (r ~ 0.209 around (-0.8, 0.5)) crosses x = -1, so on the arena
     # alone the winding along its boundary meets zeros of grad U and the listing is never
     # complete. The domain is the arena joined with a square that holds the whole ring.
@@ -289,9 +276,8 @@ def test_i20_p09_ring_across_the_arena_edge_is_listed_on_a_domain_that_holds_it(
     assert all("domain" not in g for k, g in goals.items() if k != "fire:1")
 
 
-# Issue 20 -------------------------------------------------------------------------------------
-# 2 (premises) ---------------------------------------------------------------------------------
-def test_i20_p2_a_theorem_whose_premise_fails_is_not_applicable_not_refuted():
+# Premises ----------------------------------------------------------------------------------------
+def test_a_theorem_whose_premise_fails_is_not_applicable_not_refuted():
     outcome = _outcome("thm2.collision-avoidance", "paper-code")
     assert outcome.results == ()  # neither REFUTED nor any other verdict: nothing to count
     na = outcome.not_applicable_for("paper-code")
@@ -308,8 +294,8 @@ def test_i20_p2_a_theorem_whose_premise_fails_is_not_applicable_not_refuted():
     assert "Theorem 2's premise fails" in pvc.message
 
 
-# 3 (the scenario, not a stand-in) ---------------------------------------------------------------
-def test_i20_p3_liveness_uses_the_scenarios_own_nominal_and_goals():
+# The scenario, not a stand-in --------------------------------------------------------------------
+def test_liveness_uses_the_scenarios_own_nominal_and_goals():
     from apfcheck.equilibria.grid import free_mask
 
     paper = _result("cbf.liveness", "paper")
@@ -328,7 +314,7 @@ def test_i20_p3_liveness_uses_the_scenarios_own_nominal_and_goals():
     assert free_mask(load_scenario("paper-code"), np.asarray(v["positions"])).all()
 
 
-def test_i20_p3_nearest_fire_headline_runs_the_presets_own_allocation():
+def test_nearest_fire_headline_runs_the_presets_own_allocation():
     for scenario in ("paper", "paper-code"):
         r = _result("sim.nearest-fire", scenario)
         assert r.evidence["allocation_reading"] == load_scenario(scenario).sim.allocation
@@ -338,7 +324,7 @@ def test_i20_p3_nearest_fire_headline_runs_the_presets_own_allocation():
     assert r.evidence["other_allocation_readings"] == ["nearest"]
 
 
-def test_i20_p3_a_goal_that_is_a_pole_is_not_a_minimum():
+def test_a_goal_that_is_a_pole_is_not_a_minimum():
     r = _result("potential.goal-minimum", "paper-code")
     assert r.status is not Status.PROVED
     assert "pole" in r.message and "not a minimum" in r.message
@@ -352,7 +338,7 @@ def test_i20_p3_a_goal_that_is_a_pole_is_not_a_minimum():
     assert _result("potential.goal-minimum", "paper").status is Status.PROVED
 
 
-def test_i20_p3_lasalle_witness_lies_in_the_free_space():
+def test_lasalle_witness_lies_in_the_free_space():
     from apfcheck.equilibria.grid import free_mask
 
     r = _result("lasalle.invariant-set", "paper-code")
@@ -362,8 +348,8 @@ def test_i20_p3_lasalle_witness_lies_in_the_free_space():
     assert r.evidence["witness_in_free_space"] is True
 
 
-# 6 (reproducible witness values) ----------------------------------------------------------------
-def test_i20_p6_trajectory_messages_quote_the_replayed_value_and_mark_chaos():
+# Reproducible witness values ---------------------------------------------------------------------
+def test_trajectory_messages_quote_the_replayed_value_and_mark_chaos():
     r = _result("sim.no-tree-collisions", "paper")
     assert "on the independent replay" in r.message  # not the finder's own number
     w = r.witness.data
@@ -380,9 +366,7 @@ def test_i20_p6_trajectory_messages_quote_the_replayed_value_and_mark_chaos():
     assert "chaotic" not in sampled.revalidation.detail
 
 
-# Issue 20 ------------------------------------------------------------------------------------
-# Points of the second review ("verdicts a hostile expert accepts") that this file pins: 1 (the
-# census of every choice), 5 (honest counts) and 7 (corrected statements that say something).
+# The census of every choice, honest counts, corrected statements that say something.
 
 FOREST7 = str(Path(__file__).resolve().parents[1] / "cli" / "data" / "forest7.toml")
 
@@ -397,9 +381,8 @@ def _plain_result(claim_id: str, scenario):
     return results[0] if results else None
 
 
-# 1 ------------------------------------------------------------------------------------------
 @pytest.mark.parametrize("ref", ["paper", "paper-code", FOREST7])
-def test_i20_p01_every_key_a_check_can_read_is_fixed_by_the_text_or_declared(ref):
+def test_every_key_a_check_can_read_is_fixed_by_the_text_or_declared(ref):
     from apfcheck.scenario.census import census
     from apfcheck.scenario.model import scenario_keys
     from apfcheck.scenario.tracing import _all_keys
@@ -410,7 +393,7 @@ def test_i20_p01_every_key_a_check_can_read_is_fixed_by_the_text_or_declared(ref
     assert census(s).uncovered == ()
 
 
-def test_i20_p01_the_choices_the_review_found_are_declared_with_readings_that_cite_the_text():
+def test_the_known_choices_are_declared_with_readings_that_cite_the_text():
     s = load_scenario("paper")
 
     def readings_of(key):
@@ -436,7 +419,7 @@ def test_i20_p01_the_choices_the_review_found_are_declared_with_readings_that_ci
     assert exits["left_forest"] is True and exits["deepest_exit"] > 0
 
 
-def test_i20_p01_the_per_robot_qp_of_section_2_6_lets_robots_into_contact_on_paper():
+def test_the_per_robot_qp_of_section_2_6_lets_robots_into_contact_on_paper():
     from apfcheck.scenario import apply_reading
     from apfcheck.sim import simulate
 
@@ -452,8 +435,7 @@ def test_i20_p01_the_per_robot_qp_of_section_2_6_lets_robots_into_contact_on_pap
     assert mins["centralised"] >= 0 > mins["per-robot"]
 
 
-# 4 ------------------------------------------------------------------------------------------
-def test_i20_p04_theorem2_rests_on_the_simulators_own_gradient_segment_by_segment():
+def test_theorem2_rests_on_the_simulators_own_gradient_segment_by_segment():
     import itertools
     import math
 
@@ -501,8 +483,7 @@ def test_i20_p04_theorem2_rests_on_the_simulators_own_gradient_segment_by_segmen
     assert r.corrected.statement.startswith("Sampled-data sub-result")
 
 
-# 5 ------------------------------------------------------------------------------------------
-def test_i20_p05_the_headline_counts_distinct_claims_and_every_rerun_without_a_verdict():
+def test_the_headline_counts_distinct_claims_and_every_rerun_without_a_verdict():
     from apfcheck.claims import AuditResult, ClaimOutcome, ClaimResult, ClaimSpec
     from apfcheck.claims.robustness import ReadingOutcome, Robustness
     from apfcheck.report.robustness import paper_refutations_line
@@ -532,7 +513,6 @@ def test_i20_p05_the_headline_counts_distinct_claims_and_every_rerun_without_a_v
     assert "1 of the 4 re-runs behind them gave no verdict (1 ended in ERROR)" in line
 
 
-# 7 ------------------------------------------------------------------------------------------
 def _family_member():
     """The paper preset with every number a corrected statement could depend on moved."""
     import dataclasses as dc
@@ -556,7 +536,7 @@ def _content(result):
     return (c.statement, c.status, c.message, repr(sorted(c.evidence.items())))
 
 
-def test_i20_p07_no_corrected_statement_holds_alike_for_every_scenario_of_the_family():
+def test_no_corrected_statement_holds_alike_for_every_scenario_of_the_family():
     """A corrected statement whose verdict, message and evidence come out the same on every
     member of the family (the presets and a paper with its numbers moved) reads nothing of the
     scenario: it restates a definition (dE/dL = -c_L, p_dot - u = 0), not a finding."""
@@ -581,7 +561,7 @@ def test_i20_p07_no_corrected_statement_holds_alike_for_every_scenario_of_the_fa
 
 @pytest.mark.parametrize("claim_id", ["energy.model-consistency", "unicycle.lyapunov-decrease",
                                       "energy.never-depleted"])
-def test_i20_p07_a_refutation_without_a_corrected_statement_says_why(claim_id):
+def test_a_refutation_without_a_corrected_statement_says_why(claim_id):
     r = _plain_result(claim_id, "paper")
     assert r.status is Status.REFUTED and r.corrected is None
     assert "for every scenario" in r.evidence["corrected_omitted"]
