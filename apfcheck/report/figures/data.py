@@ -24,13 +24,13 @@ from __future__ import annotations
 
 import contextlib
 import importlib
-import inspect
 from collections.abc import Callable, Iterator, Mapping, Sequence
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from apfcheck.claims.verdict import Status
 from apfcheck.errors import InvalidArgument, SafetyTimeLimit, safety_stop_reason
 
 if TYPE_CHECKING:
@@ -406,10 +406,9 @@ def _equilibrium_report(scenario: Scenario, goal: Sequence[float], *, timeout_s:
         return find
     # A figure only needs the interval certification; the 50-digit re-validation is what a
     # claim relies on, and it would double the cost of every report.
-    options = _accepted(find, {"revalidate": False})
     try:
         with _time_limit(timeout_s):
-            return find(scenario, tuple(goal), **options)
+            return find(scenario, tuple(goal), revalidate=False)
     except _FigureTimeout:
         raise SafetyTimeLimit(
             f"figure data: find_critical_points {safety_stop_reason(timeout_s)}") from None
@@ -420,22 +419,18 @@ def _equilibrium_report(scenario: Scenario, goal: Sequence[float], *, timeout_s:
 def _marks(report: Any) -> CriticalPoints | Unavailable:
     if isinstance(report, Unavailable):
         return report
-    raw = getattr(report, "critical_points", None)
-    if raw is None:
-        return Unavailable("find_critical_points returned no critical_points")
     marks = []
     try:
-        for cp in raw:
-            kind = str(_field(cp, "type"))
+        for cp in report.critical_points:
+            kind = str(cp.type)
             marks.append(CriticalPointMark(
-                point=_pair(_field(cp, "point"), "critical point"),
+                point=_pair(cp.point, "critical point"),
                 type=kind if kind in CRITICAL_TYPES else "undecided",
-                certified=bool(_field(cp, "certified", False)),
+                certified=bool(cp.certified),
             ))
-    except (AttributeError, InvalidArgument, KeyError, TypeError, ValueError) as exc:
+    except InvalidArgument as exc:
         return Unavailable(f"find_critical_points returned an unreadable point: {exc}")
-    complete = getattr(report, "complete", None)
-    return CriticalPoints(tuple(marks), None if complete is None else bool(complete))
+    return CriticalPoints(tuple(marks), bool(report.complete))
 
 
 def basin_data(scenario: Scenario, goal: Sequence[float], *, n: int = 61,
@@ -443,35 +438,28 @@ def basin_data(scenario: Scenario, goal: Sequence[float], *, n: int = 61,
                ) -> BasinData | Unavailable:
     """Basins of attraction from ``apfcheck.equilibria.basins(scenario, goal, n=n)``.
 
-    ``report``, the subsystem's critical-point report for this goal, is passed on when
-    ``basins`` accepts it, so the critical points are not searched for twice.
+    ``report``, the subsystem's critical-point report for this goal (None: ``basins`` finds
+    them), is passed on so the critical points are not searched for twice.
     """
     compute = optional_api("apfcheck.equilibria.basins", "basins")
     if isinstance(compute, Unavailable):
         return compute
-    options = {} if report is None else _accepted(compute, {"report": report})
     try:
         with _time_limit(timeout_s):
-            result = compute(scenario, tuple(goal), n=n, **options)
+            result = compute(scenario, tuple(goal), n=n, report=report)
     except _FigureTimeout:
         raise SafetyTimeLimit(f"figure data: basins {safety_stop_reason(timeout_s)}") from None
     except Exception as exc:
         return Unavailable(f"basins raised {_describe(exc)}")
-    labels = _first_attr(result, ("labels", "label", "basin", "basins"))
-    x, y = getattr(result, "x", None), getattr(result, "y", None)
-    if labels is None or x is None or y is None:
-        return Unavailable("basins returned no x, y and labels")
-    x, y, labels = np.asarray(x, float), np.asarray(y, float), np.asarray(labels)
+    x, y = np.asarray(result.x, float), np.asarray(result.y, float)
+    labels = np.asarray(result.labels)
     if x.ndim == 2:  # meshgrid form
         x, y = x[0, :], y[:, 0]
     if labels.shape != (y.size, x.size):
         return Unavailable(
             f"basins returned labels of shape {labels.shape}, expected {(y.size, x.size)}"
         )
-    fraction = _first_attr(result, ("fraction_to_goal", "fraction_reaching_goal",
-                                    "goal_fraction", "fraction"))
-    return BasinData(x, y, labels.astype(int), None if fraction is None else float(fraction),
-                     _pair(goal, "goal"))
+    return BasinData(x, y, labels.astype(int), float(result.goal_fraction), _pair(goal, "goal"))
 
 
 def sim_data(scenario: Scenario, *, steps: int | None = None,
@@ -497,13 +485,10 @@ def sim_data(scenario: Scenario, *, steps: int | None = None,
         raise SafetyTimeLimit(f"figure data: simulate {safety_stop_reason(timeout_s)}") from None
     except Exception as exc:
         return Unavailable(f"simulate raised {_describe(exc)}")
-    try:
-        positions = np.asarray(result.positions, dtype=float)
-        battery = np.asarray(result.battery, dtype=float)
-        intensity = np.asarray(result.fire_intensity, dtype=float)
-        raw_barrier = getattr(result, "min_barrier", None)
-    except (AttributeError, TypeError, ValueError) as exc:
-        return Unavailable(f"simulate returned no usable traces: {exc}")
+    positions = np.asarray(result.positions, dtype=float)
+    battery = np.asarray(result.battery, dtype=float)
+    intensity = np.asarray(result.fire_intensity, dtype=float)
+    raw_barrier = result.min_barrier
     n_robots, n_fires = scenario.robots.count, len(scenario.fires)
     if positions.ndim != 3 or positions.shape[1:] != (n_robots, 2):
         return Unavailable(f"simulate returned positions of shape {positions.shape}, "
@@ -523,14 +508,9 @@ def sim_data(scenario: Scenario, *, steps: int | None = None,
                                f"expected ({frames},)")
         if not np.isfinite(barrier).any():
             barrier = None
-    events = getattr(result, "events", None)
-    try:
-        n_events = None if events is None else len(events)
-    except TypeError:
-        n_events = None
     return SimData(positions, battery, intensity, barrier, float(scenario.sim.dt),
                    float(scenario.energy.low_threshold), float(scenario.fire.threshold),
-                   n_events)
+                   len(result.events))
 
 
 def counterexamples(audit: AuditResult) -> tuple[Counterexample, ...]:
@@ -546,7 +526,7 @@ def counterexamples(audit: AuditResult) -> tuple[Counterexample, ...]:
             if result.corrected is not None:
                 candidates.append((result.corrected.status, result.corrected.witness, True))
             for status, witness, corrected in candidates:
-                if getattr(status, "value", status) != "REFUTED" or witness is None:
+                if status is not Status.REFUTED or witness is None:
                     continue
                 if witness.kind != "trajectory":
                     continue
@@ -574,16 +554,6 @@ def _replay(claim_id: str, scenario_name: str, corrected: bool,
                           scene_layout(scenario), sim)
 
 
-def _accepted(fn: Callable[..., Any], options: Mapping[str, Any]) -> dict[str, Any]:
-    """The ``options`` that ``fn`` takes by keyword (an older API may not have them)."""
-    try:
-        parameters = inspect.signature(fn).parameters
-    except (TypeError, ValueError):
-        return {}
-    return {k: v for k, v in options.items()
-            if k in parameters and parameters[k].kind is not inspect.Parameter.POSITIONAL_ONLY}
-
-
 @contextlib.contextmanager
 def _time_limit(seconds: float) -> Iterator[None]:
     """Raise _FigureTimeout in the block after ``seconds`` (main thread only; else no limit).
@@ -605,22 +575,6 @@ def _pair(value: Any, what: str) -> tuple[float, float]:
     if arr.shape != (2,) or not np.isfinite(arr).all():
         raise InvalidArgument(f"{what} must be two finite numbers, got {value!r}")
     return float(arr[0]), float(arr[1])
-
-
-def _field(obj: Any, name: str, *default: Any) -> Any:
-    if isinstance(obj, Mapping):
-        return obj[name] if not default else obj.get(name, default[0])
-    if default:
-        return getattr(obj, name, default[0])
-    return getattr(obj, name)
-
-
-def _first_attr(obj: Any, names: Sequence[str]) -> Any:
-    for name in names:
-        value = getattr(obj, name, None)
-        if value is not None:
-            return value
-    return None
 
 
 def _describe(exc: BaseException) -> str:

@@ -35,7 +35,7 @@ def fake_simulate(scenario, *, steps=None, seed=None, filter=None, record=True):
     )
 
 
-def fake_find(scenario, goal):
+def fake_find(scenario, goal, *, revalidate=True):
     return SimpleNamespace(complete=True, critical_points=[
         SimpleNamespace(point=np.array(goal), type="minimum", certified=True),
         SimpleNamespace(point=(0.1, 0.0), type="saddle", certified=True),
@@ -43,10 +43,10 @@ def fake_find(scenario, goal):
     ])
 
 
-def fake_basins(scenario, goal, *, n):
+def fake_basins(scenario, goal, *, n, report=None):
     x = np.linspace(-1, 1, n)
     labels = (np.add.outer(np.arange(n), np.arange(n)) % 3) - 1  # includes -1 (unlabelled)
-    return SimpleNamespace(x=x, y=x, labels=labels, fraction_to_goal=0.75)
+    return SimpleNamespace(x=x, y=x, labels=labels, goal_fraction=0.75)
 
 
 def use_apis(monkeypatch, **apis):
@@ -216,7 +216,7 @@ def test_failing_and_slow_subsystems_become_reasons(monkeypatch):
     def boom(scenario, **kwargs):
         raise RuntimeError("solver\nexploded")
 
-    def slow(scenario, goal):
+    def slow(scenario, goal, **kwargs):
         time.sleep(5)
 
     use_apis(monkeypatch, simulate=boom, find_critical_points=slow)
@@ -230,7 +230,8 @@ def test_failing_and_slow_subsystems_become_reasons(monkeypatch):
     assert time.perf_counter() - started < 4
 
 
-def test_only_accepted_keywords_are_passed(monkeypatch):
+def test_figures_skip_the_50_digit_revalidation(monkeypatch):
+    # A figure only draws the interval certification; the re-validation is the claims' cost.
     seen = {}
 
     def with_revalidate(scenario, goal, *, revalidate=True):
@@ -238,11 +239,9 @@ def test_only_accepted_keywords_are_passed(monkeypatch):
         return fake_find(scenario, goal)
 
     use_apis(monkeypatch, find_critical_points=with_revalidate)
-    data.critical_points(load_scenario("paper"), (0.0, 0.0))
-    assert seen == {"revalidate": False}
-    use_apis(monkeypatch, find_critical_points=fake_find)  # no such keyword: not passed
     assert isinstance(data.critical_points(load_scenario("paper"), (0.0, 0.0)),
                       data.CriticalPoints)
+    assert seen == {"revalidate": False}
 
 
 def test_field_data_is_minus_the_compiled_gradient():
