@@ -9,7 +9,6 @@ speed-capped update. A REFUTED verdict carries a certified, re-validated critica
 
 from __future__ import annotations
 
-import inspect
 import math
 
 from apfcheck.claims import Corrected, RecheckResult, Verdict, Witness, claim
@@ -49,7 +48,7 @@ def _cp_summary(cp) -> dict:
 
 def _enlarged(report) -> bool:
     """Whether the enumeration's domain is more than the arena (a ring at the arena's edge)."""
-    return len(getattr(report, "domain", ())) > 1
+    return len(report.domain) > 1
 
 
 def _goal_evidence(entry) -> dict:
@@ -215,7 +214,7 @@ def _set_size(report) -> str:
     2 saddles)"``."""
     kinds: dict[str, int] = {}
     for cp in report.critical_points:
-        kind = "ring" if getattr(cp, "ring", None) else cp.type
+        kind = "ring" if cp.ring else cp.type
         kinds[kind] = kinds.get(kind, 0) + 1
     n = len(report.critical_points)
     plural = {"minimum": "minima", "maximum": "maxima", "saddle": "saddles", "ring": "rings"}
@@ -387,7 +386,6 @@ def check_lasalle(ctx):
 
 
 #: ``kind="finding"`` once the claim decorator knows kinds; until then the statement says so.
-FINDING = {"kind": "finding"} if "kind" in inspect.signature(claim).parameters else {}
 
 
 @claim(
@@ -398,7 +396,7 @@ FINDING = {"kind": "finding"} if "kind" in inspect.signature(claim).parameters e
                "critical set listed for each goal (isolated points, plus circles of minima "
                "around a goal that itself repels), and the listing is complete."),
     needs=("attractive:quadratic", "repulsive:khatib"),
-    **FINDING,
+    kind="finding",
 )
 def check_eq24_solutions(ctx):
     analysis = _analysis(ctx.scenario, ctx.settings)

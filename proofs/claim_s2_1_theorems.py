@@ -7,7 +7,6 @@ own repellers, on U_rep's domain and on the free space the robots can actually o
 
 from __future__ import annotations
 
-import inspect
 from dataclasses import dataclass
 from fractions import Fraction
 from itertools import pairwise
@@ -405,7 +404,6 @@ def _sampled_quotient(model, scenario, classes, ctx, *, eps) -> dict:
 
 #: ``kind="finding"`` once the claim decorator knows kinds (apfcheck's own findings, kept
 #: apart from what the paper states); until then the statement says so itself.
-FINDING = {"kind": "finding"} if "kind" in inspect.signature(claim).parameters else {}
 
 
 def _one_sided_rows(model, classes) -> list[dict]:
@@ -453,7 +451,7 @@ def check_regularity(ctx):
                "k_rep / rho0^4 across every switching circle rho = rho0, so the Hessian is "
                "discontinuous there (U is C^{1,1} where the robot keeps a clearance)."),
     needs=("repulsive:khatib",),
-    **FINDING,
+    kind="finding",
 )
 def check_hessian_jump(ctx):
     scenario = ctx.scenario

@@ -304,7 +304,7 @@ def _idle_reading(toml: str, violated) -> dict:
 
     ``violated(trace, scenario)`` tells whether a reference trace shows the violation."""
     s = loads_scenario(toml)
-    own = getattr(s.sim, "idle", "stop")
+    own = s.sim.idle
     other = "avoid" if own == "stop" else "stop"
     tr_own = _reference(toml, None)
     tr_other = reference_run(s, idle=other)

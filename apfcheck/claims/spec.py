@@ -8,7 +8,6 @@ claim, imports solvers or reads scenarios.  Collection and running live in ``col
 
 from __future__ import annotations
 
-import functools
 import math
 import re
 from collections.abc import Callable, Mapping, Sequence
@@ -47,18 +46,6 @@ CLAIM_KINDS = ("paper", "finding")
 F = TypeVar("F", bound=Callable[..., Any])
 
 
-def _choices(module: str, name: str, default: tuple[str, ...]) -> tuple[str, ...]:
-    # The allowed values live with the scenario model (read on first use, not at import), so
-    # a new dynamics, filter or potential family there extends the vocabulary by itself.
-    import importlib
-
-    try:
-        return tuple(getattr(importlib.import_module(module), name, default))
-    except ImportError:  # pragma: no cover - the scenario package always ships
-        return default
-
-
-@functools.cache
 def need_tokens() -> tuple[str, ...]:
     """Every token ``needs=`` accepts (``robots>=N`` stands for any N from 1 to 9999).
 
@@ -67,12 +54,14 @@ def need_tokens() -> tuple[str, ...]:
     >>> "fires" in need_tokens() and "preset:paper" in need_tokens()
     True
     """
-    model = "apfcheck.scenario.model"
-    dynamics = _choices(model, "DYNAMICS", ("single_integrator", "unicycle"))
-    filters = [f for f in _choices(model, "FILTERS", ("none", "robotarium", "cbf")) if f != "none"]
-    repulsive = _choices(model, "REPULSIVE_FAMILIES", ("khatib",))
-    attractive = _choices(model, "ATTRACTIVE_FAMILIES", ("quadratic",))
-    presets = _choices("apfcheck.scenario.io", "PRESETS", ("paper", "paper-code"))
+    # The allowed values live with the scenario model (imported on first use, not at import),
+    # so a new dynamics, filter or potential family there extends the vocabulary by itself.
+    from apfcheck.scenario.io import PRESETS
+    from apfcheck.scenario.model import ATTRACTIVE_FAMILIES, DYNAMICS, FILTERS, REPULSIVE_FAMILIES
+
+    dynamics, repulsive, attractive, presets = (DYNAMICS, REPULSIVE_FAMILIES,
+                                                ATTRACTIVE_FAMILIES, PRESETS)
+    filters = [f for f in FILTERS if f != "none"]
     return (
         "fires", "trees", "robots>=N", "lyapunov",
         *(f"dynamics:{d}" for d in dynamics),
@@ -142,7 +131,7 @@ def _unmet(token: str, s: Scenario) -> str | None:
     if token in ("fires", "trees"):
         return None if getattr(s, token) else "the scenario has none"
     if token == "lyapunov":
-        return None if getattr(s, "lyapunov", ()) else "the scenario has no [[lyapunov]] table"
+        return None if s.lyapunov else "the scenario has no [[lyapunov]] table"
     robots = _ROBOTS_PATTERN.fullmatch(token)
     if robots:
         n, have = int(robots.group(1)), s.robots.count
@@ -156,17 +145,15 @@ def _unmet(token: str, s: Scenario) -> str | None:
         ok = got != "none" if not value else got == value
         return None if ok else f"the scenario's sim.filter is {got!r}"
     if kind in ("repulsive", "attractive"):
-        # Scenarios without the key have the paper's laws: quadratic attraction, Khatib
-        # repulsion (eq. 1-2).
-        got = getattr(s.potential, kind, "khatib" if kind == "repulsive" else "quadratic")
+        got = getattr(s.potential, kind)
         return None if got == value else f"the scenario's potential.{kind} is {got!r}"
     if kind == "preset":
-        got = getattr(s, "preset", None)
+        got = s.preset
         if got == value:
             return None
         if got is not None:
             return f"the scenario is the shipped preset {got!r}"
-        source = getattr(s, "source", None)
+        source = s.source
         # Say so when the name alone would have misled: only the loader's identity counts.
         named = f" (named {s.name!r})" if s.name == value else ""
         if source:
