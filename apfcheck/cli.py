@@ -437,9 +437,7 @@ def scenario_check(
     from apfcheck.scenario import load_scenario
 
     s = load_scenario(file)
-    robots = getattr(getattr(s, "robots", None), "count", "?")
-    trees = len(getattr(s, "trees", ()))
-    fires = len(getattr(s, "fires", ()))
+    robots, trees, fires = s.robots.count, len(s.trees), len(s.fires)
     typer.echo(f"ok: {_printable(s.name)} ({robots} robots, {trees} trees, {fires} fires)")
     return 0
 

@@ -1069,12 +1069,12 @@ def _thread_watchdog(seconds: float) -> Iterator[None]:
 
 def _scenario_info(scenario: Any) -> dict[str, Any]:
     return {
-        "description": getattr(scenario, "description", ""),
-        "assumptions": [_assumption_info(a) for a in getattr(scenario, "assumptions", ())],
+        "description": scenario.description,
+        "assumptions": [_assumption_info(a) for a in scenario.assumptions],
         "toml": _scenario_toml(scenario),
         # Identity from the loader, never from the name: a preset name, or the file it came from.
-        "preset": getattr(scenario, "preset", None),
-        "file": getattr(scenario, "source", None),
+        "preset": scenario.preset,
+        "file": scenario.source,
         "census": _census_info(scenario),
     }
 
@@ -1089,9 +1089,9 @@ def _census_info(scenario: Any) -> dict[str, Any] | None:
 def _assumption_info(a: Any) -> dict[str, Any]:
     if isinstance(a, str):  # a scenario-like object from a caller, not a parsed Scenario
         return {"id": "", "text": a, "readings": [], "keys": []}
-    return {"id": a.id, "text": a.text, "keys": list(getattr(a, "keys", ())),
+    return {"id": a.id, "text": a.text, "keys": list(a.keys),
             "readings": [{"name": r.name, "set": r.as_dict(),
-                          **({"cites": r.cites} if getattr(r, "cites", "") else {})}
+                          **({"cites": r.cites} if r.cites else {})}
                          for r in a.readings]}
 
 

@@ -168,8 +168,7 @@ def apf_velocity(s, q, goal, others: np.ndarray, i: int, *, attract: bool = True
     (-0.5, -0.5)
     """
     pot = s.potential
-    if getattr(pot, "attractive", "quadratic") != "quadratic" or getattr(
-            pot, "repulsive", "khatib") != "khatib":
+    if pot.attractive != "quadratic" or pot.repulsive != "khatib":
         return _family_velocity(s, q, goal, others, i, attract=attract)
     k_att, k_rep = s.potential.k_att, s.potential.k_rep
     x, y = float(q[0]), float(q[1])
@@ -345,7 +344,7 @@ def _cbf_filter(s, points: np.ndarray, u_nom: np.ndarray) -> np.ndarray:
     n = len(points)
     alpha = float(s.cbf.alpha)
     d_min = 2 * s.robots.radius if s.cbf.d_min is None else float(s.cbf.d_min)
-    variant = getattr(s.cbf, "variant", "centralised")
+    variant = s.cbf.variant
     rows, rhs = [], []
     for i in range(n):
         for j in range(i + 1, n):
@@ -453,7 +452,7 @@ def _unicycle_step(x: float, y: float, th: float, ux: float, uy: float, rob, dt:
     r, b, cap = rob.wheel_radius, rob.base_length, rob.max_wheel_speed
     left = 1.0 / (2.0 * r) * (2.0 * v - b * w)
     right = 1.0 / (2.0 * r) * (2.0 * v + b * w)
-    if getattr(rob, "wheel_round_trip", True):
+    if rob.wheel_round_trip:
         left, right = min(max(left, -cap), cap), min(max(right, -cap), cap)
         v = r / 2.0 * (left + right)
         w = r / b * (right - left)
@@ -505,10 +504,10 @@ def reference_run(s, *, steps: int | None = None, idle: str | None = None,
     rob, en, fr = s.robots, s.energy, s.fire
     uni = rob.dynamics == "unicycle"
     lp = rob.projection_distance if uni else 0.0
-    idle_rule = idle if idle is not None else getattr(s.sim, "idle", "stop")
-    zone_rule = getattr(s.sim, "zone_test", "post-step")
-    recharge_rule = getattr(en, "recharge_order", "before-fires")
-    burn_rule = getattr(fr, "burn", "every")
+    idle_rule = idle if idle is not None else s.sim.idle
+    zone_rule = s.sim.zone_test
+    recharge_rule = en.recharge_order
+    burn_rule = fr.burn
     alloc = allocation if allocation is not None else s.sim.allocation
     if idle_rule not in ("stop", "avoid"):
         raise InvalidArgument(f"idle must be 'stop' or 'avoid', got idle={idle_rule!r}")

@@ -227,8 +227,8 @@ def _context(audit: AuditResult, figures: FigureSet | None, figures_dir: str) ->
         "profile": audit.profile,
         "seed": audit.seed,
         "started": audit.started_at,
-        "incomplete": None if getattr(audit, "complete", True) else (
-            getattr(audit, "incomplete_reason", None) or "the run stopped early"),
+        "incomplete": None if audit.complete else (
+            audit.incomplete_reason or "the run stopped early"),
     }
 
 

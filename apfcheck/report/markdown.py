@@ -432,9 +432,9 @@ class MarkdownRenderer:
 
 
 def _incomplete_note(audit: AuditResult) -> str:
-    if getattr(audit, "complete", True):
+    if audit.complete:
         return ""
-    reason = getattr(audit, "incomplete_reason", None) or "the run stopped early"
+    reason = audit.incomplete_reason or "the run stopped early"
     return (f"**Incomplete run:** {escape_text(reason)}. Only the claims that finished are "
             "reported below.")
 

@@ -26,33 +26,18 @@ def _claims_by_id() -> dict[str, Any]:
 
 
 def robustness_status(result: Any) -> str:
-    """The result's robustness status, or ``"not-assessed"`` when it carries none.
-
-    Reads ``result.robustness`` (an object with ``status`` or a dict) or the ``robustness``
-    key of ``result.to_json_dict()``.
+    """The robustness status of a :class:`~apfcheck.claims.ClaimResult`, ``"not-assessed"``
+    when the audit judged none.
 
     Examples
     --------
-    >>> robustness_status(object())
+    >>> from types import SimpleNamespace
+    >>> robustness_status(SimpleNamespace(robustness=None))
     'not-assessed'
-    >>> class R:
-    ...     robustness = {"status": "robust", "readings": []}
-    >>> robustness_status(R())
+    >>> robustness_status(SimpleNamespace(robustness=SimpleNamespace(status="robust")))
     'robust'
     """
-    rob = getattr(result, "robustness", None)
-    if rob is None and hasattr(result, "to_json_dict"):
-        try:
-            rob = result.to_json_dict().get("robustness")
-        except Exception:  # a result that cannot serialise has no robustness to report
-            rob = None
-    if isinstance(rob, dict):
-        rob = rob.get("status")
-    elif rob is not None and not isinstance(rob, str):
-        rob = getattr(rob, "status", None)
-    if hasattr(rob, "value"):
-        rob = rob.value
-    return str(rob) if rob else "not-assessed"
+    return "not-assessed" if result.robustness is None else str(result.robustness.status)
 
 
 def _claim(scenario, claim_id: str, settings) -> dict[str, Any]:
@@ -70,9 +55,8 @@ def _claim(scenario, claim_id: str, settings) -> dict[str, Any]:
     rec = {"status": result.status.value, "robustness": robustness_status(result),
            "message": _plain_text(result.message),
            "duration_s": round(result.duration_s, 6)}
-    corrected = getattr(result, "corrected", None)
-    if corrected is not None:
-        rec["corrected_status"] = corrected.status.value
+    if result.corrected is not None:
+        rec["corrected_status"] = result.corrected.status.value
     rec.update(scalar_evidence(result.evidence))
     return rec
 
