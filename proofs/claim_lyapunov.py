@@ -6,7 +6,7 @@ from fractions import Fraction
 
 import mpmath
 
-from apfcheck.analysis.lyapunov import check_lyapunov
+from apfcheck.analysis.lyapunov import LyapunovStatus, check_lyapunov
 from apfcheck.claims import Corrected, RecheckResult, Verdict, Witness, claim
 from apfcheck.expr import evaluate_mpmath, parse_expression
 from apfcheck.potential.reference import reference_gradient, reference_value
@@ -58,11 +58,11 @@ def check_lyapunov_decrease(ctx):
     budget = ctx.settings.lyapunov_max_boxes
     results = [check_lyapunov(scenario, k, max_boxes=budget)
                for k in range(len(scenario.lyapunov))]
-    evidence = {r.id: {"dynamics": r.dynamics, "status": r.status, "dV/dt": r.dvdt[:400],
+    evidence = {r.id: {"dynamics": r.dynamics, "status": r.status.value, "dV/dt": r.dvdt[:400],
                        "goal": list(r.goal), "region": list(r.region), "ball": r.ball,
                        "certified_sublevel": r.sublevel, "V_at_goal": r.V_goal,
                        "notes": list(r.notes), "stats": r.stats} for r in results}
-    refuted = [r for r in results if r.status == "refuted"]
+    refuted = [r for r in results if r.status is LyapunovStatus.REFUTED]
     if refuted:
         r = refuted[0]
         table = next(t for t in scenario.lyapunov if t.id == r.id)
@@ -87,13 +87,13 @@ def check_lyapunov_decrease(ctx):
         return Verdict.refuted(f"candidate {r.id!r} increases along the closed loop: dV/dt = "
                                f"{r.witness['dVdt']:.4g} > 0 at state {r.witness['state']}",
                                w, evidence=evidence)
-    if all(r.status == "certified" for r in results):
+    if all(r.status is LyapunovStatus.CERTIFIED for r in results):
         parts = [f"{r.id}: dV/dt < 0 certified on the free region outside a {r.ball:g}-ball "
                  f"around the goal ({r.certified_boxes} boxes)"
                  + (f"; certified sublevel set V < {r.sublevel:.4g}" if r.sublevel else "")
                  for r in results]
         return Verdict.proved("; ".join(parts), evidence=evidence)
-    undecided = [r for r in results if r.status != "certified"]
+    undecided = [r for r in results if r.status is not LyapunovStatus.CERTIFIED]
     corrected = None
     with_level = [r for r in undecided if r.sublevel is not None]
     if with_level and len(with_level) == len(undecided):

@@ -22,6 +22,7 @@ does not decide claims (see ``proofs/claim_lyapunov.py``).
 
 from __future__ import annotations
 
+import enum
 import math
 import time
 from dataclasses import dataclass, field
@@ -37,25 +38,33 @@ from apfcheck.expr import parse_expression
 from apfcheck.potential import PotentialModel
 from apfcheck.scenario.families import lyapunov_variables
 
-__all__ = ["LyapunovCheck", "LyapunovModel", "check_lyapunov"]
+__all__ = ["LyapunovCheck", "LyapunovModel", "LyapunovStatus", "check_lyapunov"]
 
 _NATURAL = codac.EvalMode.NATURAL
+
+
+class LyapunovStatus(enum.StrEnum):
+    """What :func:`check_lyapunov` concluded of a candidate."""
+
+    CERTIFIED = "certified"
+    REFUTED = "refuted"
+    UNDECIDED = "undecided"
 
 
 @dataclass(frozen=True)
 class LyapunovCheck:
     """Outcome of :func:`check_lyapunov` for one candidate.
 
-    ``status`` is ``"certified"`` (dV/dt < 0 proved on every box of the free region outside
-    the ball of radius ``ball`` around the equilibrium), ``"refuted"`` (``witness`` holds an
-    exact state with dV/dt > 0) or ``"undecided"`` (the budget ran out on ``undecided``
+    ``status`` is ``CERTIFIED`` (dV/dt < 0 proved on every box of the free region outside
+    the ball of radius ``ball`` around the equilibrium), ``REFUTED`` (``witness`` holds an
+    exact state with dV/dt > 0) or ``UNDECIDED`` (the budget ran out on ``undecided``
     boxes). ``sublevel`` is the certified level c (None when none could be certified), with
     ``V_goal`` the value at the equilibrium; ``dvdt`` is dV/dt as text.
     """
 
     id: str
     dynamics: str
-    status: str
+    status: LyapunovStatus
     dvdt: str
     goal: tuple[float, float]
     region: tuple[float, float, float, float]
@@ -206,8 +215,8 @@ def check_lyapunov(scenario, index: int = 0, *, max_boxes: int = 40_000,
     >>> near_dock = Lyapunov("V", "U", region=(0.6, 1.0, -1.0, -0.6))
     >>> s = replace(family_scenario("khatib"), lyapunov=(near_dock,))
     >>> r = check_lyapunov(s, 0, max_boxes=4000)
-    >>> r.status, round(r.sublevel, 6)
-    ('certified', 0.005)
+    >>> r.status is LyapunovStatus.CERTIFIED, round(r.sublevel, 6)
+    (True, 0.005)
     """
     if max_boxes < 1 or not min_width > 0:
         raise InvalidArgument(f"max_boxes and min_width must be positive, got "
@@ -227,8 +236,8 @@ def check_lyapunov(scenario, index: int = 0, *, max_boxes: int = 40_000,
             f_dv = _codac_function(dvdt, lm.states)
             f_v = _codac_function(lm.V, lm.states)
         except InvalidArgument as exc:
-            return LyapunovCheck(lm.id, lm.dynamics, "undecided", str(dvdt), lm.goal, region,
-                                 eps, 0, 0, 1, None, None,
+            return LyapunovCheck(lm.id, lm.dynamics, LyapunovStatus.UNDECIDED, str(dvdt),
+                                 lm.goal, region, eps, 0, 0, 1, None, None,
                                  notes=(*notes, f"no interval form: {exc}"))
         first = [(xmin, xmax), (ymin, ymax)] + ([(-math.pi, math.pi)] if unicycle else [])
         stack = [tuple(first)]
@@ -283,7 +292,8 @@ def check_lyapunov(scenario, index: int = 0, *, max_boxes: int = 40_000,
         sublevel = v_goal = None
         if witness is None:
             sublevel, v_goal = _sublevel(f_v, lm, region, bodies, undecided, eps, unicycle)
-    status = "refuted" if witness else ("certified" if not undecided else "undecided")
+    status = (LyapunovStatus.REFUTED if witness else
+              LyapunovStatus.CERTIFIED if not undecided else LyapunovStatus.UNDECIDED)
     stats = {"boxes": n_boxes, "certified": n_cert, "undecided": len(undecided),
              "max_boxes": max_boxes, "min_width": min_width,
              "max_certified_dVdt": worst if math.isfinite(worst) else None,

@@ -19,6 +19,7 @@ It does not plot, and it does not decide claims.
 
 from __future__ import annotations
 
+import enum
 import itertools
 import math
 import time
@@ -41,8 +42,8 @@ from apfcheck.potential import exact
 from apfcheck.scenario.tracing import reads_cache, traced_cache
 from apfcheck.settings import Settings, get_profile
 
-__all__ = ["TYPES", "CriticalPoint", "EquilibriumReport", "Ring", "find_critical_points",
-           "interval_model", "krawczyk"]
+__all__ = ["TYPES", "CriticalPoint", "EquilibriumReport", "Krawczyk", "Ring",
+           "find_critical_points", "interval_model", "krawczyk"]
 
 TYPES = ("minimum", "saddle", "maximum", "degenerate", "undecided")
 _NATURAL = codac.EvalMode.NATURAL
@@ -205,38 +206,47 @@ def _I(v: float) -> codac.Interval:
     return codac.Interval(float(v))
 
 
+class Krawczyk(enum.StrEnum):
+    """What the Krawczyk test says of a box: exactly one zero, none, or it cannot tell."""
+
+    UNIQUE = "unique"
+    NONE = "none"
+    UNKNOWN = "unknown"
+
+
 @with_interval_rounding
-def krawczyk(im: IntervalModel, bounds: Box, goal) -> tuple[str, Box | None]:
+def krawczyk(im: IntervalModel, bounds: Box, goal) -> tuple[Krawczyk, Box | None]:
     """Krawczyk test for grad U = 0 on ``bounds``.
 
-    Returns ``("unique", K)`` when the Krawczyk image K lies in the interior of the box (the
-    box then holds exactly one zero, which also lies in K), ``("none", None)`` when K misses
-    the box (no zero), and ``("unknown", None)`` otherwise. The Jacobian enclosure is the
-    interval Hessian, which on a switching circle is the hull of both branches; the mean-value
-    inclusion still holds there because grad U is continuous and piecewise C^1.
+    Returns ``(Krawczyk.UNIQUE, K)`` when the Krawczyk image K lies in the interior of the box
+    (the box then holds exactly one zero, which also lies in K), ``(Krawczyk.NONE, None)`` when
+    K misses the box (no zero), and ``(Krawczyk.UNKNOWN, None)`` otherwise. The Jacobian
+    enclosure is the interval Hessian, which on a switching circle is the hull of both
+    branches; the mean-value inclusion still holds there because grad U is continuous and
+    piecewise C^1.
 
     Examples
     --------
     >>> from apfcheck.scenario import load_scenario
     >>> im = interval_model(load_scenario("paper"))
     >>> krawczyk(im, ((0.85, 0.95), (-0.95, -0.85)), (0.9, -0.9))[0]
-    'unique'
+    <Krawczyk.UNIQUE: 'unique'>
     """
     (xlo, xhi), (ylo, yhi) = bounds
     m = ((xlo + xhi) / 2, (ylo + yhi) / 2)
     fm = im.gradient(((m[0], m[0]), (m[1], m[1])), goal)
     J = im.hessian(bounds, goal)
     if any(J[i][j].is_unbounded() or J[i][j].is_empty() for i in range(2) for j in range(2)):
-        return "unknown", None
+        return Krawczyk.UNKNOWN, None
     if fm.is_unbounded() or fm.is_empty():
-        return "unknown", None
+        return Krawczyk.UNKNOWN, None
     mid = np.array([[J[i][j].mid() for j in range(2)] for i in range(2)])
     try:
         Y = np.linalg.inv(mid)
     except np.linalg.LinAlgError:
-        return "unknown", None
+        return Krawczyk.UNKNOWN, None
     if not np.all(np.isfinite(Y)):
-        return "unknown", None
+        return Krawczyk.UNKNOWN, None
     X = (codac.Interval(xlo, xhi), codac.Interval(ylo, yhi))
     dx = (X[0] - _I(m[0]), X[1] - _I(m[1]))
     K = []
@@ -247,10 +257,10 @@ def krawczyk(im: IntervalModel, bounds: Box, goal) -> tuple[str, Box | None]:
             k = k + c * dx[j]
         K.append(k)
     if any(K[i].is_empty() or K[i].is_disjoint(X[i]) for i in range(2)):
-        return "none", None
+        return Krawczyk.NONE, None
     if all(X[i].lb() < K[i].lb() and K[i].ub() < X[i].ub() for i in range(2)):
-        return "unique", ((K[0].lb(), K[0].ub()), (K[1].lb(), K[1].ub()))
-    return "unknown", None
+        return Krawczyk.UNIQUE, ((K[0].lb(), K[0].ub()), (K[1].lb(), K[1].ub()))
+    return Krawczyk.UNKNOWN, None
 
 
 def _classify(im: IntervalModel, bounds: Box, goal) -> tuple[str, int | None]:
@@ -298,7 +308,7 @@ def _certify_point(im: IntervalModel, p: np.ndarray, goal, *, r_max: float
     small = None
     while r <= r_max:
         box = ((p[0] - r, p[0] + r), (p[1] - r, p[1] + r))
-        if krawczyk(im, box, goal)[0] == "unique":
+        if krawczyk(im, box, goal)[0] is Krawczyk.UNIQUE:
             small = box
             break
         r *= 10.0
@@ -1008,10 +1018,10 @@ def _enumerate(scenario, goal, parked, settings, revalidate, max_boxes, min_widt
             # multistart missed, or Krawczyk proves it holds none.
             newton_tries += 1
             status, kbox = krawczyk(im, b, goal)
-            if status == "none":
+            if status is Krawczyk.NONE:
                 n_excluded += 1
                 continue
-            if status == "unique":
+            if status is Krawczyk.UNIQUE:
                 m = np.array([(kbox[0][0] + kbox[0][1]) / 2, (kbox[1][0] + kbox[1][1]) / 2])
                 p = newton_refine(newton, m[None, :], goal, iterations=8, max_step=w)[0]
                 if add_candidate(p):

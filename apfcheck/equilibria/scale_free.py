@@ -114,7 +114,7 @@ class NavigationFieldModel(CartesianIntervalModel):
     >>> im = NavigationFieldModel.from_scenario(s)
     >>> from apfcheck.equilibria.certify import krawczyk
     >>> krawczyk(im, ((0.59, 0.61), (-0.61, -0.59)), (0.6, -0.6))[0]
-    'unique'
+    <Krawczyk.UNIQUE: 'unique'>
     """
 
     field_notes = ("critical points certified on the scale-free polynomial map "

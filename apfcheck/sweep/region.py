@@ -59,6 +59,7 @@ import sympy as sp
 from apfcheck.equilibria._codac import codac, interval_class, with_interval_rounding
 from apfcheck.equilibria.intervals import _constant, compile_function
 from apfcheck.errors import InvalidArgument
+from apfcheck.sweep.schema import PAVING_STATUSES, PavingStatus
 
 __all__ = ["REGION_PARAMS", "Paving", "PavingBox", "certify_box", "pave", "region_model"]
 
@@ -79,14 +80,14 @@ class PavingBox:
     """
 
     bounds: Mapping[str, tuple[float, float]]
-    status: str
+    status: PavingStatus
     depth: int
     detail: str = ""
     witness_params: Mapping[str, float] | None = None
     witness: Mapping[str, Any] | None = None
 
     def to_json_dict(self) -> dict[str, Any]:
-        return {"bounds": {k: list(v) for k, v in self.bounds.items()}, "status": self.status,
+        return {"bounds": {k: list(v) for k, v in self.bounds.items()}, "status": str(self.status),
                 "depth": self.depth, "detail": self.detail,
                 "witness_params": dict(self.witness_params) if self.witness_params else None,
                 "witness": dict(self.witness) if self.witness else None}
@@ -119,7 +120,7 @@ class Paving:
                 "domain": {k: list(v) for k, v in self.domain.items()}, "depth": self.depth,
                 "property": self.property, "base": dict(self.base),
                 "fractions": {s: round(self.area_fraction(s), 6)
-                              for s in ("proved", "refuted", "undecided")},
+                              for s in PAVING_STATUSES},
                 "boxes": [b.to_json_dict() for b in self.boxes], "stats": dict(self.stats)}
 
 
@@ -721,7 +722,7 @@ def pave(scenario, domain: Mapping[str, tuple[float, float]], *, depth: int = 4,
     >>> s = parse({"name": "one-tree", "trees": [{"center": [0.0, 0.0], "radius": 0.05}],
     ...            "robots": {"count": 1, "battery": [80]}, "dock": {"center": [0.8, 0.0]}})
     >>> p = pave(s, {"k_rep": (0.155, 0.3)}, depth=0, refute=False)
-    >>> [b.status for b in p.boxes]
+    >>> [b.status.value for b in p.boxes]
     ['proved']
     """
     from apfcheck.equilibria import resolve_goal, scenario_goals
@@ -767,7 +768,7 @@ def pave(scenario, domain: Mapping[str, tuple[float, float]], *, depth: int = 4,
                 ok = False
                 break
         if ok:
-            leaves.append(PavingBox(dict(box), "proved", level, "; ".join(details)))
+            leaves.append(PavingBox(dict(box), PavingStatus.PROVED, level, "; ".join(details)))
             return
         if level < depth:
             axes = [(k, (lo, hi), (lo + hi) / 2) for k, (lo, hi) in box.items()]
@@ -782,10 +783,10 @@ def pave(scenario, domain: Mapping[str, tuple[float, float]], *, depth: int = 4,
             stats["refutation_runs"] += 1
             found = _refute_at(base_doc, scenario.name, chosen, centre, settings)
             if found is not None:
-                leaves.append(PavingBox(dict(box), "refuted", level, found["text"], centre,
-                                        found))
+                leaves.append(PavingBox(dict(box), PavingStatus.REFUTED, level, found["text"],
+                                        centre, found))
                 return
-        leaves.append(PavingBox(dict(box), "undecided", level, "; ".join(details)))
+        leaves.append(PavingBox(dict(box), PavingStatus.UNDECIDED, level, "; ".join(details)))
 
     visit({k: (float(lo), float(hi)) for k, (lo, hi) in domain.items()}, 0)
     stats["seconds"] = round(time.perf_counter() - t0, 3)

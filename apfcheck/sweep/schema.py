@@ -9,6 +9,7 @@ checks only look at data; they read no file and render nothing.
 
 from __future__ import annotations
 
+import enum
 import json
 import math
 from collections.abc import Mapping
@@ -16,8 +17,18 @@ from typing import Any
 
 from apfcheck.errors import InvalidArgument
 
-__all__ = ["CACHED_STATUSES", "PAVING_STATUSES", "TABLE_STATUSES", "check_manifest",
-           "check_paving", "check_record", "check_rows", "is_status_key", "loads_strict"]
+__all__ = [
+    "CACHED_STATUSES",
+    "PAVING_STATUSES",
+    "TABLE_STATUSES",
+    "PavingStatus",
+    "check_manifest",
+    "check_paving",
+    "check_record",
+    "check_rows",
+    "is_status_key",
+    "loads_strict",
+]
 
 # The verdict sets are spelled out, not imported: apfcheck.claims takes 0.4 s to import and the
 # readers here must stay light. tests/unit/sweep/test_schema.py keeps them equal to
@@ -27,8 +38,16 @@ __all__ = ["CACHED_STATUSES", "PAVING_STATUSES", "TABLE_STATUSES", "check_manife
 CACHED_STATUSES = ("PROVED", "REFUTED", "NOT_REFUTED", "INCONCLUSIVE", "NOT_APPLICABLE")
 #: Statuses a sweep table may hold: the cached ones, ``ERROR`` and ``INVALID`` (invalid point).
 TABLE_STATUSES = (*CACHED_STATUSES, "ERROR", "INVALID")
-#: Statuses of a paving box.
-PAVING_STATUSES = ("proved", "refuted", "undecided")
+class PavingStatus(enum.StrEnum):
+    """What ``apfcheck region`` decided of a parameter box."""
+
+    PROVED = "proved"
+    REFUTED = "refuted"
+    UNDECIDED = "undecided"
+
+
+#: Statuses of a paving box, as written in a paving file.
+PAVING_STATUSES = tuple(s.value for s in PavingStatus)
 ROBUSTNESS_STATUSES = ("robust", "reading-dependent", "not-assessed")
 _PAVING_PARAMS = ("k_rep", "rho0", "k_att", "kappa")
 _MAX_TEXT = 10_000  # characters of one string in a cache record
@@ -313,5 +332,5 @@ def check_paving(pv: Any, where: str) -> None:
         if wp is not None and not (isinstance(wp, dict) and all(
                 isinstance(k, str) and _finite(v) for k, v in wp.items())):
             raise _fail(where, f"{at}.witness_params", "null or finite values by parameter", wp)
-        if b["status"] == "refuted" and not isinstance(wp, dict):
+        if b["status"] == PavingStatus.REFUTED and not isinstance(wp, dict):
             raise _fail(where, f"{at}.witness_params", "the refuting parameters", wp)

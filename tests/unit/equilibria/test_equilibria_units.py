@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from apfcheck.equilibria import find_critical_points, krawczyk, resolve_goal
-from apfcheck.equilibria.certify import interval_model
+from apfcheck.equilibria.certify import Krawczyk, interval_model
 from apfcheck.equilibria.grid import field_grid
 from apfcheck.errors import InvalidArgument
 from apfcheck.scenario import load_scenario
@@ -65,8 +65,8 @@ def test_enclosures_contain_sampled_gradients_and_hessians(scenario):
 
 def test_krawczyk_proves_absence_and_uniqueness():
     im = interval_model(PAPER)
-    assert krawczyk(im, ((0.85, 0.95), (-0.95, -0.85)), (0.9, -0.9))[0] == "unique"
-    assert krawczyk(im, ((0.5, 0.52), (0.5, 0.52)), (0.9, -0.9))[0] == "none"
+    assert krawczyk(im, ((0.85, 0.95), (-0.95, -0.85)), (0.9, -0.9))[0] is Krawczyk.UNIQUE
+    assert krawczyk(im, ((0.5, 0.52), (0.5, 0.52)), (0.9, -0.9))[0] is Krawczyk.NONE
 
 
 def test_paper_dock_report_is_complete_and_matches_design_json():
