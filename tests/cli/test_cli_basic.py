@@ -81,11 +81,8 @@ def one_error_line(stderr):
 
 
 @pytest.fixture
-def claims_dir(tmp_path):
-    folder = tmp_path / "my_claims"
-    folder.mkdir()
-    (folder / "claim_demo.py").write_text(CLAIMS)
-    return folder
+def claims_dir(write_claims):
+    return write_claims(CLAIMS, "my_claims")
 
 
 @pytest.mark.parametrize(

@@ -40,11 +40,8 @@ CLAIMS = textwrap.dedent('''\
 
 
 @pytest.fixture
-def claims_dir(tmp_path):
-    folder = tmp_path / "claims"
-    folder.mkdir()
-    (folder / "claim_demo.py").write_text(CLAIMS)
-    return folder
+def claims_dir(write_claims):
+    return write_claims(CLAIMS)
 
 
 def start(*args, env=None):

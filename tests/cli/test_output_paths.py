@@ -28,11 +28,8 @@ CLAIM = textwrap.dedent('''\
 
 
 @pytest.fixture
-def claims_dir(tmp_path):
-    folder = tmp_path / "claims"
-    folder.mkdir()
-    (folder / "claim_demo.py").write_text(CLAIM)
-    return folder
+def claims_dir(write_claims):
+    return write_claims(CLAIM)
 
 
 @pytest.fixture

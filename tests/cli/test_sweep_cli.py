@@ -80,20 +80,6 @@ def test_sigint_leaves_a_valid_table_and_resume_runs_only_the_rest(tmp_path):
 HEAD_ON = (Path(__file__).resolve().parent / "data" / "head_on.toml").read_text(encoding="utf-8")
 
 
-@pytest.fixture
-def in_process_cluster(monkeypatch):
-    """``apfcheck sweep`` on an in-process LocalCluster (one worker thread), not new processes."""
-    distributed = pytest.importorskip("distributed")
-    from apfcheck.sweep import commands
-
-    cluster = distributed.LocalCluster(n_workers=1, threads_per_worker=1, processes=False,
-                                       dashboard_address=":0")
-    monkeypatch.setattr(commands, "start_client",
-                        lambda **_: (distributed.Client(cluster), None))
-    yield cluster
-    cluster.close()
-
-
 def test_sampled_cbf_sweep_gives_verdicts_that_change_across_alpha_dt_one(
         tmp_path, capsys, in_process_cluster):
     from apfcheck.sweep.run import read_table

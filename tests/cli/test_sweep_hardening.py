@@ -234,20 +234,6 @@ def test_where_refuses_a_fifo_table_without_waiting(tmp_path, capsys):
 # -- sweeps: numbers at the edge, workers, schedulers ----------------------------------------
 
 
-@pytest.fixture
-def in_process_cluster(monkeypatch):
-    """``apfcheck sweep`` on an in-process LocalCluster (one worker thread), not new processes."""
-    distributed = pytest.importorskip("distributed")
-    from apfcheck.sweep import commands
-
-    cluster = distributed.LocalCluster(n_workers=1, threads_per_worker=1, processes=False,
-                                       dashboard_address=":0")
-    monkeypatch.setattr(commands, "start_client",
-                        lambda **_: (distributed.Client(cluster), None))
-    yield cluster
-    cluster.close()
-
-
 def _sweep(tmp_path, *args):
     (tmp_path / "one.toml").write_text(ONE_TREE, encoding="utf-8")
     return run(["sweep", "--scenario", str(tmp_path / "one.toml"), *args])
