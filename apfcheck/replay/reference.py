@@ -467,6 +467,116 @@ def _recharge(s, batt: np.ndarray, i: int, point: np.ndarray) -> None:
         batt[i] = en.recharge_to
 
 
+@dataclass(frozen=True)
+class _Rules:
+    """The readings one replay runs under, and the robots' control-point offset."""
+
+    idle: str
+    zone: str
+    recharge: str
+    burn: str
+    allocation: str
+    projection: float | None  # unicycles: distance of the control point; None: points
+
+    def cp_of(self, p: np.ndarray, th: np.ndarray) -> np.ndarray:
+        if self.projection is None:
+            return p.copy()
+        return p + self.projection * np.stack([np.cos(th), np.sin(th)], axis=-1)
+
+
+def _inputs(s, rules: _Rules, cps: np.ndarray, batt: np.ndarray, burning: list[bool],
+            assign: list[int], start_targets) -> tuple[np.ndarray, np.ndarray, list[str]]:
+    """Each robot's mode, goal and capped APF input (``start_targets``: the start-up step)."""
+    rob, en = s.robots, s.energy
+    n = rob.count
+    first = next((f for f in range(len(s.fires)) if burning[f]), -1)
+    u = np.zeros((n, 2))
+    tgt = np.zeros((n, 2))
+    modes = []
+    for i in range(n):
+        q = cps[i]
+        if start_targets is not None:
+            mode, goal = "startup", start_targets[i]
+        elif batt[i] <= 0:
+            mode, goal = "depleted", q
+        elif batt[i] < en.low_threshold:
+            mode, goal = "return", np.asarray(s.dock.center, dtype=float)
+        else:
+            f = first if rules.allocation == "fixed-order" else assign[i]
+            if f < 0 or not burning[f]:
+                mode, goal = "idle", q
+            else:
+                goal = np.asarray(s.fires[f].center, dtype=float)
+                inside = math.hypot(*(q - goal)) <= s.fires[f].radius
+                mode = "extinguish" if inside else "seek"
+        modes.append(mode)
+        tgt[i] = goal
+        if start_targets is not None:
+            u[i] = _position_controller(q, goal)
+            continue
+        if mode in ("idle", "depleted"):
+            if rules.idle == "avoid" and mode == "idle":
+                u[i] = _cap(*apf_velocity(s, q, goal, cps, i, attract=False), rob.max_speed)
+            continue
+        u[i] = _cap(*apf_velocity(s, q, goal, cps, i), rob.max_speed)
+    return u, tgt, modes
+
+
+def _filtered(s, cps: np.ndarray, u: np.ndarray, startup: bool) -> np.ndarray:
+    """The scenario's safety filter applied to ``u`` (at start-up: filter, clip, filter)."""
+    passes = 2 if startup else 1
+    for k in range(passes):
+        if k == 1:  # the script's start-up loop clips to max_speed between the two filters
+            u = _clip_rows(u, s.robots.max_speed)
+        if s.sim.filter == "robotarium":
+            u = _robotarium_filter(cps, u)
+        elif s.sim.filter == "cbf":
+            u = _cbf_filter(s, cps, u)
+    return u
+
+
+def _move(s, rules: _Rules, pos: np.ndarray, head: np.ndarray, u: np.ndarray) -> None:
+    """One step of every robot's dynamics, in place."""
+    rob, dt = s.robots, s.sim.dt
+    for i in range(rob.count):
+        if rules.projection is not None:
+            pos[i, 0], pos[i, 1], head[i] = _unicycle_step(
+                pos[i, 0], pos[i, 1], head[i], u[i, 0], u[i, 1], rob, dt)
+        else:
+            pos[i] = pos[i] + dt * u[i]
+
+
+def _energy_and_fires(s, rules: _Rules, pos: np.ndarray, old: np.ndarray, batt: np.ndarray,
+                      inten: np.ndarray, zone_pts: np.ndarray) -> None:
+    """Battery costs, recharging and fire reduction of one step, in place."""
+    en, fr, n = s.energy, s.fire, s.robots.count
+    for i in range(n):
+        cost = en.decay_per_step + en.distance_cost * math.hypot(*(pos[i] - old[i]))
+        if en.obstacle_cost > 0 and any(
+                math.dist(pos[i], tr.center) < s.potential.rho0 for tr in s.trees):
+            cost += en.obstacle_cost
+        batt[i] = max(batt[i] - cost, 0.0)
+        if rules.recharge == "before-fires":
+            _recharge(s, batt, i, zone_pts[i])
+    frozen = fr.pause_when_any_low and bool(np.any(batt < en.low_threshold))
+    if not frozen:
+        burn = [f for f in range(len(s.fires)) if inten[f] > fr.threshold]
+        if rules.burn == "current":
+            burn = burn[:1]  # only the current fire: the first still burning
+        for f in burn:
+            fire = s.fires[f]
+            near = [i for i in range(n) if batt[i] > 0
+                    and math.dist(zone_pts[i], fire.center) <= fire.radius]
+            for i in near:
+                if en.extinguish_cost > 0:
+                    batt[i] = max(batt[i] - en.extinguish_cost, 0.0)
+            if near:
+                inten[f] = max(inten[f] - fr.reduction_rate * len(near), 0.0)
+    if rules.recharge == "after-fires":
+        for i in range(n):
+            _recharge(s, batt, i, zone_pts[i])
+
+
 def reference_run(s, *, steps: int | None = None, idle: str | None = None,
                   allocation: str | None = None) -> ReferenceTrace:
     """Replay scenario ``s`` step by step with the reference rules (see the module docstring).
@@ -502,19 +612,16 @@ def reference_run(s, *, steps: int | None = None, idle: str | None = None,
         raise InvalidArgument(f"the reference stepper restates filters none, robotarium and "
                               f"cbf, got sim.filter={s.sim.filter!r}")
     rob, en, fr = s.robots, s.energy, s.fire
-    uni = rob.dynamics == "unicycle"
-    lp = rob.projection_distance if uni else 0.0
     idle_rule = idle if idle is not None else s.sim.idle
-    zone_rule = s.sim.zone_test
-    recharge_rule = en.recharge_order
-    burn_rule = fr.burn
     alloc = allocation if allocation is not None else s.sim.allocation
     if idle_rule not in ("stop", "avoid"):
         raise InvalidArgument(f"idle must be 'stop' or 'avoid', got idle={idle_rule!r}")
     if alloc not in ("nearest", "nearest-energy", "fixed-order"):
         raise InvalidArgument(f"allocation must be nearest, nearest-energy or fixed-order, got "
                               f"allocation={alloc!r}")
-    n, nf = rob.count, len(s.fires)
+    rules = _Rules(idle_rule, s.sim.zone_test, en.recharge_order, fr.burn, alloc,
+                   rob.projection_distance if rob.dynamics == "unicycle" else None)
+    n = rob.count
     pos = np.array(initial_positions(s), dtype=float)
     head, start_targets = _startup_draws(s)
     batt = np.array(rob.battery, dtype=float).reshape(-1)
@@ -523,104 +630,30 @@ def reference_run(s, *, steps: int | None = None, idle: str | None = None,
     inten = np.array([f.intensity for f in s.fires], dtype=float)
     total = s.sim.startup_steps + s.sim.steps
     limit = total if steps is None else min(int(steps), total)
-    dt = s.sim.dt
-    fixed = alloc == "fixed-order"
-
-    def cp_of(p, th):
-        return p + lp * np.stack([np.cos(th), np.sin(th)], axis=-1) if uni else p.copy()
-
-    rows = {"pos": [pos.copy()], "head": [head.copy()], "cp": [cp_of(pos, head)],
+    rows = {"pos": [pos.copy()], "head": [head.copy()], "cp": [rules.cp_of(pos, head)],
             "batt": [batt.copy()], "int": [inten.copy()], "tgt": [], "mode": []}
     assign = [-1] * n
     prev_key = None
     t = 0
     while t < limit:
         startup = t < s.sim.startup_steps
-        cps = cp_of(pos, head)
+        cps = rules.cp_of(pos, head)
         burning = [bool(v > fr.threshold) for v in inten]
-        if not startup and not fixed:
+        if not startup and rules.allocation != "fixed-order":
             key = (tuple(bool(b >= en.low_threshold and b > 0) for b in batt), tuple(burning))
             if key != prev_key:
-                assign = _allocate(s, cps, batt, burning, alloc)
+                assign = _allocate(s, cps, batt, burning, rules.allocation)
                 prev_key = key
-        first = next((f for f in range(nf) if burning[f]), -1)
-        u = np.zeros((n, 2))
-        tgt = np.zeros((n, 2))
-        modes = []
-        for i in range(n):
-            q = cps[i]
-            if startup:
-                mode, goal = "startup", start_targets[i]
-            elif batt[i] <= 0:
-                mode, goal = "depleted", q
-            elif batt[i] < en.low_threshold:
-                mode, goal = "return", np.asarray(s.dock.center, dtype=float)
-            else:
-                f = first if fixed else assign[i]
-                if f < 0 or not burning[f]:
-                    mode, goal = "idle", q
-                else:
-                    goal = np.asarray(s.fires[f].center, dtype=float)
-                    inside = math.hypot(*(q - goal)) <= s.fires[f].radius
-                    mode = "extinguish" if inside else "seek"
-            modes.append(mode)
-            tgt[i] = goal
-            if startup:
-                u[i] = _position_controller(q, goal)
-                continue
-            if mode in ("idle", "depleted"):
-                if idle_rule == "avoid" and mode == "idle":
-                    u[i] = _cap(*apf_velocity(s, q, goal, cps, i, attract=False),
-                                rob.max_speed)
-                continue
-            u[i] = _cap(*apf_velocity(s, q, goal, cps, i), rob.max_speed)
-        if s.sim.filter == "robotarium":
-            u = _robotarium_filter(cps, u)
-        elif s.sim.filter == "cbf":
-            u = _cbf_filter(s, cps, u)
-        if startup:
-            # The script's start-up loop: filter, clip to max_speed, filter again.
-            u = _clip_rows(u, rob.max_speed)
-            if s.sim.filter == "robotarium":
-                u = _robotarium_filter(cps, u)
-            elif s.sim.filter == "cbf":
-                u = _cbf_filter(s, cps, u)
+        targets = start_targets if startup else None
+        u, tgt, modes = _inputs(s, rules, cps, batt, burning, assign, targets)
+        u = _filtered(s, cps, u, startup)
         old = pos.copy()
-        for i in range(n):
-            if uni:
-                pos[i, 0], pos[i, 1], head[i] = _unicycle_step(
-                    pos[i, 0], pos[i, 1], head[i], u[i, 0], u[i, 1], rob, dt)
-            else:
-                pos[i] = pos[i] + dt * u[i]
+        _move(s, rules, pos, head, u)
         # The zone and dock tests read the points the step started from, or the new ones.
-        zone_pts = cps if zone_rule == "pre-step" else cp_of(pos, head)
-        cps = cp_of(pos, head)
+        zone_pts = cps if rules.zone == "pre-step" else rules.cp_of(pos, head)
+        cps = rules.cp_of(pos, head)
         if not startup:
-            for i in range(n):
-                cost = en.decay_per_step + en.distance_cost * math.hypot(*(pos[i] - old[i]))
-                if en.obstacle_cost > 0 and any(
-                        math.dist(pos[i], tr.center) < s.potential.rho0 for tr in s.trees):
-                    cost += en.obstacle_cost
-                batt[i] = max(batt[i] - cost, 0.0)
-                if recharge_rule == "before-fires":
-                    _recharge(s, batt, i, zone_pts[i])
-            frozen = fr.pause_when_any_low and bool(np.any(batt < en.low_threshold))
-            if not frozen:
-                burn = [f for f in range(nf) if inten[f] > fr.threshold]
-                if burn_rule == "current":
-                    burn = burn[:1]  # only the current fire: the first still burning
-                for f in burn:
-                    fire = s.fires[f]
-                    near = [i for i in range(n) if batt[i] > 0
-                            and math.dist(zone_pts[i], fire.center) <= fire.radius]
-                    for i in near:
-                        if en.extinguish_cost > 0:
-                            batt[i] = max(batt[i] - en.extinguish_cost, 0.0)
-                    if near:
-                        inten[f] = max(inten[f] - fr.reduction_rate * len(near), 0.0)
-            if recharge_rule == "after-fires":
-                for i in range(n):
-                    _recharge(s, batt, i, zone_pts[i])
+            _energy_and_fires(s, rules, pos, old, batt, inten, zone_pts)
         t += 1
         rows["pos"].append(pos.copy())
         rows["head"].append(head.copy())
