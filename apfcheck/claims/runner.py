@@ -306,7 +306,7 @@ class AuditResult:
     --------
     >>> audit = AuditResult("0.1.0", "quick", 1, ("paper",), (), "2024-01-01T00:00:00+00:00")
     >>> audit.exit_code("refuted")  # nothing ran
-    5
+    <ExitCode.NO_CLAIMS: 5>
     """
 
     apfcheck_version: str
@@ -428,7 +428,7 @@ class AuditResult:
         return {"claims": len(best), **claims, "by_scenario": by_scenario, "results": results,
                 "reruns": reruns}
 
-    def exit_code(self, fail_on: Literal["refuted", "inconclusive", "never"]) -> int:
+    def exit_code(self, fail_on: Literal["refuted", "inconclusive", "never"]) -> ExitCode:
         """Return the documented exit code of this run.
 
         Precedence: 5 when no claim ran; then 3 when a safety time limit stopped a run (see
@@ -525,6 +525,113 @@ def library_versions() -> dict[str, str]:
     return versions
 
 
+def _check_run_arguments(claims: list, scenarios, settings, progress, workers,
+                         scheduler) -> None:
+    """Raise InvalidArgument naming the first argument of :func:`run_claims` that is wrong."""
+    seen_ids: set[str] = set()
+    for c in claims:
+        if not isinstance(c, CollectedClaim):
+            raise InvalidArgument(f"claims must hold CollectedClaim, got {c!r}")
+        if c.spec.id in seen_ids:
+            raise InvalidArgument(f"claims: the id {c.spec.id!r} appears twice")
+        seen_ids.add(c.spec.id)
+    if not isinstance(scenarios, Mapping):
+        raise InvalidArgument(f"scenarios must be a mapping, got scenarios={scenarios!r}")
+    for key, scenario in scenarios.items():
+        if getattr(scenario, "name", None) != key:
+            raise InvalidArgument(
+                f"scenarios: key {key!r} differs from the scenario's name "
+                f"{getattr(scenario, 'name', None)!r}"
+            )
+    if not isinstance(settings, Settings):
+        raise InvalidArgument(f"settings must be a Settings, got settings={settings!r}")
+    if progress is not None and not callable(progress):
+        raise InvalidArgument(f"progress must be callable or None, got progress={progress!r}")
+    if not isinstance(workers, int) or isinstance(workers, bool) or workers < 1:
+        raise InvalidArgument(f"workers must be a whole number >= 1, got workers={workers!r}")
+    if scheduler is not None and (not isinstance(scheduler, str) or not scheduler.strip()):
+        raise InvalidArgument(f"scheduler must be an address, got scheduler={scheduler!r}")
+
+
+def _plan(claims: list[CollectedClaim], scenarios: Mapping[str, Any]
+          ) -> tuple[list[tuple[CollectedClaim, str]], dict[int, list[NotApplicable]]]:
+    """The (claim, scenario) runs to make, and per claim the scenarios that lack a need."""
+    plan: list[tuple[CollectedClaim, str]] = []
+    skipped: dict[int, list[NotApplicable]] = {id(c): [] for c in claims}
+    for c in claims:
+        for name, scenario in scenarios.items():
+            unmet = c.spec.unmet_needs(scenario)
+            if unmet:
+                skipped[id(c)].append(NotApplicable(
+                    name, "; ".join(reason for _, reason in unmet),
+                    tuple(token for token, _ in unmet)))
+            else:
+                plan.append((c, name))
+    return plan, skipped
+
+
+_Answer = tuple["ClaimResult | NotApplicable", "frozenset[str] | None"]
+
+
+def _main_task(scenarios: dict[str, Any], settings: Settings, sensitive: bool
+               ) -> Callable[[tuple[CollectedClaim, str]], _Answer]:
+    """What a worker does with one (claim, scenario) run of the main pass."""
+
+    def one(task: tuple[CollectedClaim, str]) -> _Answer:
+        collected, name = task
+        # A mapping proxy does not pickle: each worker makes its own read-only view.
+        view = types.MappingProxyType(scenarios)
+        ctx = ClaimContext(scenario=view[name], settings=settings, scenarios=view)
+        if sensitive:
+            return _run_traced(collected, name, ctx, settings)
+        return _run_one(collected, name, ctx, settings), None
+
+    return one
+
+
+class _MainPass:
+    """The main pass's answers as they finish, put back in plan order by :meth:`collect`."""
+
+    def __init__(self, plan: list[tuple[CollectedClaim, str]],
+                 progress: ProgressCallback | None, results: dict[int, list[ClaimResult]],
+                 skipped: dict[int, list[NotApplicable]],
+                 reads: dict[tuple[str, str], frozenset[str]]) -> None:
+        self.plan, self.progress = plan, progress
+        self.results, self.skipped, self.reads = results, skipped, reads
+        self.finished = 0
+        self._done: dict[int, _Answer] = {}
+
+    def on_done(self, i: int, answer: _Answer) -> None:
+        self._done[i] = answer
+        self.finished += 1
+        total = len(self.plan)
+        if self.progress is not None and self.finished < total:
+            collected, name = self.plan[min(self.finished, total - 1)]
+            self.progress(self.finished, total, f"{collected.spec.id} @ {name}")
+
+    def collect(self) -> None:
+        # In plan order, whichever finished first: the report does not depend on workers.
+        for i, (collected, name) in enumerate(self.plan):
+            if i not in self._done:
+                continue
+            result, keys = self._done.pop(i)
+            if keys is not None:
+                self.reads[(collected.spec.id, name)] = keys
+            if isinstance(result, NotApplicable):
+                self.skipped[id(collected)].append(result)
+            else:
+                self.results[id(collected)].append(result)
+
+
+def _incomplete(audit: AuditResult, exc: BaseException, where: str, in_pass: bool
+                ) -> AuditResult:
+    """``audit`` marked incomplete: stopped by ``exc`` ``where`` (in the sensitivity pass?)."""
+    why = "interrupted" if isinstance(exc, KeyboardInterrupt) else _describe(exc)
+    return dataclasses.replace(
+        audit, complete=False, incomplete_reason=f"{why} {where}"
+        + (" (in the sensitivity pass, so no result has its robustness)" if in_pass else ""))
+
+
 def run_claims(
     claims: Sequence[CollectedClaim],
     scenarios: Mapping[str, Any],
@@ -593,42 +700,9 @@ def run_claims(
     ('PROVED', 1)
     """
     claims = list(claims)
-    seen_ids: set[str] = set()
-    for c in claims:
-        if not isinstance(c, CollectedClaim):
-            raise InvalidArgument(f"claims must hold CollectedClaim, got {c!r}")
-        if c.spec.id in seen_ids:
-            raise InvalidArgument(f"claims: the id {c.spec.id!r} appears twice")
-        seen_ids.add(c.spec.id)
-    if not isinstance(scenarios, Mapping):
-        raise InvalidArgument(f"scenarios must be a mapping, got scenarios={scenarios!r}")
-    for key, scenario in scenarios.items():
-        if getattr(scenario, "name", None) != key:
-            raise InvalidArgument(
-                f"scenarios: key {key!r} differs from the scenario's name "
-                f"{getattr(scenario, 'name', None)!r}"
-            )
-    if not isinstance(settings, Settings):
-        raise InvalidArgument(f"settings must be a Settings, got settings={settings!r}")
-    if progress is not None and not callable(progress):
-        raise InvalidArgument(f"progress must be callable or None, got progress={progress!r}")
-    if not isinstance(workers, int) or isinstance(workers, bool) or workers < 1:
-        raise InvalidArgument(f"workers must be a whole number >= 1, got workers={workers!r}")
-    if scheduler is not None and (not isinstance(scheduler, str) or not scheduler.strip()):
-        raise InvalidArgument(f"scheduler must be an address, got scheduler={scheduler!r}")
-
+    _check_run_arguments(claims, scenarios, settings, progress, workers, scheduler)
     started_at = _dt.datetime.now(_dt.UTC).isoformat(timespec="seconds")
-    plan: list[tuple[CollectedClaim, str]] = []
-    skipped: dict[int, list[NotApplicable]] = {id(c): [] for c in claims}
-    for c in claims:
-        for name, scenario in scenarios.items():
-            unmet = c.spec.unmet_needs(scenario)
-            if unmet:
-                skipped[id(c)].append(NotApplicable(
-                    name, "; ".join(reason for _, reason in unmet),
-                    tuple(token for token, _ in unmet)))
-            else:
-                plan.append((c, name))
+    plan, skipped = _plan(claims, scenarios)
     total = len(plan)
     results: dict[int, list[ClaimResult]] = {id(c): [] for c in claims}
     sensitive = settings.sensitivity_runs > 0
@@ -636,43 +710,9 @@ def run_claims(
     sensitivity: dict[str, Any] = {"runs_budget": settings.sensitivity_runs,
                                    "run_limit_s": settings.sensitivity_run_limit_s,
                                    "max_s": settings.sensitivity_max_s}
-    finished = 0
     in_pass = False
     pool: AuditPool | None = None
-    done_runs: dict[int, tuple[ClaimResult | NotApplicable, frozenset[str] | None]] = {}
-    plain_scenarios = dict(scenarios)
-
-    def one(task: tuple[CollectedClaim, str]
-            ) -> tuple[ClaimResult | NotApplicable, frozenset[str] | None]:
-        collected, name = task
-        # A mapping proxy does not pickle: each worker makes its own read-only view.
-        view = types.MappingProxyType(plain_scenarios)
-        ctx = ClaimContext(scenario=view[name], settings=settings, scenarios=view)
-        if sensitive:
-            return _run_traced(collected, name, ctx, settings)
-        return _run_one(collected, name, ctx, settings), None
-
-    def on_done(i: int, answer: tuple[ClaimResult | NotApplicable, frozenset[str] | None]
-                ) -> None:
-        nonlocal finished
-        done_runs[i] = answer
-        finished += 1
-        if progress is not None and finished < total:
-            collected, name = plan[min(finished, total - 1)]
-            progress(finished, total, f"{collected.spec.id} @ {name}")
-
-    def collect_main() -> None:
-        # In plan order, whichever finished first: the report does not depend on workers.
-        for i, (collected, name) in enumerate(plan):
-            if i not in done_runs:
-                continue
-            result, keys = done_runs.pop(i)
-            if keys is not None:
-                reads[(collected.spec.id, name)] = keys
-            if isinstance(result, NotApplicable):
-                skipped[id(collected)].append(result)
-            else:
-                results[id(collected)].append(result)
+    main = _MainPass(plan, progress, results, skipped, reads)
 
     try:
         pool = AuditPool(workers=workers, scheduler=scheduler)
@@ -680,9 +720,10 @@ def run_claims(
             progress(0, total, f"{plan[0][0].spec.id} @ {plan[0][1]}")
         # The checks of one claim file on one scenario go to one worker: they share the file's
         # cached helpers (one filtered episode for two CBF claims, one basin analysis).
-        run_tasks(plan, one, on_done=on_done, pool=pool,
+        run_tasks(plan, _main_task(dict(scenarios), settings, sensitive),
+                  on_done=main.on_done, pool=pool,
                   group=lambda task: (task[1], str(task[0].path)))
-        collect_main()
+        main.collect()
         shown = total
         if sensitive:
             in_pass = True
@@ -691,25 +732,21 @@ def run_claims(
             shown = max(total, sensitivity["reruns_planned"])
             in_pass = False
         else:
+            off = _robustness.not_assessed(f"the sensitivity pass is off in profile "
+                                           f"{settings.profile!r} (sensitivity_runs = 0)")
             for key, rs in results.items():
-                results[key] = [dataclasses.replace(r, robustness=_robustness.not_assessed(
-                    f"the sensitivity pass is off in profile {settings.profile!r} "
-                    "(sensitivity_runs = 0)")) for r in rs]
+                results[key] = [dataclasses.replace(r, robustness=off) for r in rs]
         if progress is not None:
             progress(shown, shown, "done")
     except (KeyboardInterrupt, Exception) as exc:
         # The results that finished are still worth a report: hand them over with the
         # exception, marked incomplete, and let the caller decide what to write.
-        collect_main()
+        main.collect()
         if pool is not None:
             pool.terminate()
-        why = "interrupted" if isinstance(exc, KeyboardInterrupt) else _describe(exc)
-        exc.partial_audit = dataclasses.replace(  # type: ignore[union-attr]
+        exc.partial_audit = _incomplete(  # type: ignore[union-attr]
             _audit(claims, scenarios, settings, results, skipped, started_at, sensitivity),
-            complete=False,
-            incomplete_reason=f"{why} after {finished} of {total} claim runs"
-            + (" (in the sensitivity pass, so no result has its robustness)" if in_pass else ""),
-        )
+            exc, f"after {main.finished} of {total} claim runs", in_pass)
         raise
     finally:
         if pool is not None:
