@@ -223,10 +223,6 @@ def _bounds(value: Any, key: str) -> tuple[float, float, float, float]:
     return (xmin, xmax, ymin, ymax)
 
 
-def _strings(value: Any, key: str) -> tuple[str, ...]:
-    return _array(_text)(value, key)
-
-
 _ID = re.compile(r"[a-z0-9][a-z0-9._-]*")
 
 
