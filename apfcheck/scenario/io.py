@@ -10,7 +10,6 @@ from __future__ import annotations
 import copy
 import functools
 import math
-import re
 import tomllib
 from collections.abc import Callable, Mapping
 from dataclasses import fields
@@ -23,6 +22,19 @@ import tomli_w
 
 from apfcheck.errors import InvalidScenario
 from apfcheck.scenario import families, limits
+from apfcheck.scenario.convert import array as _array
+from apfcheck.scenario.convert import boolean as _boolean
+from apfcheck.scenario.convert import bounds as _bounds
+from apfcheck.scenario.convert import choice as _choice
+from apfcheck.scenario.convert import ident as _ident
+from apfcheck.scenario.convert import integer as _integer
+from apfcheck.scenario.convert import nonempty_text as _nonempty_text
+from apfcheck.scenario.convert import nonnegative as _nonnegative
+from apfcheck.scenario.convert import point as _point
+from apfcheck.scenario.convert import positive as _positive
+from apfcheck.scenario.convert import real as _real
+from apfcheck.scenario.convert import show as _show
+from apfcheck.scenario.convert import text as _text
 from apfcheck.scenario.model import (
     ALLOCATIONS,
     CBF_VARIANTS,
@@ -70,17 +82,6 @@ __all__ = [
 PRESETS = ("paper", "paper-code")
 
 
-def _show(value: Any) -> str:
-    """Render a received value for an error message, on one line and bounded in length."""
-    try:
-        text = repr(value)
-    except RecursionError:
-        # TOML builds arbitrarily deep tables from one dotted key; don't recurse into them.
-        return f"<{type(value).__name__} nested too deeply to show>"
-    text = text.replace("\n", " ")
-    return text if len(text) <= 80 else text[:77] + "..."
-
-
 def _show_path(path: str) -> str:
     """A path for an error message, bounded like :func:`_show` but cut at its start, so the
     file's own name stays in view.
@@ -126,118 +127,6 @@ class _Table:
         if name not in self.raw:
             return default
         return convert(self.raw[name], self.key(name))
-
-
-def _real(value: Any, key: str) -> float:
-    # bool is an int subclass in Python; a TOML `true` is never a number here.
-    if isinstance(value, bool) or not isinstance(value, int | float):
-        raise InvalidScenario(key, f"expected a number, got {_show(value)}")
-    try:
-        out = float(value)
-    except OverflowError:
-        raise InvalidScenario(key, f"number out of range, got {_show(value)}") from None
-    if not math.isfinite(out):
-        raise InvalidScenario(key, f"expected a finite number, got {_show(value)}")
-    return out
-
-
-def _number(*, lo: float | None = None, hi: float | None = None, lo_open: bool = False,
-            hi_open: bool = False) -> Callable[[Any, str], float]:
-    def convert(value: Any, key: str) -> float:
-        out = _real(value, key)
-        if lo is not None and (out < lo or (lo_open and out == lo)):
-            bound = f"> {lo}" if lo_open else f">= {lo}"
-            raise InvalidScenario(key, f"expected a number {bound}, got {_show(value)}")
-        if hi is not None and (out > hi or (hi_open and out == hi)):
-            bound = f"< {hi}" if hi_open else f"<= {hi}"
-            raise InvalidScenario(key, f"expected a number {bound}, got {_show(value)}")
-        return out
-
-    return convert
-
-
-_positive = _number(lo=0.0, lo_open=True)
-_nonnegative = _number(lo=0.0)
-
-
-def _integer(*, lo: int, hi: int, limit: str = "") -> Callable[[Any, str], int]:
-    # ``limit`` names the constant of apfcheck.scenario.limits that ``hi`` comes from.
-    named = f" ({limit})" if limit else ""
-
-    def convert(value: Any, key: str) -> int:
-        if isinstance(value, bool) or not isinstance(value, int):
-            raise InvalidScenario(key, f"expected an integer, got {_show(value)}")
-        if not lo <= value <= hi:
-            raise InvalidScenario(key, f"expected an integer in [{lo}, {hi}]{named}, "
-                                  f"got {_show(value)}")
-        return value
-
-    return convert
-
-
-def _boolean(value: Any, key: str) -> bool:
-    if not isinstance(value, bool):
-        raise InvalidScenario(key, f"expected true or false, got {_show(value)}")
-    return value
-
-
-def _text(value: Any, key: str) -> str:
-    if not isinstance(value, str):
-        raise InvalidScenario(key, f"expected a string, got {_show(value)}")
-    return value
-
-
-def _choice(options: tuple[str, ...]) -> Callable[[Any, str], str]:
-    def convert(value: Any, key: str) -> str:
-        if value not in options or not isinstance(value, str):
-            raise InvalidScenario(
-                key, f"expected one of {', '.join(repr(o) for o in options)}, got {_show(value)}"
-            )
-        return value
-
-    return convert
-
-
-def _array(item: Callable[[Any, str], Any], *, length: int | None = None,
-           min_length: int = 0) -> Callable[[Any, str], tuple]:
-    def convert(value: Any, key: str) -> tuple:
-        if not isinstance(value, list):
-            raise InvalidScenario(key, f"expected an array, got {_show(value)}")
-        if length is not None and len(value) != length:
-            raise InvalidScenario(key, f"expected {length} entries, got {_show(value)}")
-        if len(value) < min_length:
-            raise InvalidScenario(
-                key, f"expected at least {min_length} entries, got {_show(value)}")
-        return tuple(item(v, f"{key}[{i}]") for i, v in enumerate(value))
-
-    return convert
-
-
-_point = _array(_real, length=2)
-
-
-def _bounds(value: Any, key: str) -> tuple[float, float, float, float]:
-    xmin, xmax, ymin, ymax = _array(_real, length=4)(value, key)
-    if not (xmin < xmax and ymin < ymax):
-        raise InvalidScenario(key, f"expected xmin < xmax and ymin < ymax, got {_show(value)}")
-    return (xmin, xmax, ymin, ymax)
-
-
-_ID = re.compile(r"[a-z0-9][a-z0-9._-]*")
-
-
-def _ident(value: Any, key: str) -> str:
-    text = _text(value, key)
-    if not _ID.fullmatch(text):
-        raise InvalidScenario(key, f"expected an id matching {_ID.pattern}, got {_show(value)}")
-    return text
-
-
-def _nonempty_text(value: Any, key: str) -> str:
-    text = _text(value, key)
-    if not text.strip():
-        raise InvalidScenario(key, f"expected a non-empty string, got {_show(value)}")
-    return text
 
 
 def _freeze(value: Any) -> Any:
