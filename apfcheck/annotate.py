@@ -1,9 +1,11 @@
 """``apfcheck scenario show --annotated`` and ``--census``: a scenario explained, key by key.
 
-The explanations are the rows of ``docs/scenario.md`` (one table row per key, tested against the
-loader), so the annotated output and the reference never disagree.  Keys a scenario leaves at
-``None`` (``robots.positions`` when starts are sampled) are printed as comments holding the
-value that will be used, so the output still loads back to the same scenario.  This module
+The explanations are the keys' declarations on the model (:mod:`apfcheck.scenario.schema`), the
+same that docs/scenario.md's tables are generated from, so the annotated output and the
+reference never disagree, and an installed package (which has no docs/) still explains every
+key.  Keys a scenario leaves at ``None`` (``robots.positions`` when starts are sampled) are
+printed as comments holding the value that will be used, so the output still loads back to the
+same scenario.  This module
 only formats text; it never validates or changes a scenario.
 """
 
@@ -22,13 +24,13 @@ import tomli_w
 
 __all__ = ["annotated_toml", "census_text", "key_notes"]
 
-_DOC = Path(__file__).resolve().parent.parent / "docs" / "scenario.md"
 _ROW = re.compile(r"^\|\s*`([A-Za-z0-9_.\[\]]+)`\s*\|(.*)\|\s*$")
 _WIDTH = 96
 
 
 def key_notes(doc: Path | None = None) -> dict[str, dict[str, str]]:
-    """Per dotted key, the cells of its row in ``docs/scenario.md`` (empty if not found).
+    """Per dotted key, the cells of its row: from the declarations on the model, or from the
+    key tables of the markdown file ``doc`` (empty if it cannot be read).
 
     Examples
     --------
@@ -36,7 +38,11 @@ def key_notes(doc: Path | None = None) -> dict[str, dict[str, str]]:
     >>> notes["sim.filter"]["default"]
     '`"none"`'
     """
-    path = _DOC if doc is None else doc
+    if doc is None:
+        from apfcheck.scenario.schema import key_notes as declared_notes
+
+        return declared_notes()
+    path = doc
     try:
         text = path.read_text(encoding="utf-8")
     except OSError:
@@ -111,7 +117,8 @@ def _array_item_class(scenario, name: str) -> type | None:
 
 
 def annotated_toml(scenario, *, notes: dict[str, dict[str, str]] | None = None) -> str:
-    """The scenario as TOML, each key preceded by its description from ``docs/scenario.md``.
+    """The scenario as TOML, each key preceded by its declared description (the row of
+    ``docs/scenario.md``).
 
     Sampled start positions are written as a commented ``positions = ...`` line with the
     starts ``sim.seed`` gives, so uncommenting it fixes them and leaving it changes nothing.

@@ -29,19 +29,17 @@ from dataclasses import fields, is_dataclass
 from typing import Any, TypeVar
 
 from apfcheck.scenario import model as _m
+from apfcheck.scenario.schema import TRACED_SECTIONS
 
 __all__ = ["cache_stats", "reads_cache", "record_reads", "traced_cache"]
 
 F = TypeVar("F", bound=Callable[..., Any])
 
 # Section of the TOML document each dataclass holds; trees and fires count as one key each.
-_SECTIONS: dict[type, str] = {
-    _m.Arena: "arena", _m.Potential: "potential", _m.Dock: "dock", _m.Robots: "robots",
-    _m.Energy: "energy", _m.FireRules: "fire", _m.Sim: "sim", _m.Checks: "checks",
-    _m.Cbf: "cbf", _m.Tree: "trees", _m.Fire: "fires",
-}
-_LAYOUT = (_m.Tree, _m.Fire)
-_TOP_LAYOUT = ("trees", "fires")
+# Generated from the model's tables (apfcheck.scenario.schema), never listed here.
+_SECTIONS: dict[type, str] = TRACED_SECTIONS
+_LAYOUT = tuple(_m.LAYOUT.values())
+_TOP_LAYOUT = tuple(_m.LAYOUT)
 _FIELDS: dict[type, frozenset[str]] = {
     cls: frozenset(f.name for f in fields(cls)) for cls in (*_SECTIONS, _m.Scenario)
 }
