@@ -157,12 +157,10 @@ def falsify(property: str, base: Scenario, *, max_examples: int = 50, seed: int 
         raise InvalidArgument(f"progress must be callable or None, got progress={progress!r}")
     vary = tuple(vary)
     bounds = validate_gain_bounds(gain_bounds, base) if "gains" in vary else {}
-    if steps is not None:
-        base = dataclasses.replace(base, sim=dataclasses.replace(base.sim, steps=steps))
-    if engine is not None:
+    if steps is not None or engine is not None:
         from apfcheck.sim.loop import with_overrides
 
-        base = with_overrides(base, engine=engine)
+        base = with_overrides(base, steps=steps, engine=engine)
     monitor = PROPERTIES[property]
     strategy = scenario_strategy(base, vary=vary, gain_bounds=gain_bounds)
     tried, best = 0, math.inf

@@ -1,20 +1,19 @@
 """Hypothesis strategies that draw valid scenarios around a base scenario.
 
-Every drawn scenario goes through :func:`apfcheck.scenario.parse`, so it is as validated as a
+Every drawn scenario goes through :func:`apfcheck.scenario.derive`, so it is as validated as a
 user's file; draws that fail validation (overlapping starts) are rejected, never repaired
 silently.  Starts are always written out explicitly, so a drawn scenario replays on its own.
 """
 
 from __future__ import annotations
 
-import tomllib
 from collections.abc import Iterable
 
 from hypothesis import reject
 from hypothesis import strategies as st
 
 from apfcheck.errors import InvalidArgument, InvalidScenario
-from apfcheck.scenario import Scenario, dumps_scenario, initial_positions, parse
+from apfcheck.scenario import Scenario, derive, initial_positions
 
 __all__ = ["GAINS", "GAIN_FACTORS", "VARY", "default_gain_bounds", "scenarios",
            "validate_gain_bounds"]
@@ -129,7 +128,8 @@ def scenarios(base: Scenario, *, vary: Iterable[str] = ("starts", "battery"),
 
     @st.composite
     def draw(pick) -> Scenario:
-        doc = tomllib.loads(dumps_scenario(base))
+        # The draw is a set of overrides of the base, derived and validated as a file is.
+        doc: dict = {}
         xmin, xmax, ymin, ymax = base.arena.bounds
         r = base.robots.radius
         n = base.robots.count
@@ -148,35 +148,33 @@ def scenarios(base: Scenario, *, vary: Iterable[str] = ("starts", "battery"),
                                   unique=True), label="start cells")
             offsets = pick(st.lists(st.tuples(st.floats(0, 1), st.floats(0, 1)), min_size=n,
                                     max_size=n), label="start offsets")
-            doc["robots"]["positions"] = [
+            doc["robots.positions"] = [
                 [xmin + (c % cols) * wx + r + fx * (wx - 2 * r),
                  ymin + (c // cols) * wy + r + fy * (wy - 2 * r)]
                 for c, (fx, fy) in zip(cells, offsets, strict=True)]
         else:
-            doc["robots"]["positions"] = starts0
+            doc["robots.positions"] = starts0
         low = base.energy.low_threshold
         top = base.energy.recharge_to
         if "battery" in vary or n != base.robots.count:
-            doc["robots"]["battery"] = pick(
+            doc["robots.battery"] = pick(
                 st.lists(st.floats(max(low * 0.5, 0.5), top), min_size=n, max_size=n),
                 label="battery")
-        doc["robots"]["count"] = n
+        doc["robots.count"] = n
         if "trees" in vary:
             trees = pick(st.lists(st.tuples(st.floats(xmin, xmax), st.floats(ymin, ymax),
                                                  st.floats(0.02, 0.12)), max_size=max_trees),
                               label="trees")
             doc["trees"] = [{"center": [x, y], "radius": rad} for x, y, rad in trees]
-            if not trees:
-                doc.pop("trees", None)
         if "gains" in vary:
             for gain in GAINS:
                 lo, hi = bounds[gain]
-                doc["potential"][gain] = pick(st.floats(lo, hi), label=gain)
+                doc[f"potential.{gain}"] = pick(st.floats(lo, hi), label=gain)
         if "dt" in vary:
-            doc["sim"]["dt"] = base.sim.dt * pick(st.floats(0.25, 4.0), label="dt factor")
+            doc["sim.dt"] = base.sim.dt * pick(st.floats(0.25, 4.0), label="dt factor")
         doc["name"] = f"{base.name}-drawn"
         try:
-            return parse(doc)
+            return derive(base, doc, validate_readings=True)
         except InvalidScenario:
             reject()
 

@@ -8,10 +8,11 @@ dotted TOML key and the value it got. Nothing else may escape :func:`parse` or
 from __future__ import annotations
 
 import copy
+import dataclasses
 import functools
 import math
 import tomllib
-from collections.abc import Callable, Mapping
+from collections.abc import Callable, Iterable, Mapping
 from dataclasses import fields
 from importlib import resources
 from pathlib import Path
@@ -72,6 +73,7 @@ __all__ = [
     "alternative_readings",
     "apply_reading",
     "apply_variant",
+    "derive",
     "dumps_scenario",
     "initial_positions",
     "load_scenario",
@@ -569,9 +571,7 @@ def apply_reading(scenario: Scenario, reading: Reading) -> Scenario:
     """
     # The variant is the same scenario read another way: it keeps the loader's identity (the
     # preset it was loaded as, or its file), as it keeps its name.
-    return _mark(_apply(scenario, reading, geometry=True),
-                 preset=getattr(scenario, "preset", None),
-                 source=getattr(scenario, "source", None))
+    return derive(scenario, reading.overrides, keep_identity=True)
 
 
 def apply_variant(scenario: Scenario, name: str) -> Scenario:
@@ -620,10 +620,124 @@ def apply_variant(scenario: Scenario, name: str) -> Scenario:
 
 
 def _apply(scenario: Scenario, reading: Reading, *, geometry: bool) -> Scenario:
-    doc = _to_document(scenario)
-    for key, value in reading.overrides:
-        _merge(doc, key, value)
-    return parse(doc, validate_readings=False, geometry=geometry)
+    # Only checks that the reading gives a valid variant, which is dropped: nothing to share.
+    return _derive(scenario, reading.overrides, geometry=geometry, share=False)
+
+
+def derive(base: Scenario | Mapping[str, Any],
+           overrides: Mapping[str, Any] | Iterable[tuple[str, Any]] = (), *,
+           keep_identity: bool = False, drop_readings: bool = False,
+           validate_readings: bool = False, geometry: bool = True) -> Scenario:
+    """The variant of ``base`` with the dotted keys of ``overrides`` set, validated as a file is.
+
+    Every way of making one scenario from another goes through here: a reading
+    (:func:`apply_reading`), ``apfcheck.sim.with_overrides``, a sweep point, a falsify draw.
+    The variant is ``base``'s TOML document with the keys set, parsed again, so every value
+    passes its key's converter and the cross-field checks run again (bodies inside the arena,
+    one battery per robot, thresholds, free starts); the error names the key as a file's would.
+
+    Parameters
+    ----------
+    base
+        A scenario, or its TOML document (as the dumper builds it; it is not modified).
+    overrides
+        ``{dotted_key: value}`` or ``(dotted_key, value)`` pairs; a TOML value (arrays as
+        lists or tuples).  A key's part that is an integer indexes an array
+        (``"trees.0.radius"``); an array such as ``trees`` is replaced whole.
+    keep_identity
+        Keep ``base``'s ``preset`` and ``source``: the variant is the same scenario read another
+        way (a reading).  Otherwise it is a new scenario and never a preset.
+    drop_readings
+        Drop the assumption readings that set an overridden key: the variant decides that key
+        itself (a sweep point), so the sensitivity pass must not overwrite it.
+    validate_readings, geometry
+        As for :func:`parse`.
+
+    Tables the variant shares with ``base`` (equal values) are ``base``'s own objects, so a
+    batch of variants converts them once.  Deriving is not a read of ``base``: like loading,
+    it is not recorded by :func:`~apfcheck.scenario.tracing.record_reads`; the variant's own
+    reads are.
+
+    Raises
+    ------
+    InvalidScenario
+        If the variant is not a valid scenario.
+
+    Examples
+    --------
+    >>> s = load_scenario("paper")
+    >>> v = derive(s, {"sim.steps": 10, "trees.0.radius": 0.06})
+    >>> v.sim.steps, v.trees[0].radius, v.preset, v.potential is s.potential
+    (10, 0.06, None, True)
+    >>> derive(s, {"energy.low_threshold": 100.0})  # doctest: +ELLIPSIS
+    Traceback (most recent call last):
+    ...
+    apfcheck.errors.InvalidScenario: energy.low_threshold: must be below ..., got 100.0
+    """
+    return _derive(base, overrides, keep_identity=keep_identity, drop_readings=drop_readings,
+                   validate_readings=validate_readings, geometry=geometry, share=True)
+
+
+def _derive(base: Scenario | Mapping[str, Any],
+            overrides: Mapping[str, Any] | Iterable[tuple[str, Any]], *,
+            keep_identity: bool = False, drop_readings: bool = False,
+            validate_readings: bool = False, geometry: bool = True, share: bool) -> Scenario:
+    from apfcheck.scenario.tracing import _pause
+
+    pairs = list(overrides.items() if isinstance(overrides, Mapping) else overrides)
+    with _pause():
+        doc = copy.deepcopy(dict(base)) if isinstance(base, Mapping) else _to_document(base)
+        for key, value in pairs:
+            _set(doc, key, value)
+        if drop_readings:
+            _drop_readings(doc, [key for key, _ in pairs])
+        variant = parse(doc, validate_readings=validate_readings, geometry=geometry)
+        if isinstance(base, Scenario) and share:
+            variant = _shared(base, variant)
+    if keep_identity and isinstance(base, Scenario):
+        return _mark(variant, preset=getattr(base, "preset", None),
+                     source=getattr(base, "source", None))
+    return variant
+
+
+def _set(doc: dict[str, Any], key: str, value: Any) -> None:
+    # As _merge, but an integer part indexes an array on the way (a sweep's "trees.0.radius").
+    *head, last = key.split(".")
+    node: Any = doc
+    for part in head:
+        if isinstance(node, list) and part.isdigit():
+            node = node[int(part)]
+            continue
+        child = node.get(part)
+        if not isinstance(child, dict | list):
+            child = node[part] = {}
+        node = child
+    if isinstance(node, list) and last.isdigit():
+        node[int(last)] = _thaw(value)
+    else:
+        node[last] = _thaw(value)
+
+
+def _set_keys(table: Mapping[str, Any], prefix: str = "") -> list[str]:
+    out: list[str] = []
+    for k, v in table.items():
+        out += _set_keys(v, f"{prefix}{k}.") if isinstance(v, Mapping) else [f"{prefix}{k}"]
+    return out
+
+
+def _drop_readings(doc: dict[str, Any], keys: list[str]) -> None:
+    for a in doc.get("assumptions", ()):
+        if isinstance(a, Mapping) and a.get("readings"):
+            a["readings"] = [r for r in a["readings"] if not any(
+                _touches(k, x) for k in _set_keys(r.get("set", {})) for x in keys)]
+
+
+def _shared(base: Scenario, variant: Scenario) -> Scenario:
+    """``variant`` holding ``base``'s own objects where the two are equal."""
+    same = {f.name: getattr(base, f.name) for f in fields(Scenario)
+            if f.init and getattr(base, f.name) is not getattr(variant, f.name)
+            and getattr(base, f.name) == getattr(variant, f.name)}
+    return dataclasses.replace(variant, **same) if same else variant
 
 
 def _current(doc: Mapping[str, Any], key: str) -> Any:

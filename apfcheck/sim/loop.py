@@ -10,7 +10,6 @@ restate the step (see :mod:`apfcheck.sim.kernels`).
 
 from __future__ import annotations
 
-import dataclasses
 from collections.abc import Callable, Sequence
 
 import numpy as np
@@ -65,7 +64,12 @@ def with_overrides(scenario: Scenario, *, steps: int | None = None, seed: int | 
         changes["engine"] = engine
     if not changes:
         return scenario
-    return dataclasses.replace(scenario, sim=dataclasses.replace(scenario.sim, **changes))
+    from apfcheck.scenario.io import derive
+
+    # Every key is checked as a file's would be; the cross-field checks are not re-run, since
+    # these four keys take part in none of them: re-running them would only judge the base
+    # again, which simulate takes as given (kernel probes put bodies in contact on purpose).
+    return derive(scenario, {f"sim.{k}": v for k, v in changes.items()}, geometry=False)
 
 
 def simulate(scenario: Scenario, *, steps: int | None = None, seed: int | None = None,

@@ -275,13 +275,6 @@ def point_scenario(base_doc: Mapping[str, Any], values: Mapping[str, float | int
     readings that set a swept key are dropped (:func:`swept_readings`): at a point the sweep
     decides that key, so the sensitivity pass must not overwrite it.
     """
-    from apfcheck.scenario import parse
+    from apfcheck.scenario import derive
 
-    doc = apply_overrides(base_doc, values)
-    drop = set(swept_readings(doc, list(values)))
-    if drop:
-        for a in doc.get("assumptions", ()):
-            if isinstance(a, Mapping) and a.get("readings"):
-                a["readings"] = [r for r in a["readings"]
-                                 if f"{a.get('id')}/{r.get('name')}" not in drop]
-    return parse(doc)
+    return derive(base_doc, values, drop_readings=True, validate_readings=True)
