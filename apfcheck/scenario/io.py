@@ -13,7 +13,7 @@ import functools
 import math
 import tomllib
 from collections.abc import Callable, Iterable, Mapping
-from dataclasses import fields
+from dataclasses import MISSING, fields
 from importlib import resources
 from pathlib import Path
 from typing import Any
@@ -24,29 +24,11 @@ import tomli_w
 from apfcheck.errors import InvalidScenario
 from apfcheck.scenario import families, limits
 from apfcheck.scenario.convert import array as _array
-from apfcheck.scenario.convert import boolean as _boolean
-from apfcheck.scenario.convert import bounds as _bounds
-from apfcheck.scenario.convert import choice as _choice
 from apfcheck.scenario.convert import ident as _ident
-from apfcheck.scenario.convert import integer as _integer
 from apfcheck.scenario.convert import nonempty_text as _nonempty_text
-from apfcheck.scenario.convert import nonnegative as _nonnegative
-from apfcheck.scenario.convert import point as _point
-from apfcheck.scenario.convert import positive as _positive
-from apfcheck.scenario.convert import real as _real
 from apfcheck.scenario.convert import show as _show
 from apfcheck.scenario.convert import text as _text
 from apfcheck.scenario.model import (
-    ALLOCATIONS,
-    CBF_VARIANTS,
-    DISTANCE_MODES,
-    DYNAMICS,
-    ENGINES,
-    FILTERS,
-    FIRE_BURN_RULES,
-    IDLE_RULES,
-    RECHARGE_ORDERS,
-    ZONE_TESTS,
     Arena,
     Assumption,
     Cbf,
@@ -284,24 +266,53 @@ def _assumptions(value: Any, key: str) -> tuple[Assumption, ...]:
     return out
 
 
+def _declared(cls: type, t: _Table, given: Mapping[str, Any] | None = None) -> dict[str, Any]:
+    """The values of ``cls``'s fields read from table ``t``, in field order: each key through the
+    converter its declaration names (:class:`~apfcheck.scenario.model.Key`), an absent key at
+    its default (or refused, if it has none).  Fields in ``given`` were read already; fields
+    without a converter are left to the builder that reads them (the potential families)."""
+    out = dict(given or {})
+    for f in fields(cls):
+        key = f.metadata.get("key")
+        if f.name in out or key is None or key.convert is None:
+            continue
+        if f.default is MISSING:
+            out[f.name] = _require(t, f.name, key.convert)
+        else:
+            out[f.name] = t.get(f.name, f.default, key.convert)
+    return out
 
-def _parse_arena(raw: Any) -> Arena:
-    t = _Table(raw, "arena", ("bounds",))
-    return Arena(bounds=t.get("bounds", Arena().bounds, _bounds))
+
+def _section(cls: type, path: str) -> Callable[[Any], Any]:
+    """The parser of the TOML table ``path`` that ``cls`` holds, generated from its fields."""
+
+    def parse_table(raw: Any) -> Any:
+        return cls(**_declared(cls, _Table(raw, path, tuple(f.name for f in fields(cls)))))
+
+    parse_table.__name__ = f"_parse_{path}"
+    return parse_table
+
+
+def _body(cls: type) -> Callable[[_Table], Any]:
+    """The builder of one table of an array of tables (a tree, a fire), from its fields."""
+    return lambda t: cls(**_declared(cls, t))
+
+
+_parse_arena = _section(Arena, "arena")
+_parse_dock = _section(Dock, "dock")
+_parse_energy = _section(Energy, "energy")
+_parse_fire_rules = _section(FireRules, "fire")
+_parse_sim = _section(Sim, "sim")
+_parse_cbf = _section(Cbf, "cbf")
+_parse_checks = _section(Checks, "checks")
+_tree = _body(Tree)
+_fire = _body(Fire)
 
 
 def _parse_potential(raw: Any) -> Potential:
     t = _Table(raw, "potential", tuple(f.name for f in fields(Potential)))
-    d = Potential()
-    return families.parse_family(t.raw, Potential(
-        k_att=t.get("k_att", d.k_att, _positive),
-        k_rep=t.get("k_rep", d.k_rep, _nonnegative),
-        rho0=t.get("rho0", d.rho0, _positive),
-        distance=t.get("distance", d.distance, _choice(DISTANCE_MODES)),
-        robots_repel=t.get("robots_repel", d.robots_repel, _boolean),
-        fires_repel=t.get("fires_repel", d.fires_repel, _boolean),
-        fire_rho0=t.get("fire_rho0", d.fire_rho0, _array(_positive, min_length=1)),
-    ))
+    # The family keys have no converter of their own: the families read them together.
+    return families.parse_family(t.raw, Potential(**_declared(Potential, t)))
 
 
 def _parse_bodies(raw: Any, path: str, build: Callable[[_Table], Any],
@@ -319,127 +330,38 @@ def _require(t: _Table, name: str, convert: Callable[[Any, str], Any]) -> Any:
     return convert(t.raw[name], t.key(name))
 
 
-def _tree(t: _Table) -> Tree:
-    return Tree(center=_require(t, "center", _point), radius=t.get("radius", 0.05, _positive))
-
-
-def _fire(t: _Table) -> Fire:
-    return Fire(
-        center=_require(t, "center", _point),
-        radius=t.get("radius", 0.21, _positive),
-        intensity=t.get("intensity", 1.0, _positive),
-    )
-
-
-def _parse_dock(raw: Any) -> Dock:
-    t = _Table(raw, "dock", ("center", "radius"))
-    d = Dock()
-    return Dock(center=t.get("center", d.center, _point),
-                radius=t.get("radius", d.radius, _positive))
-
-
 def _parse_robots(raw: Any) -> Robots:
     t = _Table(raw, "robots", tuple(f.name for f in fields(Robots)))
     d = Robots()
-    count = t.get("count", d.count, _integer(lo=1, hi=limits.MAX_ROBOTS, limit="MAX_ROBOTS"))
+    # The per-robot keys are checked against robots.count as they are read, before the rest.
+    count = t.get("count", d.count, _convert(Robots, "count"))
     if not t.has("battery") and count != d.count:
         raise InvalidScenario("robots.battery", f"required when robots.count={count} "
                               f"differs from the default {d.count}")
-    battery = t.get("battery", d.battery, _array(_positive))
+    battery = t.get("battery", d.battery, _convert(Robots, "battery"))
     if len(battery) != count:
         raise InvalidScenario(
             "robots.battery", f"expected {count} entries (robots.count), got {len(battery)}"
         )
-    positions = t.get("positions", None, _array(_point))
+    positions = t.get("positions", None, _convert(Robots, "positions"))
     if positions is not None and len(positions) != count:
         raise InvalidScenario(
             "robots.positions", f"expected {count} entries (robots.count), got {len(positions)}"
         )
-    return Robots(
-        count=count,
-        battery=battery,
-        positions=positions,
-        headings=_per_robot(t.get("headings", None, _array(_real)), count, "robots.headings"),
-        radius=t.get("radius", d.radius, _positive),
-        max_speed=t.get("max_speed", d.max_speed, _positive),
-        dynamics=t.get("dynamics", d.dynamics, _choice(DYNAMICS)),
-        projection_distance=t.get("projection_distance", d.projection_distance, _positive),
-        max_angular_speed=t.get("max_angular_speed", d.max_angular_speed, _positive),
-        max_wheel_speed=t.get("max_wheel_speed", d.max_wheel_speed, _positive),
-        wheel_radius=t.get("wheel_radius", d.wheel_radius, _positive),
-        base_length=t.get("base_length", d.base_length, _positive),
-        wheel_round_trip=t.get("wheel_round_trip", d.wheel_round_trip, _boolean),
-    )
+    headings = _per_robot(t.get("headings", None, _convert(Robots, "headings")), count,
+                          "robots.headings")
+    return Robots(**_declared(Robots, t, {"count": count, "battery": battery,
+                                          "positions": positions, "headings": headings}))
 
 
-def _parse_energy(raw: Any) -> Energy:
-    t = _Table(raw, "energy", tuple(f.name for f in fields(Energy)))
-    d = Energy()
-    return Energy(
-        decay_per_step=t.get("decay_per_step", d.decay_per_step, _nonnegative),
-        low_threshold=t.get("low_threshold", d.low_threshold, _nonnegative),
-        recharge_to=t.get("recharge_to", d.recharge_to, _positive),
-        reference=t.get("reference", d.reference, _nonnegative),
-        distance_cost=t.get("distance_cost", d.distance_cost, _nonnegative),
-        obstacle_cost=t.get("obstacle_cost", d.obstacle_cost, _nonnegative),
-        extinguish_cost=t.get("extinguish_cost", d.extinguish_cost, _nonnegative),
-        recharge_order=t.get("recharge_order", d.recharge_order, _choice(RECHARGE_ORDERS)),
-    )
-
-
-def _parse_fire_rules(raw: Any) -> FireRules:
-    t = _Table(raw, "fire", tuple(f.name for f in fields(FireRules)))
-    d = FireRules()
-    return FireRules(
-        reduction_rate=t.get("reduction_rate", d.reduction_rate, _positive),
-        threshold=t.get("threshold", d.threshold, _nonnegative),
-        pause_when_any_low=t.get("pause_when_any_low", d.pause_when_any_low, _boolean),
-        burn=t.get("burn", d.burn, _choice(FIRE_BURN_RULES)),
-    )
-
-
-def _parse_sim(raw: Any) -> Sim:
-    t = _Table(raw, "sim", tuple(f.name for f in fields(Sim)))
-    d = Sim()
-    return Sim(
-        steps=t.get("steps", d.steps, _integer(lo=1, hi=limits.MAX_STEPS, limit="MAX_STEPS")),
-        dt=t.get("dt", d.dt, _positive),
-        seed=t.get("seed", d.seed, _integer(lo=0, hi=2**32 - 1)),
-        allocation=t.get("allocation", d.allocation, _choice(ALLOCATIONS)),
-        filter=t.get("filter", d.filter, _choice(FILTERS)),
-        startup_steps=t.get("startup_steps", d.startup_steps,
-                            _integer(lo=0, hi=limits.MAX_STEPS, limit="MAX_STEPS")),
-        stop_when_fires_out=t.get("stop_when_fires_out", d.stop_when_fires_out, _boolean),
-        startup_targets=t.get("startup_targets", None, _array(_point)),
-        engine=t.get("engine", d.engine, _choice(ENGINES)),
-        idle=t.get("idle", d.idle, _choice(IDLE_RULES)),
-        zone_test=t.get("zone_test", d.zone_test, _choice(ZONE_TESTS)),
-    )
+def _convert(cls: type, name: str) -> Callable[[Any, str], Any]:
+    return next(f.metadata["key"].convert for f in fields(cls) if f.name == name)
 
 
 def _per_robot(values: Any, count: int, key: str) -> Any:
     if values is not None and len(values) != count:
         raise InvalidScenario(key, f"expected {count} entries (robots.count), got {len(values)}")
     return values
-
-
-def _parse_cbf(raw: Any) -> Cbf:
-    t = _Table(raw, "cbf", tuple(f.name for f in fields(Cbf)))
-    d = Cbf()
-    return Cbf(alpha=t.get("alpha", d.alpha, _positive),
-               d_min=t.get("d_min", d.d_min, _positive),
-               variant=t.get("variant", d.variant, _choice(CBF_VARIANTS)))
-
-
-def _parse_checks(raw: Any) -> Checks:
-    t = _Table(raw, "checks", tuple(f.name for f in fields(Checks)))
-    d = Checks()
-    return Checks(
-        collision_distance=t.get("collision_distance", d.collision_distance, _nonnegative),
-        collision_point_offset=t.get("collision_point_offset", d.collision_point_offset,
-                                     _nonnegative),
-        bounds=t.get("bounds", d.bounds, _bounds),
-    )
 
 
 _TOP_KEYS = ("name", "description", "assumptions", "arena", "potential", "trees", "fires",
