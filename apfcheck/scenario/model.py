@@ -1,9 +1,13 @@
 """Frozen dataclasses describing one scenario: arena, potential, bodies, robots, energy, sim.
 
-This module owns the *shape* of a scenario and nothing else. Parsing and validation live in
-:mod:`apfcheck.scenario.io`; the dataclasses here only hold already-validated values, so every
-other module may trust them.  Field names are the TOML keys of docs/scenario.md and are the
-same everywhere in apfcheck (``k_att``, ``k_rep``, ``rho0``, ``max_speed``, ``dt``, ``seed``).
+This module owns the *shape* of a scenario and the declaration of every key. Parsing and
+validation live in :mod:`apfcheck.scenario.io`; the dataclasses here only hold already-validated
+values, so every other module may trust them.  Field names are the TOML keys of
+docs/scenario.md and are the same everywhere in apfcheck (``k_att``, ``k_rep``, ``rho0``,
+``max_speed``, ``dt``, ``seed``).  Each key is declared once, on its field (:func:`key`): type,
+unit, range, default, converter, meaning and provenance (:class:`Key`); the parser, the docs
+tables, the annotated output and the tracing table are generated from these declarations
+(:mod:`apfcheck.scenario.schema`).
 """
 
 from __future__ import annotations

@@ -30,7 +30,7 @@ import tomli_w
 from apfcheck.scenario import model as _m
 
 __all__ = ["GROUPS", "TRACED_SECTIONS", "declared", "default_cell", "doc_row", "doc_table",
-           "key_notes", "render_doc"]
+           "key_notes", "provenance", "render_doc"]
 
 #: The prefix of a dotted key for the fields of each model class, grouped as docs/scenario.md
 #: tables them: one table per group, in this order.  Top-level keys have the prefix ``""``.
@@ -78,6 +78,25 @@ def declared() -> dict[str, _m.Key]:
     """Every declared key, dotted as docs/scenario.md writes it (``trees[].center``), in the
     order of the model."""
     return {k: f.metadata["key"] for k, f in _fields()}
+
+
+def provenance() -> dict[str, str]:
+    """Per census key (:func:`~apfcheck.scenario.model.scenario_keys`), its declared provenance:
+    the paper's section where the text fixes the ``paper`` preset's value, else the assumption
+    that declares apfcheck's choice.  A layout key (``"trees"``) takes its tables' keys'.
+
+    Examples
+    --------
+    >>> p = provenance()
+    >>> p["robots.count"], p["robots.radius"], p["trees"]
+    ('§1.5', 'assumption robot-radius', 'assumption tree-layout')
+    """
+    keys = declared()
+    out = {}
+    for k in _m.scenario_keys():
+        found = {keys[d].provenance for d in keys if d == k or d.startswith(f"{k}[].")}
+        out[k] = found.pop() if len(found) == 1 else "unsourced"
+    return out
 
 
 def _inline(value: Any) -> str:

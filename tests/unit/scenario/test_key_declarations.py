@@ -91,3 +91,12 @@ def test_converters_are_declared_where_the_parser_reads_plain_values():
         with pytest.raises(InvalidScenario) as err:
             k.convert(object(), dotted)
         assert err.value.key.startswith(dotted), dotted
+
+
+def test_the_provenance_table_covers_every_census_key():
+    table = schema.provenance()
+    assert set(table) == set(model.scenario_keys())
+    counted = census(load_scenario("paper")).counts()
+    by_text = sum(1 for v in table.values() if v.startswith("§"))
+    by_assumption = sum(1 for v in table.values() if v.startswith("assumption "))
+    assert (by_text, by_assumption) == (counted["text"], counted["assumption"])
