@@ -18,7 +18,7 @@ from pathlib import Path
 from apfcheck.errors import InvalidArgument
 from apfcheck.falsify.strategies import scenarios as scenario_strategy
 from apfcheck.falsify.strategies import validate_gain_bounds
-from apfcheck.scenario import Scenario, dumps_scenario
+from apfcheck.scenario import Scenario, derive, dumps_scenario
 from apfcheck.scenario.model import Assumption
 from apfcheck.sim import simulate
 from apfcheck.sim.monitors import MONITORS, MonitorResult
@@ -182,16 +182,17 @@ def falsify(property: str, base: Scenario, *, max_examples: int = 50, seed: int 
     except NoSuchExample:
         return FalsifyResult(property, base.name, max_examples, seed, vary, None, bounds)
     declared = [f"{g} in [{lo:g}, {hi:g}]" for g, (lo, hi) in bounds.items()]
-    found = dataclasses.replace(
-        found, name=f"{base.name}-counterexample-{property}",
-        description=f"Shrunk counterexample to {property!r} found by apfcheck falsify from "
+    found = derive(found, {
+        "name": f"{base.name}-counterexample-{property}",
+        "description": f"Shrunk counterexample to {property!r} found by apfcheck falsify from "
         f"{base.name!r} (seed {seed}).",
         # Falsifying a counterexample again replaces its record: assumption ids are unique.
-        assumptions=(*(a for a in found.assumptions if a.id != "falsify-variation"), Assumption(
+        "assumptions": (*(a for a in found.assumptions if a.id != "falsify-variation"),
+                        Assumption(
             id="falsify-variation",
             text=f"apfcheck falsify varied {', '.join(vary)}"
             + (f" with gains drawn within {', '.join(declared)}" if declared else "")
-            + f"; {describe_property(property)}.")))
+            + f"; {describe_property(property)}."))})
     toml = dumps_scenario(found)
     result = monitor(simulate(found, record=False))
     return FalsifyResult(property, base.name, max_examples, seed, vary,

@@ -564,8 +564,9 @@ def derive(base: Scenario | Mapping[str, Any],
         A scenario, or its TOML document (as the dumper builds it; it is not modified).
     overrides
         ``{dotted_key: value}`` or ``(dotted_key, value)`` pairs; a TOML value (arrays as
-        lists or tuples).  A key's part that is an integer indexes an array
-        (``"trees.0.radius"``); an array such as ``trees`` is replaced whole.
+        lists or tuples), or for ``assumptions`` a tuple of :class:`Assumption`.  A key's part
+        that is an integer indexes an array (``"trees.0.radius"``); an array such as ``trees``
+        is replaced whole.
     keep_identity
         Keep ``base``'s ``preset`` and ``source``: the variant is the same scenario read another
         way (a reading).  Otherwise it is a new scenario and never a preset.
@@ -634,6 +635,8 @@ def _set(doc: dict[str, Any], key: str, value: Any) -> None:
         if not isinstance(child, dict | list):
             child = node[part] = {}
         node = child
+    if isinstance(value, tuple) and value and all(isinstance(v, Assumption) for v in value):
+        value = [_assumption_table(a) for a in value]  # a record of assumptions, as dumped
     if isinstance(node, list) and last.isdigit():
         node[int(last)] = _thaw(value)
     else:
