@@ -8,12 +8,12 @@ dotted TOML key and the value it got. Nothing else may escape :func:`parse` or
 from __future__ import annotations
 
 import copy
+import dataclasses
 import functools
 import math
-import re
 import tomllib
-from collections.abc import Callable, Mapping
-from dataclasses import fields
+from collections.abc import Callable, Iterable, Mapping
+from dataclasses import MISSING, fields
 from importlib import resources
 from pathlib import Path
 from typing import Any
@@ -23,17 +23,12 @@ import tomli_w
 
 from apfcheck.errors import InvalidScenario
 from apfcheck.scenario import families, limits
+from apfcheck.scenario.convert import array as _array
+from apfcheck.scenario.convert import ident as _ident
+from apfcheck.scenario.convert import nonempty_text as _nonempty_text
+from apfcheck.scenario.convert import show as _show
+from apfcheck.scenario.convert import text as _text
 from apfcheck.scenario.model import (
-    ALLOCATIONS,
-    CBF_VARIANTS,
-    DISTANCE_MODES,
-    DYNAMICS,
-    ENGINES,
-    FILTERS,
-    FIRE_BURN_RULES,
-    IDLE_RULES,
-    RECHARGE_ORDERS,
-    ZONE_TESTS,
     Arena,
     Assumption,
     Cbf,
@@ -60,6 +55,7 @@ __all__ = [
     "alternative_readings",
     "apply_reading",
     "apply_variant",
+    "derive",
     "dumps_scenario",
     "initial_positions",
     "load_scenario",
@@ -68,17 +64,6 @@ __all__ = [
 ]
 
 PRESETS = ("paper", "paper-code")
-
-
-def _show(value: Any) -> str:
-    """Render a received value for an error message, on one line and bounded in length."""
-    try:
-        text = repr(value)
-    except RecursionError:
-        # TOML builds arbitrarily deep tables from one dotted key; don't recurse into them.
-        return f"<{type(value).__name__} nested too deeply to show>"
-    text = text.replace("\n", " ")
-    return text if len(text) <= 80 else text[:77] + "..."
 
 
 def _show_path(path: str) -> str:
@@ -126,122 +111,6 @@ class _Table:
         if name not in self.raw:
             return default
         return convert(self.raw[name], self.key(name))
-
-
-def _real(value: Any, key: str) -> float:
-    # bool is an int subclass in Python; a TOML `true` is never a number here.
-    if isinstance(value, bool) or not isinstance(value, int | float):
-        raise InvalidScenario(key, f"expected a number, got {_show(value)}")
-    try:
-        out = float(value)
-    except OverflowError:
-        raise InvalidScenario(key, f"number out of range, got {_show(value)}") from None
-    if not math.isfinite(out):
-        raise InvalidScenario(key, f"expected a finite number, got {_show(value)}")
-    return out
-
-
-def _number(*, lo: float | None = None, hi: float | None = None, lo_open: bool = False,
-            hi_open: bool = False) -> Callable[[Any, str], float]:
-    def convert(value: Any, key: str) -> float:
-        out = _real(value, key)
-        if lo is not None and (out < lo or (lo_open and out == lo)):
-            bound = f"> {lo}" if lo_open else f">= {lo}"
-            raise InvalidScenario(key, f"expected a number {bound}, got {_show(value)}")
-        if hi is not None and (out > hi or (hi_open and out == hi)):
-            bound = f"< {hi}" if hi_open else f"<= {hi}"
-            raise InvalidScenario(key, f"expected a number {bound}, got {_show(value)}")
-        return out
-
-    return convert
-
-
-_positive = _number(lo=0.0, lo_open=True)
-_nonnegative = _number(lo=0.0)
-
-
-def _integer(*, lo: int, hi: int, limit: str = "") -> Callable[[Any, str], int]:
-    # ``limit`` names the constant of apfcheck.scenario.limits that ``hi`` comes from.
-    named = f" ({limit})" if limit else ""
-
-    def convert(value: Any, key: str) -> int:
-        if isinstance(value, bool) or not isinstance(value, int):
-            raise InvalidScenario(key, f"expected an integer, got {_show(value)}")
-        if not lo <= value <= hi:
-            raise InvalidScenario(key, f"expected an integer in [{lo}, {hi}]{named}, "
-                                  f"got {_show(value)}")
-        return value
-
-    return convert
-
-
-def _boolean(value: Any, key: str) -> bool:
-    if not isinstance(value, bool):
-        raise InvalidScenario(key, f"expected true or false, got {_show(value)}")
-    return value
-
-
-def _text(value: Any, key: str) -> str:
-    if not isinstance(value, str):
-        raise InvalidScenario(key, f"expected a string, got {_show(value)}")
-    return value
-
-
-def _choice(options: tuple[str, ...]) -> Callable[[Any, str], str]:
-    def convert(value: Any, key: str) -> str:
-        if value not in options or not isinstance(value, str):
-            raise InvalidScenario(
-                key, f"expected one of {', '.join(repr(o) for o in options)}, got {_show(value)}"
-            )
-        return value
-
-    return convert
-
-
-def _array(item: Callable[[Any, str], Any], *, length: int | None = None,
-           min_length: int = 0) -> Callable[[Any, str], tuple]:
-    def convert(value: Any, key: str) -> tuple:
-        if not isinstance(value, list):
-            raise InvalidScenario(key, f"expected an array, got {_show(value)}")
-        if length is not None and len(value) != length:
-            raise InvalidScenario(key, f"expected {length} entries, got {_show(value)}")
-        if len(value) < min_length:
-            raise InvalidScenario(
-                key, f"expected at least {min_length} entries, got {_show(value)}")
-        return tuple(item(v, f"{key}[{i}]") for i, v in enumerate(value))
-
-    return convert
-
-
-_point = _array(_real, length=2)
-
-
-def _bounds(value: Any, key: str) -> tuple[float, float, float, float]:
-    xmin, xmax, ymin, ymax = _array(_real, length=4)(value, key)
-    if not (xmin < xmax and ymin < ymax):
-        raise InvalidScenario(key, f"expected xmin < xmax and ymin < ymax, got {_show(value)}")
-    return (xmin, xmax, ymin, ymax)
-
-
-def _strings(value: Any, key: str) -> tuple[str, ...]:
-    return _array(_text)(value, key)
-
-
-_ID = re.compile(r"[a-z0-9][a-z0-9._-]*")
-
-
-def _ident(value: Any, key: str) -> str:
-    text = _text(value, key)
-    if not _ID.fullmatch(text):
-        raise InvalidScenario(key, f"expected an id matching {_ID.pattern}, got {_show(value)}")
-    return text
-
-
-def _nonempty_text(value: Any, key: str) -> str:
-    text = _text(value, key)
-    if not text.strip():
-        raise InvalidScenario(key, f"expected a non-empty string, got {_show(value)}")
-    return text
 
 
 def _freeze(value: Any) -> Any:
@@ -397,24 +266,53 @@ def _assumptions(value: Any, key: str) -> tuple[Assumption, ...]:
     return out
 
 
+def _declared(cls: type, t: _Table, given: Mapping[str, Any] | None = None) -> dict[str, Any]:
+    """The values of ``cls``'s fields read from table ``t``, in field order: each key through the
+    converter its declaration names (:class:`~apfcheck.scenario.model.Key`), an absent key at
+    its default (or refused, if it has none).  Fields in ``given`` were read already; fields
+    without a converter are left to the builder that reads them (the potential families)."""
+    out = dict(given or {})
+    for f in fields(cls):
+        key = f.metadata.get("key")
+        if f.name in out or key is None or key.convert is None:
+            continue
+        if f.default is MISSING:
+            out[f.name] = _require(t, f.name, key.convert)
+        else:
+            out[f.name] = t.get(f.name, f.default, key.convert)
+    return out
 
-def _parse_arena(raw: Any) -> Arena:
-    t = _Table(raw, "arena", ("bounds",))
-    return Arena(bounds=t.get("bounds", Arena().bounds, _bounds))
+
+def _section(cls: type, path: str) -> Callable[[Any], Any]:
+    """The parser of the TOML table ``path`` that ``cls`` holds, generated from its fields."""
+
+    def parse_table(raw: Any) -> Any:
+        return cls(**_declared(cls, _Table(raw, path, tuple(f.name for f in fields(cls)))))
+
+    parse_table.__name__ = f"_parse_{path}"
+    return parse_table
+
+
+def _body(cls: type) -> Callable[[_Table], Any]:
+    """The builder of one table of an array of tables (a tree, a fire), from its fields."""
+    return lambda t: cls(**_declared(cls, t))
+
+
+_parse_arena = _section(Arena, "arena")
+_parse_dock = _section(Dock, "dock")
+_parse_energy = _section(Energy, "energy")
+_parse_fire_rules = _section(FireRules, "fire")
+_parse_sim = _section(Sim, "sim")
+_parse_cbf = _section(Cbf, "cbf")
+_parse_checks = _section(Checks, "checks")
+_tree = _body(Tree)
+_fire = _body(Fire)
 
 
 def _parse_potential(raw: Any) -> Potential:
     t = _Table(raw, "potential", tuple(f.name for f in fields(Potential)))
-    d = Potential()
-    return families.parse_family(t.raw, Potential(
-        k_att=t.get("k_att", d.k_att, _positive),
-        k_rep=t.get("k_rep", d.k_rep, _nonnegative),
-        rho0=t.get("rho0", d.rho0, _positive),
-        distance=t.get("distance", d.distance, _choice(DISTANCE_MODES)),
-        robots_repel=t.get("robots_repel", d.robots_repel, _boolean),
-        fires_repel=t.get("fires_repel", d.fires_repel, _boolean),
-        fire_rho0=t.get("fire_rho0", d.fire_rho0, _array(_positive, min_length=1)),
-    ))
+    # The family keys have no converter of their own: the families read them together.
+    return families.parse_family(t.raw, Potential(**_declared(Potential, t)))
 
 
 def _parse_bodies(raw: Any, path: str, build: Callable[[_Table], Any],
@@ -432,127 +330,38 @@ def _require(t: _Table, name: str, convert: Callable[[Any, str], Any]) -> Any:
     return convert(t.raw[name], t.key(name))
 
 
-def _tree(t: _Table) -> Tree:
-    return Tree(center=_require(t, "center", _point), radius=t.get("radius", 0.05, _positive))
-
-
-def _fire(t: _Table) -> Fire:
-    return Fire(
-        center=_require(t, "center", _point),
-        radius=t.get("radius", 0.21, _positive),
-        intensity=t.get("intensity", 1.0, _positive),
-    )
-
-
-def _parse_dock(raw: Any) -> Dock:
-    t = _Table(raw, "dock", ("center", "radius"))
-    d = Dock()
-    return Dock(center=t.get("center", d.center, _point),
-                radius=t.get("radius", d.radius, _positive))
-
-
 def _parse_robots(raw: Any) -> Robots:
     t = _Table(raw, "robots", tuple(f.name for f in fields(Robots)))
     d = Robots()
-    count = t.get("count", d.count, _integer(lo=1, hi=limits.MAX_ROBOTS, limit="MAX_ROBOTS"))
+    # The per-robot keys are checked against robots.count as they are read, before the rest.
+    count = t.get("count", d.count, _convert(Robots, "count"))
     if not t.has("battery") and count != d.count:
         raise InvalidScenario("robots.battery", f"required when robots.count={count} "
                               f"differs from the default {d.count}")
-    battery = t.get("battery", d.battery, _array(_positive))
+    battery = t.get("battery", d.battery, _convert(Robots, "battery"))
     if len(battery) != count:
         raise InvalidScenario(
             "robots.battery", f"expected {count} entries (robots.count), got {len(battery)}"
         )
-    positions = t.get("positions", None, _array(_point))
+    positions = t.get("positions", None, _convert(Robots, "positions"))
     if positions is not None and len(positions) != count:
         raise InvalidScenario(
             "robots.positions", f"expected {count} entries (robots.count), got {len(positions)}"
         )
-    return Robots(
-        count=count,
-        battery=battery,
-        positions=positions,
-        headings=_per_robot(t.get("headings", None, _array(_real)), count, "robots.headings"),
-        radius=t.get("radius", d.radius, _positive),
-        max_speed=t.get("max_speed", d.max_speed, _positive),
-        dynamics=t.get("dynamics", d.dynamics, _choice(DYNAMICS)),
-        projection_distance=t.get("projection_distance", d.projection_distance, _positive),
-        max_angular_speed=t.get("max_angular_speed", d.max_angular_speed, _positive),
-        max_wheel_speed=t.get("max_wheel_speed", d.max_wheel_speed, _positive),
-        wheel_radius=t.get("wheel_radius", d.wheel_radius, _positive),
-        base_length=t.get("base_length", d.base_length, _positive),
-        wheel_round_trip=t.get("wheel_round_trip", d.wheel_round_trip, _boolean),
-    )
+    headings = _per_robot(t.get("headings", None, _convert(Robots, "headings")), count,
+                          "robots.headings")
+    return Robots(**_declared(Robots, t, {"count": count, "battery": battery,
+                                          "positions": positions, "headings": headings}))
 
 
-def _parse_energy(raw: Any) -> Energy:
-    t = _Table(raw, "energy", tuple(f.name for f in fields(Energy)))
-    d = Energy()
-    return Energy(
-        decay_per_step=t.get("decay_per_step", d.decay_per_step, _nonnegative),
-        low_threshold=t.get("low_threshold", d.low_threshold, _nonnegative),
-        recharge_to=t.get("recharge_to", d.recharge_to, _positive),
-        reference=t.get("reference", d.reference, _nonnegative),
-        distance_cost=t.get("distance_cost", d.distance_cost, _nonnegative),
-        obstacle_cost=t.get("obstacle_cost", d.obstacle_cost, _nonnegative),
-        extinguish_cost=t.get("extinguish_cost", d.extinguish_cost, _nonnegative),
-        recharge_order=t.get("recharge_order", d.recharge_order, _choice(RECHARGE_ORDERS)),
-    )
-
-
-def _parse_fire_rules(raw: Any) -> FireRules:
-    t = _Table(raw, "fire", tuple(f.name for f in fields(FireRules)))
-    d = FireRules()
-    return FireRules(
-        reduction_rate=t.get("reduction_rate", d.reduction_rate, _positive),
-        threshold=t.get("threshold", d.threshold, _nonnegative),
-        pause_when_any_low=t.get("pause_when_any_low", d.pause_when_any_low, _boolean),
-        burn=t.get("burn", d.burn, _choice(FIRE_BURN_RULES)),
-    )
-
-
-def _parse_sim(raw: Any) -> Sim:
-    t = _Table(raw, "sim", tuple(f.name for f in fields(Sim)))
-    d = Sim()
-    return Sim(
-        steps=t.get("steps", d.steps, _integer(lo=1, hi=limits.MAX_STEPS, limit="MAX_STEPS")),
-        dt=t.get("dt", d.dt, _positive),
-        seed=t.get("seed", d.seed, _integer(lo=0, hi=2**32 - 1)),
-        allocation=t.get("allocation", d.allocation, _choice(ALLOCATIONS)),
-        filter=t.get("filter", d.filter, _choice(FILTERS)),
-        startup_steps=t.get("startup_steps", d.startup_steps,
-                            _integer(lo=0, hi=limits.MAX_STEPS, limit="MAX_STEPS")),
-        stop_when_fires_out=t.get("stop_when_fires_out", d.stop_when_fires_out, _boolean),
-        startup_targets=t.get("startup_targets", None, _array(_point)),
-        engine=t.get("engine", d.engine, _choice(ENGINES)),
-        idle=t.get("idle", d.idle, _choice(IDLE_RULES)),
-        zone_test=t.get("zone_test", d.zone_test, _choice(ZONE_TESTS)),
-    )
+def _convert(cls: type, name: str) -> Callable[[Any, str], Any]:
+    return next(f.metadata["key"].convert for f in fields(cls) if f.name == name)
 
 
 def _per_robot(values: Any, count: int, key: str) -> Any:
     if values is not None and len(values) != count:
         raise InvalidScenario(key, f"expected {count} entries (robots.count), got {len(values)}")
     return values
-
-
-def _parse_cbf(raw: Any) -> Cbf:
-    t = _Table(raw, "cbf", tuple(f.name for f in fields(Cbf)))
-    d = Cbf()
-    return Cbf(alpha=t.get("alpha", d.alpha, _positive),
-               d_min=t.get("d_min", d.d_min, _positive),
-               variant=t.get("variant", d.variant, _choice(CBF_VARIANTS)))
-
-
-def _parse_checks(raw: Any) -> Checks:
-    t = _Table(raw, "checks", tuple(f.name for f in fields(Checks)))
-    d = Checks()
-    return Checks(
-        collision_distance=t.get("collision_distance", d.collision_distance, _nonnegative),
-        collision_point_offset=t.get("collision_point_offset", d.collision_point_offset,
-                                     _nonnegative),
-        bounds=t.get("bounds", d.bounds, _bounds),
-    )
 
 
 _TOP_KEYS = ("name", "description", "assumptions", "arena", "potential", "trees", "fires",
@@ -684,9 +493,7 @@ def apply_reading(scenario: Scenario, reading: Reading) -> Scenario:
     """
     # The variant is the same scenario read another way: it keeps the loader's identity (the
     # preset it was loaded as, or its file), as it keeps its name.
-    return _mark(_apply(scenario, reading, geometry=True),
-                 preset=getattr(scenario, "preset", None),
-                 source=getattr(scenario, "source", None))
+    return derive(scenario, reading.overrides, keep_identity=True)
 
 
 def apply_variant(scenario: Scenario, name: str) -> Scenario:
@@ -735,10 +542,127 @@ def apply_variant(scenario: Scenario, name: str) -> Scenario:
 
 
 def _apply(scenario: Scenario, reading: Reading, *, geometry: bool) -> Scenario:
-    doc = _to_document(scenario)
-    for key, value in reading.overrides:
-        _merge(doc, key, value)
-    return parse(doc, validate_readings=False, geometry=geometry)
+    # Only checks that the reading gives a valid variant, which is dropped: nothing to share.
+    return _derive(scenario, reading.overrides, geometry=geometry, share=False)
+
+
+def derive(base: Scenario | Mapping[str, Any],
+           overrides: Mapping[str, Any] | Iterable[tuple[str, Any]] = (), *,
+           keep_identity: bool = False, drop_readings: bool = False,
+           validate_readings: bool = False, geometry: bool = True) -> Scenario:
+    """The variant of ``base`` with the dotted keys of ``overrides`` set, validated as a file is.
+
+    Every way of making one scenario from another goes through here: a reading
+    (:func:`apply_reading`), ``apfcheck.sim.with_overrides``, a sweep point, a falsify draw.
+    The variant is ``base``'s TOML document with the keys set, parsed again, so every value
+    passes its key's converter and the cross-field checks run again (bodies inside the arena,
+    one battery per robot, thresholds, free starts); the error names the key as a file's would.
+
+    Parameters
+    ----------
+    base
+        A scenario, or its TOML document (as the dumper builds it; it is not modified).
+    overrides
+        ``{dotted_key: value}`` or ``(dotted_key, value)`` pairs; a TOML value (arrays as
+        lists or tuples), or for ``assumptions`` a tuple of :class:`Assumption`.  A key's part
+        that is an integer indexes an array (``"trees.0.radius"``); an array such as ``trees``
+        is replaced whole.
+    keep_identity
+        Keep ``base``'s ``preset`` and ``source``: the variant is the same scenario read another
+        way (a reading).  Otherwise it is a new scenario and never a preset.
+    drop_readings
+        Drop the assumption readings that set an overridden key: the variant decides that key
+        itself (a sweep point), so the sensitivity pass must not overwrite it.
+    validate_readings, geometry
+        As for :func:`parse`.
+
+    Tables the variant shares with ``base`` (equal values) are ``base``'s own objects, so a
+    batch of variants converts them once.  Deriving is not a read of ``base``: like loading,
+    it is not recorded by :func:`~apfcheck.scenario.tracing.record_reads`; the variant's own
+    reads are.
+
+    Raises
+    ------
+    InvalidScenario
+        If the variant is not a valid scenario.
+
+    Examples
+    --------
+    >>> s = load_scenario("paper")
+    >>> v = derive(s, {"sim.steps": 10, "trees.0.radius": 0.06})
+    >>> v.sim.steps, v.trees[0].radius, v.preset, v.potential is s.potential
+    (10, 0.06, None, True)
+    >>> derive(s, {"energy.low_threshold": 100.0})  # doctest: +ELLIPSIS
+    Traceback (most recent call last):
+    ...
+    apfcheck.errors.InvalidScenario: energy.low_threshold: must be below ..., got 100.0
+    """
+    return _derive(base, overrides, keep_identity=keep_identity, drop_readings=drop_readings,
+                   validate_readings=validate_readings, geometry=geometry, share=True)
+
+
+def _derive(base: Scenario | Mapping[str, Any],
+            overrides: Mapping[str, Any] | Iterable[tuple[str, Any]], *,
+            keep_identity: bool = False, drop_readings: bool = False,
+            validate_readings: bool = False, geometry: bool = True, share: bool) -> Scenario:
+    from apfcheck.scenario.tracing import _pause
+
+    pairs = list(overrides.items() if isinstance(overrides, Mapping) else overrides)
+    with _pause():
+        doc = copy.deepcopy(dict(base)) if isinstance(base, Mapping) else _to_document(base)
+        for key, value in pairs:
+            _set(doc, key, value)
+        if drop_readings:
+            _drop_readings(doc, [key for key, _ in pairs])
+        variant = parse(doc, validate_readings=validate_readings, geometry=geometry)
+        if isinstance(base, Scenario) and share:
+            variant = _shared(base, variant)
+    if keep_identity and isinstance(base, Scenario):
+        return _mark(variant, preset=getattr(base, "preset", None),
+                     source=getattr(base, "source", None))
+    return variant
+
+
+def _set(doc: dict[str, Any], key: str, value: Any) -> None:
+    # As _merge, but an integer part indexes an array on the way (a sweep's "trees.0.radius").
+    *head, last = key.split(".")
+    node: Any = doc
+    for part in head:
+        if isinstance(node, list) and part.isdigit():
+            node = node[int(part)]
+            continue
+        child = node.get(part)
+        if not isinstance(child, dict | list):
+            child = node[part] = {}
+        node = child
+    if isinstance(value, tuple) and value and all(isinstance(v, Assumption) for v in value):
+        value = [_assumption_table(a) for a in value]  # a record of assumptions, as dumped
+    if isinstance(node, list) and last.isdigit():
+        node[int(last)] = _thaw(value)
+    else:
+        node[last] = _thaw(value)
+
+
+def _set_keys(table: Mapping[str, Any], prefix: str = "") -> list[str]:
+    out: list[str] = []
+    for k, v in table.items():
+        out += _set_keys(v, f"{prefix}{k}.") if isinstance(v, Mapping) else [f"{prefix}{k}"]
+    return out
+
+
+def _drop_readings(doc: dict[str, Any], keys: list[str]) -> None:
+    for a in doc.get("assumptions", ()):
+        if isinstance(a, Mapping) and a.get("readings"):
+            a["readings"] = [r for r in a["readings"] if not any(
+                _touches(k, x) for k in _set_keys(r.get("set", {})) for x in keys)]
+
+
+def _shared(base: Scenario, variant: Scenario) -> Scenario:
+    """``variant`` holding ``base``'s own objects where the two are equal."""
+    same = {f.name: getattr(base, f.name) for f in fields(Scenario)
+            if f.init and getattr(base, f.name) is not getattr(variant, f.name)
+            and getattr(base, f.name) == getattr(variant, f.name)}
+    return dataclasses.replace(variant, **same) if same else variant
 
 
 def _current(doc: Mapping[str, Any], key: str) -> Any:
