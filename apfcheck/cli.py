@@ -263,8 +263,9 @@ def verify(
 ) -> int:
     """Check every claim on every scenario and write the reports."""
     from apfcheck.claims.runner import FAIL_ON
+    from apfcheck.fileio import check_out_dir
     from apfcheck.report.base import RENDERERS, get_renderer, parse_formats
-    from apfcheck.report.write import check_out_dir
+    from apfcheck.report.write import FIGURES_DIR
     from apfcheck.settings import get_profile
 
     # Everything is validated before the first claim runs: bad input must not cost a run,
@@ -289,7 +290,7 @@ def verify(
         raise InvalidArgument(f"fail-on: expected one of {', '.join(FAIL_ON)}, got {fail_on!r}")
     format_names = parse_formats(formats if formats is not None else ",".join(RENDERERS))
     shows_figures = any(getattr(get_renderer(f), "uses_figures", False) for f in format_names)
-    check_out_dir(out, figures=shows_figures)
+    check_out_dir(out, subfolder=FIGURES_DIR if shows_figures else None)
     if not claims_glob:
         raise InvalidArgument("claims-glob: expected a file pattern, got ''")
     where_items = []

@@ -7,6 +7,9 @@ Outputs are made 0644, to be read by others (``mkstemp`` creates files 0600).
 :func:`storage_errors` turns the ``OSError`` of a write that the machine refused (disk full,
 quota, read-only file system, I/O error) into :class:`~apfcheck.errors.OutputError`, one line
 naming the file, so the command line exits 4 instead of reporting an internal error.
+
+:func:`check_out_dir` and :func:`check_out_file` say, before any work, whether an output
+folder or file can be written there, so a bad ``--out`` exits 4 before a run costs time.
 """
 
 from __future__ import annotations
@@ -20,7 +23,8 @@ from pathlib import Path
 
 from apfcheck.errors import InvalidArgument, OutputError
 
-__all__ = ["STORAGE_ERRNOS", "storage_errors", "write_atomic"]
+__all__ = ["STORAGE_ERRNOS", "check_out_dir", "check_out_file", "storage_errors",
+           "write_atomic"]
 
 #: ``errno`` values of a write the machine refused, with the words a message uses for them.
 #: Any other ``OSError`` is left alone: it may be a bug of apfcheck's, not the machine's.
@@ -112,3 +116,107 @@ def write_atomic(target: Path | str, data: bytes, *, option: str | None = None) 
         except BaseException:
             Path(tmp).unlink(missing_ok=True)
             raise
+
+
+def check_out_dir(out: Path | str, *, subfolder: str | None = None,
+                  option: str = "out") -> None:
+    """Raise :class:`InvalidArgument` unless an output folder can be written at ``out``.
+
+    Nothing is created: the check probes with a temporary entry that it removes.
+
+    Parameters
+    ----------
+    out
+        The output folder; it need not exist yet.
+    subfolder
+        Also require that ``out/subfolder`` is a real (not symlinked) writable folder, if it
+        exists: a report's ``figures``.
+    option
+        Name of the option in the one-line message.
+
+    Raises
+    ------
+    InvalidArgument
+        ``out: ...`` naming the path: a dangling symlink, a file, an unwritable folder, a
+        parent that is not a folder, a ``subfolder`` entry that is a symlink or a file.
+
+    Examples
+    --------
+    >>> import tempfile
+    >>> with tempfile.TemporaryDirectory() as d:
+    ...     check_out_dir(Path(d) / "new" / "report")
+    >>> check_out_dir("/proc/nope")
+    Traceback (most recent call last):
+    ...
+    apfcheck.errors.InvalidArgument: out: cannot create a folder in '/proc', got out='/proc/nope'
+    """
+    out = Path(out)
+    shown = f"{option}={str(out)!r}"
+    if out.is_symlink() and not out.exists():
+        raise InvalidArgument(
+            f"{option}: dangling symlink to {os.readlink(out)!r}, got {shown}"
+        )
+    if out.exists():
+        if not out.is_dir():
+            raise InvalidArgument(f"{option}: not a directory, got {shown}")
+        _probe(out, option, shown)
+        fig = out / subfolder if subfolder is not None else None
+        if fig is not None and (fig.is_symlink() or fig.exists()):
+            if fig.is_symlink():
+                raise InvalidArgument(
+                    f"{option}: {str(fig)!r} is a symlink; apfcheck writes {subfolder} only "
+                    f"into a real folder, got {shown}"
+                )
+            if not fig.is_dir():
+                raise InvalidArgument(f"{option}: {str(fig)!r} is not a directory, got {shown}")
+            _probe(fig, option, shown)
+        return
+    existing = out.parent
+    while True:
+        if existing.is_symlink() and not existing.exists():
+            raise InvalidArgument(
+                f"{option}: {str(existing)!r} is a dangling symlink, got {shown}"
+            )
+        if existing.exists() or existing == existing.parent:
+            break
+        existing = existing.parent
+    if not existing.is_dir():
+        raise InvalidArgument(f"{option}: {str(existing)!r} is not a directory, got {shown}")
+    _probe(existing, option, shown, create=True)
+
+
+def check_out_file(path: Path | str, *, option: str) -> None:
+    """Raise :class:`InvalidArgument` unless a file can be written at ``path`` (before work).
+
+    The folder must exist and be writable; ``path`` must not be a folder or a dangling
+    symlink.  Nothing is created.
+
+    Examples
+    --------
+    >>> check_out_file("/proc/x.json", option="json")
+    Traceback (most recent call last):
+    ...
+    apfcheck.errors.InvalidArgument: json: cannot write into '/proc', got json='/proc/x.json'
+    """
+    path = Path(path)
+    shown = f"{option}={str(path)!r}"
+    parent = path.parent
+    if path.is_symlink() and not path.exists():
+        raise InvalidArgument(f"{option}: dangling symlink to {os.readlink(path)!r}, got {shown}")
+    if path.is_dir():
+        raise InvalidArgument(f"{option}: is a directory, expected a file path, got {shown}")
+    if not parent.is_dir():
+        raise InvalidArgument(f"{option}: no such directory {str(parent)!r}, got {shown}")
+    _probe(parent, option, shown)
+
+
+def _probe(folder: Path, option: str, shown: str, *, create: bool = False) -> None:
+    # os.access is no test as root, and /proc refuses even root: try for real.
+    try:
+        probe = tempfile.mkdtemp(dir=folder, prefix=".apfcheck-probe-")
+        os.rmdir(probe)
+    except OSError as exc:
+        what = "create a folder in" if create else "write into"
+        why = f" ({STORAGE_ERRNOS[exc.errno]})" if exc.errno in STORAGE_ERRNOS else ""
+        raise InvalidArgument(
+            f"{option}: cannot {what} {str(folder)!r}{why}, got {shown}") from None

@@ -82,7 +82,7 @@ def register(app: typer.Typer) -> None:
     ) -> None:
         """Certified critical points of one robot's potential for GOAL, with the scenario's
         static repellers; a completeness proof by interval branch and prune."""
-        from apfcheck.report.write import check_out_file
+        from apfcheck.fileio import check_out_file
         from apfcheck.settings import get_profile
 
         # Where the output goes is checked before anything is loaded or computed.

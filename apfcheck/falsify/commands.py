@@ -81,10 +81,10 @@ def register(app: typer.Typer) -> None:
         A margin of exactly 0 (bodies touching) is not a violation, except for battery,
         which is violated when the level reaches 0.
         """
-        from apfcheck.report.write import check_out_dir
+        from apfcheck.fileio import check_out_dir
 
         # Where the output goes is checked before anything is loaded or computed.
-        check_out_dir(out, figures=False)
+        check_out_dir(out)
 
         from apfcheck.falsify.search import (
             PROPERTIES,

@@ -3,8 +3,9 @@ replace the whole report set at once.
 
 This module owns the file system side of reporting:
 
-- :func:`check_out_dir` says, before any work, whether a report folder can be written
-  (creatable, a folder, writable, not a dangling symlink, ``figures/`` a writable folder);
+- :func:`apfcheck.fileio.check_out_dir` says, before any work, whether a report folder can be
+  written (creatable, a folder, writable, not a dangling symlink, ``figures/`` a writable
+  folder);
 - :func:`write_reports` renders every format and draws the figures first; only then does it
   write anything.  The new files are staged in a hidden folder inside the report folder; a
   single rename of that folder to ``.apfcheck-pending`` is the commit point, after which the
@@ -43,7 +44,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING, ClassVar
 
 from apfcheck.errors import InvalidArgument
-from apfcheck.fileio import STORAGE_ERRNOS, storage_errors
+from apfcheck.fileio import check_out_dir, storage_errors
 from apfcheck.report.base import REPORT_FILENAME, get_renderer
 
 try:
@@ -62,8 +63,6 @@ __all__ = [
     "LOCK_FILE",
     "MANIFEST_FILE",
     "OutputLock",
-    "check_out_dir",
-    "check_out_file",
     "write_reports",
 ]
 
@@ -87,111 +86,6 @@ GENERATED_NAME = re.compile(
     rf"{REPORT_FILENAME.pattern}|{FIGURES_DIR}/{_FIGURE_FILENAME.pattern}")
 #: Said when a write fails before the commit point.
 _OLD_SET_KEPT = "the report folder is left as it was"
-
-
-# -- checking a destination up front ---------------------------------------------------------
-
-
-def check_out_dir(out: Path | str, *, figures: bool = True, option: str = "out") -> None:
-    """Raise :class:`InvalidArgument` unless a report folder can be written at ``out``.
-
-    Nothing is created: the check probes with a temporary entry that it removes.
-
-    Parameters
-    ----------
-    out
-        The report folder; it need not exist yet.
-    figures
-        Also require that ``out/figures`` is a writable folder, if it exists.
-    option
-        Name of the option in the one-line message.
-
-    Raises
-    ------
-    InvalidArgument
-        ``out: ...`` naming the path: a dangling symlink, a file, an unwritable folder, a
-        parent that is not a folder, a ``figures`` entry that is a symlink or a file.
-
-    Examples
-    --------
-    >>> import tempfile
-    >>> with tempfile.TemporaryDirectory() as d:
-    ...     check_out_dir(Path(d) / "new" / "report")
-    >>> check_out_dir("/proc/nope")
-    Traceback (most recent call last):
-    ...
-    apfcheck.errors.InvalidArgument: out: cannot create a folder in '/proc', got out='/proc/nope'
-    """
-    out = Path(out)
-    shown = f"{option}={str(out)!r}"
-    if out.is_symlink() and not out.exists():
-        raise InvalidArgument(
-            f"{option}: dangling symlink to {os.readlink(out)!r}, got {shown}"
-        )
-    if out.exists():
-        if not out.is_dir():
-            raise InvalidArgument(f"{option}: not a directory, got {shown}")
-        _probe(out, option, shown)
-        fig = out / FIGURES_DIR
-        if figures and (fig.is_symlink() or fig.exists()):
-            if fig.is_symlink():
-                raise InvalidArgument(
-                    f"{option}: {str(fig)!r} is a symlink; apfcheck writes figures only into "
-                    f"a real folder, got {shown}"
-                )
-            if not fig.is_dir():
-                raise InvalidArgument(f"{option}: {str(fig)!r} is not a directory, got {shown}")
-            _probe(fig, option, shown)
-        return
-    existing = out.parent
-    while True:
-        if existing.is_symlink() and not existing.exists():
-            raise InvalidArgument(
-                f"{option}: {str(existing)!r} is a dangling symlink, got {shown}"
-            )
-        if existing.exists() or existing == existing.parent:
-            break
-        existing = existing.parent
-    if not existing.is_dir():
-        raise InvalidArgument(f"{option}: {str(existing)!r} is not a directory, got {shown}")
-    _probe(existing, option, shown, create=True)
-
-
-def check_out_file(path: Path | str, *, option: str) -> None:
-    """Raise :class:`InvalidArgument` unless a file can be written at ``path`` (before work).
-
-    The folder must exist and be writable; ``path`` must not be a folder or a dangling
-    symlink.  Nothing is created.
-
-    Examples
-    --------
-    >>> check_out_file("/proc/x.json", option="json")
-    Traceback (most recent call last):
-    ...
-    apfcheck.errors.InvalidArgument: json: cannot write into '/proc', got json='/proc/x.json'
-    """
-    path = Path(path)
-    shown = f"{option}={str(path)!r}"
-    parent = path.parent
-    if path.is_symlink() and not path.exists():
-        raise InvalidArgument(f"{option}: dangling symlink to {os.readlink(path)!r}, got {shown}")
-    if path.is_dir():
-        raise InvalidArgument(f"{option}: is a directory, expected a file path, got {shown}")
-    if not parent.is_dir():
-        raise InvalidArgument(f"{option}: no such directory {str(parent)!r}, got {shown}")
-    _probe(parent, option, shown)
-
-
-def _probe(folder: Path, option: str, shown: str, *, create: bool = False) -> None:
-    # os.access is no test as root, and /proc refuses even root: try for real.
-    try:
-        probe = tempfile.mkdtemp(dir=folder, prefix=".apfcheck-probe-")
-        os.rmdir(probe)
-    except OSError as exc:
-        what = "create a folder in" if create else "write into"
-        why = f" ({STORAGE_ERRNOS[exc.errno]})" if exc.errno in STORAGE_ERRNOS else ""
-        raise InvalidArgument(
-            f"{option}: cannot {what} {str(folder)!r}{why}, got {shown}") from None
 
 
 # -- the lock ------------------------------------------------------------------------------
@@ -345,9 +239,9 @@ def write_reports(
     ------
     InvalidArgument
         If a format is unknown, ``formats`` is empty, ``out_dir`` cannot hold a report
-        (:func:`check_out_dir`), a figure's key is not lower-case letters, digits and dashes,
-        or another run holds its lock.  Nothing is written in that case, nor when a renderer
-        raises.
+        (:func:`~apfcheck.fileio.check_out_dir`), a figure's key is not lower-case letters,
+        digits and dashes, or another run holds its lock.  Nothing is written in that case,
+        nor when a renderer raises.
     OutputError
         If the machine refuses a write (disk full, quota: ``out: no space left on device
         writing 'DIR/report.html'; the report folder is left as it was``).  The old report
@@ -363,7 +257,7 @@ def write_reports(
         if not isinstance(figures, FigureSet):
             raise InvalidArgument(f"figures must be a bool or a FigureSet, got {figures!r}")
     shows_figures = any(_uses_figures(r) for r in renderers)
-    check_out_dir(out_dir, figures=shows_figures)
+    check_out_dir(out_dir, subfolder=FIGURES_DIR if shows_figures else None)
     figure_set = None
     if figures is not False and shows_figures:
         if figures is True:

@@ -69,7 +69,7 @@ def register(app: typer.Typer) -> None:
             "(docs/limits.md).")] = False,
     ) -> None:
         """Simulate a scenario and summarise fires, batteries, distances and violations."""
-        from apfcheck.report.write import check_out_file
+        from apfcheck.fileio import check_out_file
 
         # Where the output goes is checked before anything is loaded or computed.
         _check_out(json_out, "--json")
@@ -123,7 +123,7 @@ def register(app: typer.Typer) -> None:
                                                       help="Write the JSON document.")] = None,
     ) -> None:
         """Score a recorded run (npz, CSV, Parquet poses) with a scenario's rules and monitors."""
-        from apfcheck.report.write import check_out_file
+        from apfcheck.fileio import check_out_file
 
         _check_out(json_out, "--json")
         if json_out is not None:

@@ -276,7 +276,7 @@ def register(app: typer.Typer) -> None:
             "--force", help="Allow more --workers than the machine has cores.")] = False,
     ) -> int:
         """Check claims or measure a scenario over a grid or sample of its numeric keys."""
-        from apfcheck.report.write import check_out_dir
+        from apfcheck.fileio import check_out_dir
         from apfcheck.scenario import load_scenario
         from apfcheck.scenario.io import _to_document
         from apfcheck.settings import get_profile
@@ -312,7 +312,7 @@ def register(app: typer.Typer) -> None:
         if not items:
             raise InvalidArgument("claims: give --claims ID,... and/or --measure NAME")
         items = list(dict.fromkeys(items))
-        check_out_dir(out, figures=False)
+        check_out_dir(out)
 
         from apfcheck.sweep.run import run_sweep
 
@@ -391,7 +391,7 @@ def register(app: typer.Typer) -> None:
             raise InvalidArgument("param: give one or two distinct --param NAME=LO:HI")
         if not 0 <= depth <= 12:
             raise InvalidArgument(f"depth: expected 0..12, got {depth}")
-        from apfcheck.report.write import check_out_file
+        from apfcheck.fileio import check_out_file
 
         check_out_file(out, option="out")
         base = load_scenario(scenario)
@@ -431,9 +431,9 @@ def register(app: typer.Typer) -> None:
 
         if not sweep and not paving:
             raise InvalidArgument("where: give --sweep DIR and/or --paving FILE")
-        from apfcheck.report.write import check_out_dir
+        from apfcheck.fileio import check_out_dir
 
-        check_out_dir(out, figures=False)
+        check_out_dir(out)
         items = [load_sweep(d, column=column[k] if column and k < len(column) else None)
                  for k, d in enumerate(sweep or ())]
         items += [load_paving(f) for f in paving or ()]
