@@ -10,6 +10,7 @@ It must not compute anything about a claim, nor draw figures (``figures/`` does)
 from __future__ import annotations
 
 import functools
+import html
 import re
 from collections.abc import Mapping, Sequence
 from pathlib import Path
@@ -44,7 +45,7 @@ if TYPE_CHECKING:
     from apfcheck.report.figures import FigureSet, RenderedFigure
     from apfcheck.sweep.where import PhaseData
 
-__all__ = ["HtmlRenderer", "inline_svg"]
+__all__ = ["HtmlRenderer", "html_section", "inline_svg", "where_page"]
 
 _TEMPLATES = Path(__file__).with_name("templates")
 
@@ -107,6 +108,29 @@ def inline_svg(svg: str, prefix: str) -> Markup:
     return Markup(text.strip())
 
 
+def html_section(items: Sequence[PhaseData]) -> str:
+    """The "where it holds" section as an HTML fragment with the SVG inline.
+
+    Titles and words are escaped as HTML text; the SVG escapes what it shows
+    (:func:`apfcheck.report.where.svg`).
+    """
+    from apfcheck.report.where import LEGEND, svg
+
+    parts = ['<section id="where-it-holds"><h2>Where it holds</h2>',
+             f"<p>{html.escape(LEGEND)}.</p>"]
+    for i, d in enumerate(items):
+        parts += [f"<h3>{html.escape(d.title)}</h3>",
+                  f'<figure>{svg(d, uid=str(i + 1))}</figure>', f"<p>{html.escape(d.words)}</p>"]
+    parts.append("</section>")
+    return "\n".join(parts)
+
+
+def where_page(items: Sequence[PhaseData]) -> str:
+    """``apfcheck where``'s ``where-it-holds.html``: :func:`html_section` as a page of its own."""
+    return ("<!doctype html><html><head><meta charset=\"utf-8\"><title>Where it holds"
+            "</title></head><body>" + html_section(items) + "</body></html>\n")
+
+
 class HtmlRenderer:
     """Renders the audit as ``report.html``.
 
@@ -146,8 +170,6 @@ class HtmlRenderer:
         """
         where_html = None
         if where:
-            from apfcheck.sweep.where import html_section
-
             # html_section escapes every text it shows and its SVG holds no script or link.
             where_html = Markup(html_section(list(where)))
         return _environment().get_template("report.html.j2").render(

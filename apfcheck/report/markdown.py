@@ -42,7 +42,8 @@ if TYPE_CHECKING:
     from apfcheck.report.figures import FigureSet
     from apfcheck.sweep.where import PhaseData
 
-__all__ = ["MarkdownRenderer", "code_span", "escape_cell", "escape_text", "where_file"]
+__all__ = ["MarkdownRenderer", "code_span", "escape_cell", "escape_text", "markdown_section",
+           "where_file"]
 
 #: Longest value shown inline; longer ones go into a code block under the table.
 _INLINE_MAX = INLINE_MAX
@@ -80,6 +81,31 @@ def where_file(index: int) -> str:
     'where-1.svg'
     """
     return f"where-{index + 1}.svg"
+
+
+def markdown_section(items: Sequence[tuple[PhaseData, str | None]]) -> str:
+    """``## Where it holds`` with one sub-section per diagram; ``svg_path`` links the figure.
+
+    Titles and words are escaped as Markdown text (a scenario name from a file cannot inject
+    a link or a heading).
+
+    Examples
+    --------
+    >>> from apfcheck.sweep.where import PhaseData
+    >>> d = PhaseData("t", "k_rep", None, (0.0, 1.0), (0.0, 1.0), (), (), None, "words")
+    >>> print(markdown_section([(d, None)]).splitlines()[0])
+    ## Where it holds
+    """
+    from apfcheck.report.where import LEGEND
+
+    lines = ["## Where it holds", "", LEGEND + ".", ""]
+    for d, path in items:
+        title = escape_text(d.title)
+        lines += [f"### {title}", ""]
+        if path:
+            lines += [f"![{title}]({path})", ""]
+        lines += [escape_text(d.words), ""]
+    return "\n".join(lines)
 
 
 def _one_line(text: object) -> str:
@@ -232,8 +258,6 @@ class MarkdownRenderer:
         parts.append("## Paper vs code")
         parts.append(self._paper_vs_code(audit))
         if where:
-            from apfcheck.sweep.where import markdown_section
-
             parts.append(markdown_section(
                 [(d, f"{figures_dir}/{where_file(i)}") for i, d in enumerate(where)]).rstrip())
         parts.append("## Figures")

@@ -279,7 +279,7 @@ def write_reports(
             files[f"{FIGURES_DIR}/{filename}"] = svg.encode("utf-8")
     if where and any(r.name == "md" for r in renderers):
         from apfcheck.report.markdown import where_file
-        from apfcheck.sweep.where import svg as where_svg
+        from apfcheck.report.where import svg as where_svg
 
         for i, d in enumerate(where):
             files[f"{FIGURES_DIR}/{where_file(i)}"] = (

@@ -420,14 +420,11 @@ def register(app: typer.Typer) -> None:
         ] = None,
     ) -> int:
         """Render the "where it holds" section (Markdown + HTML) from sweeps and pavings."""
-        from apfcheck.sweep.run import _atomic_write_bytes
-        from apfcheck.sweep.where import (
-            html_section,
-            load_paving,
-            load_sweep,
-            markdown_section,
-            svg,
-        )
+        from apfcheck.fileio import write_atomic
+        from apfcheck.report.html import where_page
+        from apfcheck.report.markdown import markdown_section
+        from apfcheck.report.where import svg
+        from apfcheck.sweep.where import load_paving, load_sweep
 
         if not sweep and not paving:
             raise InvalidArgument("where: give --sweep DIR and/or --paving FILE")
@@ -441,11 +438,9 @@ def register(app: typer.Typer) -> None:
         figs = []
         for i, d in enumerate(items):
             name = f"where-{i + 1}.svg"
-            _atomic_write_bytes(out / name, svg(d).encode("utf-8"))
+            write_atomic(out / name, svg(d).encode("utf-8"))
             figs.append((d, name))
-        _atomic_write_bytes(out / "where-it-holds.md", markdown_section(figs).encode("utf-8"))
-        page = ("<!doctype html><html><head><meta charset=\"utf-8\"><title>Where it holds"
-                "</title></head><body>" + html_section(items) + "</body></html>\n")
-        _atomic_write_bytes(out / "where-it-holds.html", page.encode("utf-8"))
+        write_atomic(out / "where-it-holds.md", markdown_section(figs).encode("utf-8"))
+        write_atomic(out / "where-it-holds.html", where_page(items).encode("utf-8"))
         print(f"where: {len(items)} diagrams; wrote {out / 'where-it-holds.md'} and .html")
         return 0

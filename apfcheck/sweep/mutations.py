@@ -618,13 +618,13 @@ def exercise(m: SweepMutation, path: Path) -> str:
     """Read ``m`` (materialised at ``path``) the way apfcheck does; say what happened.
 
     Sweep folders and pavings go through :func:`apfcheck.sweep.where.load_where`, then the
-    HTML section, each SVG and the Markdown section are rendered and searched for markup
-    (:func:`find_injection`). Returns ``loaded`` (rendered, nothing got through), ``rejected``
-    (a one-line :class:`~apfcheck.errors.InvalidArgument` naming the file or field),
-    ``unnamed`` (a rejection that does not), or ``injected``. A cache entry goes through
-    :func:`apfcheck.sweep.run.open_cache_entry`: ``refused``, ``accepted`` (the sealed record
-    itself, unchanged) or ``forged`` (anything else accepted). Any other exception propagates:
-    that is the finding.
+    HTML section, each SVG and the Markdown section (:mod:`apfcheck.report`) are rendered and
+    searched for markup (:func:`find_injection`). Returns ``loaded`` (rendered, nothing got
+    through), ``rejected`` (a one-line :class:`~apfcheck.errors.InvalidArgument` naming the
+    file or field), ``unnamed`` (a rejection that does not), or ``injected``. A cache entry
+    goes through :func:`apfcheck.sweep.run.open_cache_entry`: ``refused``, ``accepted`` (the
+    sealed record itself, unchanged) or ``forged`` (anything else accepted). Any other
+    exception propagates: that is the finding.
     """
     from apfcheck.errors import InvalidArgument
 
@@ -635,7 +635,10 @@ def exercise(m: SweepMutation, path: Path) -> str:
         if record is None:
             return "refused" if why is not None else "forged"  # a present file is never absent
         return "accepted" if record == m.record else "forged"
-    from apfcheck.sweep.where import html_section, load_where, markdown_section, svg
+    from apfcheck.report.html import html_section
+    from apfcheck.report.markdown import markdown_section
+    from apfcheck.report.where import svg
+    from apfcheck.sweep.where import load_where
 
     try:
         items = load_where(path)

@@ -1,20 +1,18 @@
-"""The report's "where it holds" section: a phase diagram of a sweep and/or a paving.
+"""The data of the report's "where it holds" section: a sweep's points and a paving's boxes.
 
-Computation and drawing are apart: :func:`phase_data` turns sweep rows and paving boxes into
-plain cells and rectangles; :func:`svg` draws them (self-contained SVG, no JavaScript);
-:func:`markdown_section` and :func:`html_section` wrap the drawing with the certified region in
-words. Colours follow the verdicts; undecided boxes are hatched; the base scenario's own point
-(the paper's parameters) is a black cross.
+:func:`phase_data` turns sweep rows and paving boxes into plain cells and rectangles, with the
+certified region in words; the report draws them (:mod:`apfcheck.report.where`) and shows them
+in its Markdown and HTML. The base scenario's own point (the paper's parameters) is kept apart,
+for the drawing to mark.
 
 Sweep folders and paving files are data from disk, so the loaders trust none of it: each file
 is read only when it is a regular file inside the folder given, and passes the checks of
 :mod:`apfcheck.sweep.schema` (statuses in the verdict set, finite numbers, the right types)
-before anything is drawn; every text and attribute value written into SVG or HTML is escaped.
+before anything is drawn.
 """
 
 from __future__ import annotations
 
-import html
 import os
 import stat
 from collections.abc import Mapping, Sequence
@@ -26,13 +24,8 @@ from apfcheck.errors import InvalidArgument
 from apfcheck.sweep.limits import MAX_WHERE_FILE_BYTES
 from apfcheck.sweep.schema import check_manifest, check_paving, check_rows, loads_strict
 
-__all__ = ["PhaseData", "html_section", "load_paving", "load_sweep", "load_where",
-           "markdown_section", "phase_data", "svg"]
-
-COLOURS = {"PROVED": "#2e7d32", "NOT_REFUTED": "#00838f", "REFUTED": "#c62828",
-           "INCONCLUSIVE": "#f9a825", "ERROR": "#6a1b9a", "NOT_APPLICABLE": "#9e9e9e",
-           "INVALID": "#424242", "proved": "#2e7d32", "refuted": "#c62828",
-           "undecided": "#f9a825", "NONNEGATIVE": "#1565c0", "NEGATIVE": "#ef6c00"}
+__all__ = ["PhaseData", "format_number", "load_paving", "load_sweep", "load_where",
+           "phase_data"]
 
 
 @dataclass(frozen=True)
@@ -111,7 +104,14 @@ def phase_data(*, rows: Sequence[Mapping[str, Any]] = (), manifest: Mapping[str,
     return PhaseData(title, x, y, ranges[x], yr, tuple(points), tuple(boxes), b, words)
 
 
-def _fmt(v: float) -> str:
+def format_number(v: float) -> str:
+    """``v`` as the section writes a parameter value: four significant digits.
+
+    Examples
+    --------
+    >>> format_number(0.123456), format_number(2.0)
+    ('0.1235', '2')
+    """
     return f"{v:.4g}"
 
 
@@ -120,7 +120,7 @@ def _words(paving: Mapping[str, Any], x: str, y: str | None) -> str:
     proved = [b for b in paving["boxes"] if b["status"] == "proved"]
     refuted = [b for b in paving["boxes"] if b["status"] == "refuted"]
     goals = ", ".join(paving.get("goals", ()))
-    dom = " x ".join(f"{k} in [{_fmt(lo)}, {_fmt(hi)}]" for k, (lo, hi) in
+    dom = " x ".join(f"{k} in [{format_number(lo)}, {format_number(hi)}]" for k, (lo, hi) in
                      paving["domain"].items())
     parts = [f"Over {dom} (goals {goals}), depth {paving['depth']}: "
              f"{fr.get('proved', 0):.0%} of the parameter area is certified "
@@ -133,10 +133,10 @@ def _words(paving: Mapping[str, Any], x: str, y: str | None) -> str:
                 continue
             lo = min(b["bounds"][k][0] for b in proved)
             hi = max(b["bounds"][k][1] for b in proved)
-            parts.append(f"Certified boxes span {k} in [{_fmt(lo)}, {_fmt(hi)}].")
+            parts.append(f"Certified boxes span {k} in [{format_number(lo)}, {format_number(hi)}].")
     if refuted:
         parts.append(f"Example refutation: {refuted[0]['detail']} at "
-                     + ", ".join(f"{k} = {_fmt(v)}" for k, v in
+                     + ", ".join(f"{k} = {format_number(v)}" for k, v in
                                  refuted[0]["witness_params"].items()) + ".")
     return " ".join(parts)
 
@@ -150,109 +150,6 @@ def _point_words(points, column: str) -> str:
         return (f"{len(points)} sampled points of {column}: {what} (the sign of a measured "
                 "value at points, not a verdict and not a region).")
     return f"{len(points)} sampled points of {column}: {what} (verdicts at points, not a region)."
-
-
-def _attr(value: object) -> str:
-    """``value`` safe inside a double- or single-quoted SVG/HTML attribute value."""
-    return html.escape(str(value), quote=True)
-
-
-def svg(d: PhaseData, *, size: int = 360, uid: str = "1") -> str:
-    """The phase diagram as standalone SVG text (``uid`` keeps ids unique in one page)."""
-    pad = 48
-    w = h = size
-    (x0, x1), (y0, y1) = d.xrange, d.yrange
-    sx = (w - 2 * pad) / ((x1 - x0) or 1.0)
-    sy = (h - 2 * pad) / ((y1 - y0) or 1.0)
-
-    def X(v: float) -> float:
-        return pad + (v - x0) * sx
-
-    def Y(v: float) -> float:
-        return h - pad - (v - y0) * sy
-
-    uid = _attr(uid)
-    out = [f'<svg xmlns="http://www.w3.org/2000/svg" id="where-svg-{uid}" width="{w}" '
-           f'height="{h}" '
-           f'viewBox="0 0 {w} {h}" role="img" aria-label="{_attr(d.title)}">',
-           f'<defs><pattern id="hatch-{uid}" width="6" height="6" patternUnits="userSpaceOnUse" '
-           'patternTransform="rotate(45)"><rect width="6" height="6" fill="#fff3c4"/>'
-           '<line x1="0" y1="0" x2="0" y2="6" stroke="#f9a825" stroke-width="2"/></pattern>'
-           '</defs>',
-           f'<rect x="{pad}" y="{pad}" width="{w - 2 * pad}" height="{h - 2 * pad}" '
-           'fill="none" stroke="#555"/>']
-    for bx0, bx1, by0, by1, status in d.boxes:
-        fill = f"url(#hatch-{uid})" if status == "undecided" else COLOURS.get(status, "#999")
-        out.append(f'<rect class="box {_attr(status)}" x="{X(bx0):.2f}" y="{Y(by1):.2f}" '
-                   f'width="{(bx1 - bx0) * sx:.2f}" height="{(by1 - by0) * sy:.2f}" '
-                   f'fill="{_attr(fill)}" fill-opacity="0.55" stroke="#fff" '
-                   'stroke-width="0.3"/>')
-    for px, py, status in d.points:
-        out.append(f'<circle class="point {_attr(status)}" cx="{X(px):.2f}" cy="{Y(py):.2f}" '
-                   f'r="6" fill="{_attr(COLOURS.get(status, "#999"))}" stroke="#000" '
-                   'stroke-width="0.5">'
-                   f'<title>{html.escape(status)} at {html.escape(d.x)}={_fmt(px)}'
-                   + (f", {html.escape(d.y)}={_fmt(py)}" if d.y else "") + '</title></circle>')
-    if d.base is not None:
-        bx, by = X(d.base[0]), Y(d.base[1])
-        out.append(f'<g class="base-point"><line x1="{bx - 8}" y1="{by - 8}" x2="{bx + 8}" '
-                   f'y2="{by + 8}" stroke="#000" stroke-width="2.5"/><line x1="{bx - 8}" '
-                   f'y1="{by + 8}" x2="{bx + 8}" y2="{by - 8}" stroke="#000" '
-                   'stroke-width="2.5"/><title>the base scenario\'s point</title></g>')
-    for v in (x0, x1):
-        out.append(f'<text x="{X(v):.1f}" y="{h - pad + 16}" font-size="11" '
-                   f'text-anchor="middle">{_fmt(v)}</text>')
-    out.append(f'<text x="{w / 2}" y="{h - 8}" font-size="12" text-anchor="middle">'
-               f'{html.escape(d.x)}</text>')
-    if d.y:
-        for v in (y0, y1):
-            out.append(f'<text x="{pad - 6}" y="{Y(v) + 4:.1f}" font-size="11" '
-                       f'text-anchor="end">{_fmt(v)}</text>')
-        out.append(f'<text x="14" y="{h / 2}" font-size="12" text-anchor="middle" '
-                   f'transform="rotate(-90 14 {h / 2})">{html.escape(d.y)}</text>')
-    out.append("</svg>")
-    return "\n".join(out)
-
-
-_LEGEND = ("green: proved (for every parameter of a box) or PROVED at a point; teal: "
-           "NOT_REFUTED at a point (searched, nothing found); red: refuted; "
-           "hatched yellow: undecided at the depth limit; for a numeric column, blue: value "
-           ">= 0 and orange: value < 0 at a point; black cross: the base scenario's own point")
-
-
-def markdown_section(items: Sequence[tuple[PhaseData, str | None]]) -> str:
-    """``## Where it holds`` with one sub-section per diagram; ``svg_path`` links the figure.
-
-    Titles and words are escaped as Markdown text (a scenario name from a file cannot inject
-    a link or a heading).
-
-    Examples
-    --------
-    >>> d = PhaseData("t", "k_rep", None, (0.0, 1.0), (0.0, 1.0), (), (), None, "words")
-    >>> print(markdown_section([(d, None)]).splitlines()[0])
-    ## Where it holds
-    """
-    from apfcheck.report.markdown import escape_text
-
-    lines = ["## Where it holds", "", _LEGEND + ".", ""]
-    for d, path in items:
-        title = escape_text(d.title)
-        lines += [f"### {title}", ""]
-        if path:
-            lines += [f"![{title}]({path})", ""]
-        lines += [escape_text(d.words), ""]
-    return "\n".join(lines)
-
-
-def html_section(items: Sequence[PhaseData]) -> str:
-    """The same section as an HTML fragment with the SVG inline."""
-    parts = ['<section id="where-it-holds"><h2>Where it holds</h2>',
-             f"<p>{html.escape(_LEGEND)}.</p>"]
-    for i, d in enumerate(items):
-        parts += [f"<h3>{html.escape(d.title)}</h3>", f'<figure>{svg(d, uid=str(i + 1))}</figure>',
-                  f"<p>{html.escape(d.words)}</p>"]
-    parts.append("</section>")
-    return "\n".join(parts)
 
 
 # -- loading what a sweep or a region wrote ------------------------------------------------

@@ -17,10 +17,13 @@ from hypothesis import event, example, given, settings
 from hypothesis import strategies as st
 
 from apfcheck.errors import InvalidArgument
+from apfcheck.report.html import html_section
+from apfcheck.report.markdown import markdown_section
+from apfcheck.report.where import svg
 from apfcheck.sweep import mutations
 from apfcheck.sweep.mutations import MARKUP, find_injection
 from apfcheck.sweep.run import open_cache_entry, seal_cache_entry
-from apfcheck.sweep.where import html_section, load_where, markdown_section, svg
+from apfcheck.sweep.where import load_where
 
 MAN, ROWS = mutations.base_sweep()
 PAVING = mutations.base_paving()

@@ -1,6 +1,9 @@
 """The "where it holds" section renders from a sweep and a paving."""
 
-from apfcheck.sweep.where import html_section, markdown_section, phase_data, svg
+from apfcheck.report.html import html_section
+from apfcheck.report.markdown import markdown_section
+from apfcheck.report.where import svg
+from apfcheck.sweep.where import phase_data
 
 MAN = {"base_scenario": "paper-code", "params": [
     {"path": "potential.k_rep", "lo": 0.1, "hi": 0.4, "base": 0.3},
