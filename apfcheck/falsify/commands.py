@@ -124,7 +124,7 @@ def register(app: typer.Typer) -> None:
                 # The campaign's tasks draw within the default bounds only.
                 raise InvalidArgument("--gain-bounds: not supported with --workers/--scheduler "
                                       "(the campaign draws within the default bounds)")
-            from apfcheck.sweep.campaign import falsify_campaign_cli
+            from apfcheck.falsify.campaign import falsify_campaign_cli
 
             result = falsify_campaign_cli(property, base, workers=workers, scheduler=scheduler,
                                           examples=examples, seed=seed, steps=steps,

@@ -4,9 +4,9 @@ import dataclasses
 
 import pytest
 
+from apfcheck.falsify.campaign import run_campaign
 from apfcheck.falsify.search import falsify
 from apfcheck.scenario import load_scenario
-from apfcheck.sweep.campaign import run_campaign
 
 distributed = pytest.importorskip("distributed")
 

@@ -85,8 +85,8 @@ def falsify_campaign_cli(property: str, base, *, workers: int | None, scheduler:
     from pathlib import Path
 
     from apfcheck.errors import InvalidArgument
+    from apfcheck.fileio import write_atomic
     from apfcheck.sweep.commands import start_client
-    from apfcheck.sweep.run import _atomic_write_bytes
 
     if workers is not None and workers < 1:
         raise InvalidArgument(f"--workers: expected an integer >= 1, got {workers}")
@@ -101,8 +101,8 @@ def falsify_campaign_cli(property: str, base, *, workers: int | None, scheduler:
             cluster.close()
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
-    _atomic_write_bytes(out / f"campaign-{property}.json",
-                        (json.dumps(result.to_json_dict(), indent=1) + "\n").encode("utf-8"))
+    write_atomic(out / f"campaign-{property}.json",
+                 (json.dumps(result.to_json_dict(), indent=1) + "\n").encode("utf-8"))
     print(f"campaign: {len(result.tasks)} searches, seeds {seed}..{seed + len(result.tasks) - 1}; "
           f"wrote {out / f'campaign-{property}.json'}")
     if result.best is not None:
