@@ -73,7 +73,7 @@ class Settings:
         parameter box is left undecided (or split, above the depth limit).
     lyapunov_max_boxes
         Boxes the interval check of a declared Lyapunov function
-        (:func:`~apfcheck.analysis.lyapunov.check_lyapunov`) examines per candidate.
+        (:func:`~apfcheck.equilibria.lyapunov.check_lyapunov`) examines per candidate.
     basin_flow_steps
         Steps of the gradient flow from each basin start (the convergence claims) before a
         start that reached no critical point counts as not converged.

@@ -6,8 +6,8 @@ from fractions import Fraction
 
 import mpmath
 
-from apfcheck.analysis.lyapunov import check_lyapunov
 from apfcheck.claims import Corrected, RecheckResult, Verdict, Witness, claim
+from apfcheck.equilibria.lyapunov import check_lyapunov
 from apfcheck.expr import evaluate_mpmath, parse_expression
 from apfcheck.potential.reference import reference_gradient, reference_value
 from apfcheck.scenario.families import lyapunov_variables

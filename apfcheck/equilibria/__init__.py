@@ -1,5 +1,8 @@
 """Certified equilibria of APF potentials: critical points, completeness, basins, joint space.
 
+Lyapunov candidates and their certified regions of attraction are in
+:mod:`apfcheck.equilibria.lyapunov`.
+
 Method: README, "Certified equilibria"; output: docs/json.md. Computation only: figures are
 drawn elsewhere from :func:`field_grid` data.
 """

@@ -267,7 +267,7 @@ def _potential_samples(scenario) -> tuple[dict[str, Any], str]:
 
 def _free_points(scenario, region) -> tuple[Any, Any]:
     """A grid over ``region`` without the points inside a tree body (plus the robot's radius),
-    the free space :func:`apfcheck.analysis.lyapunov.check_lyapunov` certifies on."""
+    the free space :func:`apfcheck.equilibria.lyapunov.check_lyapunov` certifies on."""
     import numpy as np
 
     xmin, xmax, ymin, ymax = region

@@ -6,8 +6,8 @@ from pathlib import Path
 
 import sympy as sp
 
-from apfcheck.analysis.lyapunov import LyapunovModel, check_lyapunov
 from apfcheck.claims import ClaimContext
+from apfcheck.equilibria.lyapunov import LyapunovModel, check_lyapunov
 from apfcheck.potential._examples import family_scenario
 from apfcheck.scenario.model import Lyapunov
 from apfcheck.settings import get_profile
