@@ -16,7 +16,7 @@ import sympy as sp
 
 from apfcheck.claims import Corrected, RecheckResult, Verdict, Witness, claim
 from apfcheck.equilibria._codac import interval_rounding
-from apfcheck.equilibria.certify import _classify, interval_model, krawczyk
+from apfcheck.equilibria.certify import classify_zero, interval_model, krawczyk
 from apfcheck.potential import PotentialModel, exact
 from apfcheck.potential.reference import reference_gradient, reference_hessian, reference_value
 
@@ -35,7 +35,7 @@ def _ring(scenario, goal) -> dict | None:
     Krawczyk test (the certified enumeration's own), and U'' > 0 on its enclosure makes the
     circle one of (non-strict) local minima.  Returns the smallest such circle outside the
     pole's proved zero-free hole, with its enclosure, or None when none is certified."""
-    from apfcheck.equilibria.certify import _prove_hole, _radial_functions, _ring_roots
+    from apfcheck.equilibria.certify import prove_hole, radial_functions, ring_roots
 
     im = interval_model(scenario)
     xmin, xmax, ymin, ymax = scenario.arena.bounds
@@ -43,7 +43,7 @@ def _ring(scenario, goal) -> dict | None:
         for k, g in enumerate(im.groups):
             if tuple(g.center) != tuple(goal) or g.offset > 0:
                 continue
-            hole = _prove_hole(im, k, goal)
+            hole = prove_hole(im, k, goal)
             if hole is None:
                 return None
             reach = min((math.dist(g.center, o.center) - o.offset - max(o.rho0)
@@ -51,8 +51,8 @@ def _ring(scenario, goal) -> dict | None:
             r_out = min(reach, math.hypot(xmax - xmin, ymax - ymin)) * (1 - 1e-9)
             if r_out <= hole:
                 return None
-            f1, f2 = _radial_functions(im, k)
-            roots, undecided = _ring_roots(f1, f2, hole, r_out)
+            f1, f2 = radial_functions(im, k)
+            roots, undecided = ring_roots(f1, f2, hole, r_out)
             minima = sorted((lo, hi) for lo, hi, kind in roots if kind == "minimum")
             if not minima:
                 return None
@@ -123,7 +123,7 @@ def check_goal_minimum(ctx):
             r = 1e-6 * max(1.0, abs(goal[0]), abs(goal[1]))
             box = ((goal[0] - r, goal[0] + r), (goal[1] - r, goal[1] + r))
             status, _ = krawczyk(im, box, goal)
-            kind, _ = _classify(im, box, goal) if status == "unique" else ("undecided", None)
+            kind, _ = classify_zero(im, box, goal) if status == "unique" else ("undecided", None)
         evidence[label] = {"grad_U": [0, 0], "krawczyk": status, "type": kind}
         if kind == "minimum":
             minima.append(label)

@@ -18,7 +18,13 @@ from dataclasses import dataclass
 import numpy as np
 
 from apfcheck.cbf.barriers import all_pairs
-from apfcheck.cbf.filter import _array, _choice, _positive, clip_norm, safety_filter
+from apfcheck.cbf.filter import (
+    checked_array,
+    checked_choice,
+    checked_positive,
+    clip_norm,
+    safety_filter,
+)
 from apfcheck.errors import InvalidArgument
 from apfcheck.numerics import row_norms
 
@@ -158,16 +164,16 @@ def closed_loop(start: object, goals: object, *, steps: int, dt: float, d_min: f
     >>> bool(r.barrier.min() >= 0), r.points.shape
     (True, (41, 2, 2))
     """
-    p = _array("start", start, (None, 2))
+    p = checked_array("start", start, (None, 2))
     n = p.shape[0]
-    g = _array("goals", goals, (n, 2))
+    g = checked_array("goals", goals, (n, 2))
     if isinstance(steps, bool) or not isinstance(steps, int) or steps < 1:
         raise InvalidArgument(f"steps must be a positive int, got steps={steps!r}")
-    dt = _positive("dt", dt)
-    k_att = _positive("k_att", k_att)
+    dt = checked_positive("dt", dt)
+    k_att = checked_positive("k_att", k_att)
     if nominal_limit is not None:
-        nominal_limit = _positive("nominal_limit", nominal_limit)
-    dynamics = _choice("dynamics", dynamics, ("single_integrator", "unicycle"))
+        nominal_limit = checked_positive("nominal_limit", nominal_limit)
+    dynamics = checked_choice("dynamics", dynamics, ("single_integrator", "unicycle"))
     if nominal is not None and not callable(nominal):
         raise InvalidArgument(f"nominal must be callable or None, got nominal={nominal!r}")
     th = None
@@ -177,7 +183,7 @@ def closed_loop(start: object, goals: object, *, steps: int, dt: float, d_min: f
             delta = g - p
             th = np.arctan2(delta[:, 1], delta[:, 0])
         else:
-            th = _array("headings", headings, (n,))
+            th = checked_array("headings", headings, (n,))
         axle = p - projection_distance * np.stack([np.cos(th), np.sin(th)], axis=1)
     pts = np.empty((steps + 1, n, 2))
     hds = np.empty((steps + 1, n)) if th is not None else None

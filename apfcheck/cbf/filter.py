@@ -45,6 +45,9 @@ __all__ = [
     "FilterEvent",
     "SafetyFilterResult",
     "build_rows",
+    "checked_array",
+    "checked_choice",
+    "checked_positive",
     "clip_norm",
     "constraint_violation",
     "safety_filter",
@@ -133,7 +136,18 @@ class SafetyFilterResult:
         return self.status == "fallback"
 
 
-def _array(name: str, value: object, shape: tuple[int | None, ...]) -> np.ndarray:
+def checked_array(name: str, value: object, shape: tuple[int | None, ...]) -> np.ndarray:
+    """``value`` as a finite float array of ``shape`` (``None``: any length on that axis).
+
+    Examples
+    --------
+    >>> checked_array("goals", [[0, 1]], (None, 2)).shape
+    (1, 2)
+    >>> checked_array("goals", [0, 1], (None, 2))
+    Traceback (most recent call last):
+    ...
+    apfcheck.errors.InvalidArgument: goals must have shape (n, 2), got shape (2,)
+    """
     try:
         a = np.array(value, dtype=float)
     except (TypeError, ValueError):
@@ -147,14 +161,32 @@ def _array(name: str, value: object, shape: tuple[int | None, ...]) -> np.ndarra
     return a
 
 
-def _positive(name: str, value: object) -> float:
+def checked_positive(name: str, value: object) -> float:
+    """``value`` as a float, refused unless it is a positive finite number (not a bool).
+
+    Examples
+    --------
+    >>> checked_positive("dt", 1)
+    1.0
+    >>> checked_positive("dt", float("nan"))
+    Traceback (most recent call last):
+    ...
+    apfcheck.errors.InvalidArgument: dt must be a positive finite number, got dt=nan
+    """
     if isinstance(value, bool) or not isinstance(value, int | float | np.floating | np.integer) \
             or not math.isfinite(float(value)) or float(value) <= 0:
         raise InvalidArgument(f"{name} must be a positive finite number, got {name}={value!r}")
     return float(value)
 
 
-def _choice(name: str, value: object, options: Sequence[str]) -> str:
+def checked_choice(name: str, value: object, options: Sequence[str]) -> str:
+    """``value``, refused unless it is one of ``options``.
+
+    Examples
+    --------
+    >>> checked_choice("form", "linear", ("linear", "robotarium"))
+    'linear'
+    """
     if value not in options:
         raise InvalidArgument(
             f"{name} must be one of {', '.join(map(repr, options))}, got {name}={value!r}")
@@ -271,30 +303,30 @@ def safety_filter(
     ...
     apfcheck.errors.InvalidArgument: d_min must be a positive finite number, got d_min=-1.0
     """
-    form = _choice("form", form, FORMS)
-    variant = _choice("variant", variant, VARIANTS)
-    solver = _choice("solver", solver, SOLVERS)
-    p = _array("positions", positions, (None, 2))
+    form = checked_choice("form", form, FORMS)
+    variant = checked_choice("variant", variant, VARIANTS)
+    solver = checked_choice("solver", solver, SOLVERS)
+    p = checked_array("positions", positions, (None, 2))
     n = p.shape[0]
     if n < 1:
         raise InvalidArgument(f"positions must hold at least one robot, got shape {p.shape}")
-    u_nom = _array("u_nominal", u_nominal, (n, 2))
+    u_nom = checked_array("u_nominal", u_nominal, (n, 2))
     if form == "robotarium":
         d_min = ROBOTARIUM_SAFETY_RADIUS if d_min is None else d_min
         alpha = ROBOTARIUM_GAMMA if alpha is None else alpha
-    d_min = _positive("d_min", d_min)
-    alpha = _positive("alpha", alpha)
+    d_min = checked_positive("d_min", d_min)
+    alpha = checked_positive("alpha", alpha)
     if max_speed is not None:
-        max_speed = _positive("max_speed", max_speed)
+        max_speed = checked_positive("max_speed", max_speed)
     obs = None
     if obstacles is not None:
-        obs = _array("obstacles", obstacles, (None, 3))
+        obs = checked_array("obstacles", obstacles, (None, 3))
         if np.any(obs[:, 2] <= 0):
             raise InvalidArgument(f"obstacles r_safe (column 2) must be positive, got "
                                   f"obstacles={obs.tolist()!r}")
     bnd = None
     if bounds is not None:
-        bnd = _array("bounds", bounds, (4,))
+        bnd = checked_array("bounds", bounds, (4,))
         if not (bnd[0] < bnd[1] and bnd[2] < bnd[3]):
             raise InvalidArgument(f"bounds must be xmin < xmax, ymin < ymax, got "
                                   f"bounds={bnd.tolist()!r}")

@@ -28,7 +28,7 @@ import numpy as np
 from apfcheck.equilibria.grid import free_mask
 from apfcheck.errors import InvalidArgument
 
-__all__ = ["BasinMap", "basins", "goal_radius"]
+__all__ = ["BasinMap", "basins", "goal_radius", "is_goal_like"]
 
 
 @dataclass(frozen=True, eq=False)
@@ -79,7 +79,7 @@ def goal_radius(scenario, goal) -> float:
     return 1e-3
 
 
-def _goal_like(cp, goal: np.ndarray, radius: float) -> bool:
+def is_goal_like(cp, goal: np.ndarray, radius: float) -> bool:
     """A local minimum (or ring of minima) within ``radius`` of the goal: the state a robot
     sent to the goal settles in when it succeeds."""
     if cp.ring is not None:
@@ -177,9 +177,9 @@ def basins(scenario, goal, *, n: int = 41, dt: float | None = None, discrete: bo
     """
     if not isinstance(n, int) or isinstance(n, bool) or n < 2:
         raise InvalidArgument(f"n must be an int >= 2, got n={n!r}")
-    from apfcheck.equilibria.certify import _check_goal, find_critical_points, interval_model
+    from apfcheck.equilibria.certify import check_goal, find_critical_points, interval_model
 
-    goal = _check_goal(goal)
+    goal = check_goal(goal)
     if dt is None:
         dt = float(scenario.sim.dt)
     if not (isinstance(dt, int | float) and dt > 0):
@@ -258,7 +258,7 @@ def basins(scenario, goal, *, n: int = 41, dt: float | None = None, discrete: bo
     rg = goal_radius(scenario, goal)
     n_free = int(free.sum())
     within = np.hypot(q[:, 0] - g[0], q[:, 1] - g[1]) <= rg
-    goal_labels = [i for i, cp in enumerate(cps) if _goal_like(cp, g, rg)]
+    goal_labels = [i for i, cp in enumerate(cps) if is_goal_like(cp, g, rg)]
     reach = np.isin(labels_free, goal_labels)
     goal_fraction = float(reach.sum() / n_free) if n_free else 0.0
     converged = float((labels_free >= 0).sum() / n_free) if n_free else 0.0

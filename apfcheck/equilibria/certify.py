@@ -41,8 +41,9 @@ from apfcheck.potential import exact
 from apfcheck.scenario.tracing import reads_cache, traced_cache
 from apfcheck.settings import Settings, get_profile
 
-__all__ = ["TYPES", "CriticalPoint", "EquilibriumReport", "Ring", "find_critical_points",
-           "interval_model", "krawczyk"]
+__all__ = ["TYPES", "CriticalPoint", "EquilibriumReport", "Ring", "check_goal", "classify_zero",
+           "find_critical_points", "interval_model", "krawczyk", "prove_hole", "radial_functions",
+           "ring_roots"]
 
 TYPES = ("minimum", "saddle", "maximum", "degenerate", "undecided")
 _NATURAL = codac.EvalMode.NATURAL
@@ -253,7 +254,7 @@ def krawczyk(im: IntervalModel, bounds: Box, goal) -> tuple[str, Box | None]:
     return "unknown", None
 
 
-def _classify(im: IntervalModel, bounds: Box, goal) -> tuple[str, int | None]:
+def classify_zero(im: IntervalModel, bounds: Box, goal) -> tuple[str, int | None]:
     """Type and index from the interval Hessian over a box holding one zero."""
     H = im.hessian(bounds, goal)
     a, c = H[0][0], H[1][1]
@@ -321,7 +322,7 @@ def _disc_box(center, radius) -> Box:
     return ((center[0] - radius, center[0] + radius), (center[1] - radius, center[1] + radius))
 
 
-def _prove_hole(im: IntervalModel, k: int, goal) -> float | None:
+def prove_hole(im: IntervalModel, k: int, goal) -> float | None:
     """Largest tried radius (centre distance) of a disc around group k's pole on which
     e_r . grad U < 0 is proved, or None."""
     g = im.groups[k]
@@ -424,7 +425,7 @@ def _free_arc_points(center, others, radii, *, samples: int = _ARC_SAMPLES
 
 
 @lru_cache(maxsize=64)
-def _radial_functions(im: IntervalModel, k: int):
+def radial_functions(im: IntervalModel, k: int):
     """U'(r) and U''(r) around group ``k``'s centre with the goal there, as codac functions.
 
     Only valid where no other repeller reaches (the caller keeps r below that): there
@@ -445,7 +446,7 @@ def _radial_functions(im: IntervalModel, k: int):
             codac.AnalyticFunction([R], sympy_to_codac(d2, {r: R[0]})))
 
 
-def _ring_roots(f1, f2, lo: float, hi: float, *, tol: float = 1e-12, budget: int = 4000):
+def ring_roots(f1, f2, lo: float, hi: float, *, tol: float = 1e-12, budget: int = 4000):
     """Roots of U'(r) on [lo, hi] by 1-D branch and prune with a Krawczyk test.
 
     Returns (roots as (lo, hi, type), undecided intervals)."""
@@ -700,7 +701,18 @@ def _undecided_note(cap: int) -> str:
             "undecided boxes, stopped")
 
 
-def _check_goal(goal) -> tuple[float, float]:
+def check_goal(goal) -> tuple[float, float]:
+    """``goal`` as two finite floats, refused otherwise.
+
+    Examples
+    --------
+    >>> check_goal([1, 2.5])
+    (1.0, 2.5)
+    >>> check_goal((0.0, float("inf")))
+    Traceback (most recent call last):
+    ...
+    apfcheck.errors.InvalidArgument: goal must be finite, got goal=(0.0, inf)
+    """
     try:
         gx, gy = (float(v) for v in goal)
     except (TypeError, ValueError):
@@ -768,7 +780,7 @@ def find_critical_points(scenario, goal, *, parked: Sequence[Sequence[float]] = 
     ...                      revalidate=False).exhausted_budgets
     ('box budget max_boxes=10 exhausted',)
     """
-    goal = _check_goal(goal)
+    goal = check_goal(goal)
     if settings is None:
         settings = get_profile("ci")
     if not isinstance(settings, Settings):
@@ -810,7 +822,7 @@ def _enumerate(scenario, goal, parked, settings, revalidate, max_boxes, min_widt
     # Holes around poles, proved zero-free.
     holes: list[tuple[tuple[float, float], float]] = []
     for k, g in enumerate(im.groups):
-        radius = _prove_hole(im, k, goal)
+        radius = prove_hole(im, k, goal)
         if radius is None:
             notes.append(f"no zero-free disc proved around the pole at {list(g.center)}")
         else:
@@ -834,9 +846,9 @@ def _enumerate(scenario, goal, parked, settings, revalidate, max_boxes, min_widt
             continue
         others = tuple((o.center, o.offset + max(o.rho0))
                        for j, o in enumerate(im.groups) if j != k)
-        f1_, f2_ = _radial_functions(im, k)
+        f1_, f2_ = radial_functions(im, k)
         far = math.hypot(xmax - xmin, ymax - ymin)
-        radii = [(lo + hi) / 2 for lo, hi, _ in _ring_roots(f1_, f2_, hole, far)[0]]
+        radii = [(lo + hi) / 2 for lo, hi, _ in ring_roots(f1_, f2_, hole, far)[0]]
         free = _free_arc_points(g.center, others, radii)
         reach = min((math.dist(g.center, o.center) - o.offset - max(o.rho0)
                      for j, o in enumerate(im.groups) if j != k), default=math.inf)
@@ -850,7 +862,7 @@ def _enumerate(scenario, goal, parked, settings, revalidate, max_boxes, min_widt
         if r_out <= hole:
             continue
         f1, f2 = f1_, f2_
-        roots, bad = _ring_roots(f1, f2, hole, r_out)
+        roots, bad = ring_roots(f1, f2, hole, r_out)
         rings.append(_RingRegion(g.center, hole, r_out))
         for _, hi in bad:
             undecided.append(_disc_box(g.center, hi))
@@ -918,7 +930,7 @@ def _enumerate(scenario, goal, parked, settings, revalidate, max_boxes, min_widt
             failed_candidates += 1
             return False
         small, big = res
-        kind, index = _classify(im, small, goal)
+        kind, index = classify_zero(im, small, goal)
         h = f.hessian(p, np.asarray(goal))
         eig = np.linalg.eigvalsh(0.5 * (h + h.T))
         points.append(CriticalPoint(

@@ -58,9 +58,9 @@ def field_grid(scenario, goal, *, n: int = 121, parked: Sequence[Sequence[float]
     """
     if not isinstance(n, int) or isinstance(n, bool) or n < 2:
         raise InvalidArgument(f"n must be an int >= 2, got n={n!r}")
-    from apfcheck.equilibria.certify import _check_goal, interval_model
+    from apfcheck.equilibria.certify import check_goal, interval_model
 
-    goal = _check_goal(goal)
+    goal = check_goal(goal)
     xmin, xmax, ymin, ymax = scenario.arena.bounds
     x = np.linspace(xmin, xmax, n)
     y = np.linspace(ymin, ymax, n)

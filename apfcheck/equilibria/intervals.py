@@ -34,13 +34,25 @@ from apfcheck.errors import InvalidArgument
 from apfcheck.potential import PotentialModel, exact
 
 __all__ = ["CartesianIntervalModel", "IntervalModel", "RepellerGroup", "compile_function",
-           "interval_model_for", "sympy_to_codac", "uses_radial_model"]
+           "exact_interval", "interval_model_for", "sympy_to_codac", "uses_radial_model"]
 
 _NATURAL = codac.EvalMode.NATURAL
 _INF = math.inf
 
 
-def _constant(value: sp.Expr) -> codac.Interval:
+def exact_interval(value: sp.Expr) -> codac.Interval:
+    """An enclosure of the exact rational ``value``: ``Interval(p) / Interval(q)``.
+
+    Call it inside :func:`~apfcheck.equilibria._codac.interval_rounding`, as every codac call.
+
+    Examples
+    --------
+    >>> from apfcheck.equilibria._codac import interval_rounding
+    >>> with interval_rounding():
+    ...     i = exact_interval(sp.Rational(1, 10))
+    ...     print(i.lb() <= 0.1 <= i.ub(), i.diam() < 1e-16)
+    True True
+    """
     value = sp.nsimplify(value) if not isinstance(value, sp.Rational) else value
     if isinstance(value, sp.Integer):
         return codac.Interval(float(int(value)))
@@ -110,7 +122,7 @@ def sympy_to_codac(expr: sp.Basic, mapping: dict, _cache: dict | None = None):
             raise InvalidArgument(f"no codac variable for symbol {expr}")
         out = mapping[expr]
     elif expr.is_Number:
-        out = codac.ScalarExpr(_constant(expr))
+        out = codac.ScalarExpr(exact_interval(expr))
     elif isinstance(expr, sp.Add):
         out = rec(expr.args[0])
         for a in expr.args[1:]:
@@ -128,7 +140,7 @@ def sympy_to_codac(expr: sp.Basic, mapping: dict, _cache: dict | None = None):
         elif e.q not in (1, 2):
             # x^(p/q) = exp((p/q) log x) is undefined for x <= 0 as in SymPy; codac's pow
             # with an interval exponent encloses it on x > 0.
-            out = codac.pow(rec(base), codac.ScalarExpr(_constant(e)))
+            out = codac.pow(rec(base), codac.ScalarExpr(exact_interval(e)))
         else:
             b = rec(base)
             if e.q == 2:
@@ -157,7 +169,7 @@ def sympy_to_codac(expr: sp.Basic, mapping: dict, _cache: dict | None = None):
     elif isinstance(expr, sp.Heaviside):
         # 1 for s > 0, 0 for s < 0, H(0) at 0; [0, 1] on a box across the switch.
         s = rec(expr.args[0])
-        at_zero = _constant(expr.args[1] if len(expr.args) > 1 else sp.Rational(1, 2))
+        at_zero = exact_interval(expr.args[1] if len(expr.args) > 1 else sp.Rational(1, 2))
         out = codac.chi(s, codac.chi(-s, codac.ScalarExpr(at_zero),
                                      codac.ScalarExpr(codac.Interval(0.0))),
                         codac.ScalarExpr(codac.Interval(1.0)))
@@ -490,8 +502,9 @@ class IntervalModel:
         out = {}
         for group in self.groups:
             rep = self.model.repellers[group.members[0]]
-            out[group.members] = (_constant(exact(rep.center[0])),
-                                  _constant(exact(rep.center[1])), _constant(rep.exact_offset))
+            out[group.members] = (exact_interval(exact(rep.center[0])),
+                                  exact_interval(exact(rep.center[1])),
+                                  exact_interval(rep.exact_offset))
         return out
 
     def _exact_group(self, group: RepellerGroup):

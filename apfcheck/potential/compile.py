@@ -42,9 +42,9 @@ def _lambdify_components(args: Sequence[sp.Symbol], exprs: Sequence[sp.Expr]) ->
 def _compiled(args: tuple, syms: tuple, template: sp.Expr
               ) -> tuple[Callable, Callable, Callable]:
     """Lambdified (value, gradient, Hessian) of a parametric template, once per template."""
-    from apfcheck.potential.symbolic import _template_derivatives
+    from apfcheck.potential.symbolic import template_gradient_hessian
 
-    grad, hess = _template_derivatives(args[0], args[1], template)
+    grad, hess = template_gradient_hessian(args[0], args[1], template)
     full = [*args, *syms]
     return (sp.lambdify(full, template, modules=NUMPY_MODULES, cse=True),
             _lambdify_components(full, list(grad)),

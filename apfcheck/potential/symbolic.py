@@ -39,6 +39,7 @@ __all__ = [
     "exact",
     "repulsive_term",
     "static_repellers",
+    "template_gradient_hessian",
 ]
 
 
@@ -158,8 +159,8 @@ def repulsive_term(rho: sp.Expr, *, k_rep: sp.Expr, rho0: sp.Expr) -> sp.Piecewi
 
 
 @lru_cache(maxsize=32)
-def _template_derivatives(x: sp.Symbol, y: sp.Symbol, template: sp.Expr
-                          ) -> tuple[sp.Matrix, sp.Matrix]:
+def template_gradient_hessian(x: sp.Symbol, y: sp.Symbol, template: sp.Expr
+                              ) -> tuple[sp.Matrix, sp.Matrix]:
     """Gradient and Hessian of a parametric template (see
     ``PotentialModel.template_derivatives``), once per template."""
     return (sp.Matrix([sp.diff(template, x), sp.diff(template, y)]),
@@ -286,7 +287,7 @@ class PotentialModel:
         :attr:`expr`, whose numbers are constants)."""
         template, _, _ = self.parametric
         x, y, _, _ = self.symbols
-        return _template_derivatives(x, y, template)
+        return template_gradient_hessian(x, y, template)
 
     def substitutions(self, point: Sequence, goal: Sequence) -> dict[sp.Symbol, sp.Expr]:
         """Exact substitution map for a point and a goal given as numbers or SymPy values."""

@@ -280,7 +280,7 @@ def register(app: typer.Typer) -> None:
         from apfcheck.scenario import load_scenario
         from apfcheck.scenario.io import _to_document
         from apfcheck.settings import get_profile
-        from apfcheck.sweep.evaluate import MEASURES, _claims_by_id
+        from apfcheck.sweep.evaluate import MEASURES, claims_by_id
         from apfcheck.sweep.params import parse_param, parse_sample, sample_points
 
         settings = get_profile(profile)
@@ -299,7 +299,7 @@ def register(app: typer.Typer) -> None:
         points = sample_points(ranges, how, seed=seed)
         items: list[str] = []
         if claims:
-            known = _claims_by_id()
+            known = claims_by_id()
             for cid in (c.strip() for c in claims.split(",")):
                 if cid not in known:
                     raise InvalidArgument(f"claims: unknown claim id {cid!r}")
@@ -367,10 +367,10 @@ def register(app: typer.Typer) -> None:
         import json
 
         from apfcheck.equilibria import resolve_goal
+        from apfcheck.fileio import write_atomic
         from apfcheck.scenario import load_scenario
         from apfcheck.settings import get_profile
         from apfcheck.sweep.region import REGION_PARAMS, pave
-        from apfcheck.sweep.run import _atomic_write_bytes
 
         settings = get_profile(profile)
         domain: dict[str, tuple[float, float]] = {}
@@ -399,7 +399,7 @@ def register(app: typer.Typer) -> None:
             resolve_goal(base, g)
         paving = pave(base, domain, depth=depth, goals=goal or None, settings=settings,
                       refute=not no_refute)
-        _atomic_write_bytes(out, (json.dumps(paving.to_json_dict(), indent=1) + "\n").encode())
+        write_atomic(out, (json.dumps(paving.to_json_dict(), indent=1) + "\n").encode())
         fr = paving.to_json_dict()["fractions"]
         print(f"region: {len(paving.boxes)} boxes; proved {fr['proved']:.1%}, refuted "
               f"{fr['refuted']:.1%}, undecided {fr['undecided']:.1%}; wrote {out}")

@@ -12,14 +12,15 @@ import time
 from functools import lru_cache
 from typing import Any
 
-__all__ = ["MEASURES", "evaluate_point", "robustness_status", "scalar_evidence"]
+__all__ = ["MEASURES", "claims_by_id", "evaluate_point", "robustness_status", "scalar_evidence"]
 
 #: The ``--measure`` values.
 MEASURES = ("equilibria", "simulate", "basins")
 
 
 @lru_cache(maxsize=1)
-def _claims_by_id() -> dict[str, Any]:
+def claims_by_id() -> dict[str, Any]:
+    """Every built-in claim (``collect_claims(None, include_builtin=True)``) by its id."""
     from apfcheck.claims import collect_claims
 
     return {c.spec.id: c for c in collect_claims(None, include_builtin=True)}
@@ -58,7 +59,7 @@ def robustness_status(result: Any) -> str:
 def _claim(scenario, claim_id: str, settings) -> dict[str, Any]:
     from apfcheck.claims import run_claims
 
-    collected = _claims_by_id()[claim_id]
+    collected = claims_by_id()[claim_id]
     audit = run_claims([collected], {scenario.name: scenario}, settings)
     outcome = audit.claims[0]
     result = outcome.result_for(scenario.name)
@@ -117,7 +118,7 @@ def _equilibria(scenario, settings) -> dict[str, Any]:
     import numpy as np
 
     from apfcheck.equilibria import find_critical_points, scenario_goals
-    from apfcheck.equilibria.basins import _goal_like, goal_radius
+    from apfcheck.equilibria.basins import goal_radius, is_goal_like
 
     false_minima = saddles = others = 0
     complete = True
@@ -130,7 +131,7 @@ def _equilibria(scenario, settings) -> dict[str, Any]:
         # the dock's radius) is where a robot sent there succeeds: not a false minimum.
         g, r = np.asarray(goal, float), goal_radius(scenario, goal)
         mins = [cp for cp in rep.others() if (cp.ring is not None or cp.type == "minimum")
-                and cp.certified and cp.revalidated and not _goal_like(cp, g, r)]
+                and cp.certified and cp.revalidated and not is_goal_like(cp, g, r)]
         false_minima += len(mins)
         saddles += sum(cp.type == "saddle" for cp in rep.others())
         others += len(rep.others())

@@ -109,7 +109,7 @@ def base_sweep() -> tuple[dict[str, Any], list[dict[str, Any]]]:
     """A sweep's ``sweep.json`` and rows as ``apfcheck sweep`` writes them (2 x 2 points and
     one invalid point, a claim and the equilibria measure)."""
     from apfcheck.sweep.params import ParamRange, Sample
-    from apfcheck.sweep.run import _row, sweep_manifest
+    from apfcheck.sweep.run import sweep_manifest, table_row
 
     doc = {"potential": {"k_rep": 0.3, "rho0": 0.2},
            "assumptions": [{"id": "a", "text": "t", "readings": [
@@ -131,9 +131,9 @@ def base_sweep() -> tuple[dict[str, Any], list[dict[str, Any]]]:
               "fire:1.no_false_minimum": "REFUTED" if bad else "PROVED",
               "fire:1.false_minima": int(bad), "dock.no_false_minimum": "PROVED",
               "dock.false_minima": 0, "duration_s": 1.5}
-        rows.append(_row(i, {"potential.k_rep": k, "potential.rho0": r}, items,
+        rows.append(table_row(i, {"potential.k_rep": k, "potential.rho0": r}, items,
                          {items[0]: claim, items[1]: eq}, "ab" * 32, None))
-    rows.append(_row(4, {"potential.k_rep": -0.1, "potential.rho0": 0.2}, items, {}, None,
+    rows.append(table_row(4, {"potential.k_rep": -0.1, "potential.rho0": 0.2}, items, {}, None,
                      "potential.k_rep: expected a number > 0, got -0.1"))
     return man, rows
 

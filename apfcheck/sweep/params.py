@@ -20,8 +20,8 @@ import numpy as np
 from apfcheck.errors import InvalidArgument
 from apfcheck.sweep.limits import MAX_INTEGER_PARAM, MAX_POINTS
 
-__all__ = ["ParamRange", "Sample", "apply_overrides", "parse_param", "parse_sample",
-           "point_scenario", "sample_points", "swept_readings"]
+__all__ = ["ParamRange", "Sample", "apply_overrides", "lookup_path", "parse_param",
+           "parse_sample", "point_scenario", "sample_points", "swept_readings"]
 
 
 @dataclass(frozen=True)
@@ -71,7 +71,20 @@ class Sample:
     n: int = 0
 
 
-def _lookup(doc: Any, path: str) -> Any:
+def lookup_path(doc: Any, path: str) -> Any:
+    """The value at dotted ``path`` of a scenario document (list items by index).
+
+    Raises ``KeyError`` naming the first part that is not there.
+
+    Examples
+    --------
+    >>> lookup_path({"robots": [{"start": [1, 2]}]}, "robots.0.start")
+    [1, 2]
+    >>> lookup_path({"robots": []}, "robots.0")
+    Traceback (most recent call last):
+    ...
+    KeyError: '0'
+    """
     node = doc
     for part in path.split("."):
         if isinstance(node, Mapping) and part in node:
@@ -126,7 +139,7 @@ def parse_param(text: str, base_doc: Mapping[str, Any]) -> ParamRange:
     if n > 1 and lo == hi:
         raise InvalidArgument(f"param {name}: LO equals HI but N = {n}; use N = 1")
     try:
-        base = _lookup(base_doc, name)
+        base = lookup_path(base_doc, name)
     except KeyError:
         raise InvalidArgument(f"param: unknown scenario key {name!r}") from None
     if isinstance(base, bool) or not isinstance(base, int | float):
@@ -222,7 +235,7 @@ def apply_overrides(doc: Mapping[str, Any], values: Mapping[str, float | int]
     out = copy.deepcopy(dict(doc))
     for path, value in values.items():
         *head, last = path.split(".")
-        node: Any = _lookup(out, ".".join(head)) if head else out
+        node: Any = lookup_path(out, ".".join(head)) if head else out
         if isinstance(node, list):
             node[int(last)] = value
         else:

@@ -57,7 +57,7 @@ from typing import Any
 import sympy as sp
 
 from apfcheck.equilibria._codac import codac, interval_class, with_interval_rounding
-from apfcheck.equilibria.intervals import _constant, compile_function
+from apfcheck.equilibria.intervals import compile_function, exact_interval
 from apfcheck.errors import InvalidArgument
 
 __all__ = ["REGION_PARAMS", "Paving", "PavingBox", "certify_box", "pave", "region_model"]
@@ -141,7 +141,7 @@ def _dist_range(X: _I, Y: _I, c) -> tuple[float, float]:
     return lo.lb(), hi.ub()
 
 
-_enclose = with_interval_rounding(_constant)
+_enclose = with_interval_rounding(exact_interval)
 
 
 def _box(X: _I, Y: _I) -> codac.IntervalVector:
@@ -657,7 +657,7 @@ def _refute_at(base_doc, scenario_name, goals, values: Mapping[str, float], sett
     import numpy as np
 
     from apfcheck.equilibria import find_critical_points
-    from apfcheck.equilibria.basins import _goal_like, goal_radius
+    from apfcheck.equilibria.basins import goal_radius, is_goal_like
     from apfcheck.sweep.params import point_scenario
 
     s = point_scenario(base_doc, {f"potential.{k}": v for k, v in values.items()})
@@ -667,7 +667,7 @@ def _refute_at(base_doc, scenario_name, goals, values: Mapping[str, float], sett
         for cp in rep.others():
             if not (cp.certified and cp.revalidated):
                 continue
-            if (cp.ring is not None or cp.type == "minimum") and not _goal_like(
+            if (cp.ring is not None or cp.type == "minimum") and not is_goal_like(
                     cp, np.asarray(goal, float), r):
                 where = (f"ring of radius {cp.ring.radius:.6g}" if cp.ring is not None
                          else f"minimum at ({cp.point[0]:.6f}, {cp.point[1]:.6f})")

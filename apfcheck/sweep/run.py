@@ -39,12 +39,12 @@ import apfcheck
 from apfcheck.errors import InvalidScenario
 from apfcheck.fileio import write_atomic
 from apfcheck.sweep.limits import MAX_CACHE_ENTRY_BYTES
-from apfcheck.sweep.params import ParamRange, Sample, _lookup, point_scenario, swept_readings
+from apfcheck.sweep.params import ParamRange, Sample, lookup_path, point_scenario, swept_readings
 from apfcheck.sweep.schema import check_record, loads_strict
 
 __all__ = ["CACHE_FORMAT", "REFUSALS", "SweepResult", "cache_key", "code_sha256",
            "open_cache_entry", "read_table", "run_sweep", "seal_cache_entry", "sweep_manifest",
-           "table_path"]
+           "table_path", "table_row"]
 
 #: ``format`` of a sealed cache entry. Entries without it (older apfcheck) are refused.
 CACHE_FORMAT = "apfcheck.sweep-cache/2"
@@ -178,10 +178,6 @@ def open_cache_entry(path: Path, key: str, item: str) -> tuple[dict | None, str 
     return body["record"], None
 
 
-def _atomic_write_bytes(target: Path, data: bytes) -> None:
-    write_atomic(target, data)
-
-
 def _have_pyarrow() -> bool:
     try:
         import pyarrow  # noqa: F401
@@ -207,10 +203,10 @@ def _write_table(path: Path, rows: Sequence[Mapping[str, Any]], columns: Sequenc
             {c: pa.array([], pa.null()) for c in columns})
         buf = io.BytesIO()
         pq.write_table(table, buf)
-        _atomic_write_bytes(path, buf.getvalue())
+        write_atomic(path, buf.getvalue())
     else:
         text = "".join(json.dumps(r, sort_keys=False) + "\n" for r in full)
-        _atomic_write_bytes(path, text.encode("utf-8"))
+        write_atomic(path, text.encode("utf-8"))
 
 
 def read_table(path: Path) -> list[dict[str, Any]]:
@@ -226,8 +222,12 @@ def read_table(path: Path) -> list[dict[str, Any]]:
     return [json.loads(line) for line in path.read_text(encoding="utf-8").splitlines() if line]
 
 
-def _row(index: int, values: Mapping[str, Any], items: Sequence[str], results: Mapping[str, dict],
-         scenario_hash: str | None, reason: str | None) -> dict[str, Any]:
+def table_row(index: int, values: Mapping[str, Any], items: Sequence[str],
+              results: Mapping[str, dict], scenario_hash: str | None,
+              reason: str | None) -> dict[str, Any]:
+    """Row ``index`` of the sweep table: the point's values, its validity (``reason`` is why
+    it is invalid) and, per item, the columns of its result (a claim's status, robustness,
+    message and key evidence; a measure's values)."""
     row: dict[str, Any] = {"point": index, **{k: values[k] for k in values}}
     row["valid"] = reason is None
     row["reason"] = reason
@@ -270,7 +270,7 @@ def sweep_manifest(base_doc: Mapping[str, Any], ranges: Sequence[ParamRange],
     return {
         "apfcheck_version": apfcheck.__version__, "base_scenario": base_name,
         "params": [{"path": r.path, "lo": r.lo, "hi": r.hi, "n": r.n, "integer": r.integer,
-                    "base": _lookup(base_doc, r.path)} for r in ranges],
+                    "base": lookup_path(base_doc, r.path)} for r in ranges],
         "sample": {"kind": sample.kind, "n": sample.n} if sample else None, "seed": seed,
         "items": list(items), "profile": profile, "points": n_points,
         # Readings the sweep fixes (dropped at every point; see point_scenario).
@@ -323,7 +323,7 @@ def run_sweep(base_doc: Mapping[str, Any], ranges: Sequence[ParamRange],
 
     manifest = sweep_manifest(base_doc, ranges, items, n_points=len(points), sample=sample,
                               seed=seed, profile=profile, base_name=base_name, table=path.name)
-    _atomic_write_bytes(out / "sweep.json",
+    write_atomic(out / "sweep.json",
                         (json.dumps(manifest, indent=2) + "\n").encode("utf-8"))
 
     rows: dict[int, dict[str, Any]] = {}
@@ -334,7 +334,7 @@ def run_sweep(base_doc: Mapping[str, Any], ranges: Sequence[ParamRange],
         try:
             scenario = point_scenario(base_doc, values)
         except InvalidScenario as exc:
-            rows[i] = _row(i, values, items, {}, None, str(exc))
+            rows[i] = table_row(i, values, items, {}, None, str(exc))
             invalid += 1
             continue
         text = dumps_scenario(scenario)
@@ -352,7 +352,7 @@ def run_sweep(base_doc: Mapping[str, Any], ranges: Sequence[ParamRange],
         if missing:
             pending[i] = (text, digest, have, missing)
         else:
-            rows[i] = _row(i, values, items, have, digest, None)
+            rows[i] = table_row(i, values, items, have, digest, None)
             cached_points += 1
 
     columns: list[str] = []
@@ -394,9 +394,9 @@ def run_sweep(base_doc: Mapping[str, Any], ranges: Sequence[ParamRange],
                     # Only what a later --resume would accept is cached (never an ERROR).
                     if rec.get("status") != "ERROR" and check_record(item, rec) is None:
                         key = cache_key(text, item, profile)
-                        _atomic_write_bytes(cache / f"{key}.json",
+                        write_atomic(cache / f"{key}.json",
                                             seal_cache_entry(key, item, rec))
-                rows[i] = _row(i, points[i], items, results, digest, None)
+                rows[i] = table_row(i, points[i], items, results, digest, None)
                 computed += 1
                 if time.monotonic() - last_flush > 1.0:
                     flush()

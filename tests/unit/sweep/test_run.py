@@ -60,11 +60,11 @@ def test_sweep_rows_invalid_point_and_resume(client, tmp_path):
 
 
 def test_claim_rows_carry_the_corrected_status_and_numeric_evidence():
-    from apfcheck.sweep.run import _row
+    from apfcheck.sweep.run import table_row
 
     rec = {"status": "PROVED", "robustness": "robust", "message": "m", "duration_s": 0.5,
            "corrected_status": "PROVED", "evidence.preset_episode_min_h": -0.25}
-    row = _row(0, {"cbf.alpha": 2.0}, ("claim:cbf.forward-invariance",),
+    row = table_row(0, {"cbf.alpha": 2.0}, ("claim:cbf.forward-invariance",),
                {"claim:cbf.forward-invariance": rec}, "h", None)
     assert row["cbf.forward-invariance.status"] == "PROVED"
     assert row["cbf.forward-invariance.corrected_status"] == "PROVED"
