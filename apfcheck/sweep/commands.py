@@ -260,11 +260,11 @@ def register(app: typer.Typer) -> None:
             "--force", help="Allow more --workers than the machine has cores.")] = False,
     ) -> int:
         """Check claims or measure a scenario over a grid or sample of its numeric keys."""
-        from apfcheck.report.write import check_out_dir
+        from apfcheck.fileio import check_out_dir
         from apfcheck.scenario import load_scenario
         from apfcheck.scenario.io import _to_document
         from apfcheck.settings import get_profile
-        from apfcheck.sweep.evaluate import MEASURES, _claims_by_id
+        from apfcheck.sweep.evaluate import MEASURES, claims_by_id
         from apfcheck.sweep.params import parse_param, parse_sample, sample_points
 
         settings = get_profile(profile)
@@ -283,7 +283,7 @@ def register(app: typer.Typer) -> None:
         points = sample_points(ranges, how, seed=seed)
         items: list[str] = []
         if claims:
-            known = _claims_by_id()
+            known = claims_by_id()
             for cid in (c.strip() for c in claims.split(",")):
                 if cid not in known:
                     raise InvalidArgument(f"claims: unknown claim id {cid!r}")
@@ -296,7 +296,7 @@ def register(app: typer.Typer) -> None:
         if not items:
             raise InvalidArgument("claims: give --claims ID,... and/or --measure NAME")
         items = list(dict.fromkeys(items))
-        check_out_dir(out, figures=False)
+        check_out_dir(out)
 
         from apfcheck.sweep.run import run_sweep
 
@@ -350,10 +350,10 @@ def register(app: typer.Typer) -> None:
         import json
 
         from apfcheck.equilibria import resolve_goal
+        from apfcheck.fileio import write_atomic
         from apfcheck.scenario import load_scenario
         from apfcheck.settings import get_profile
         from apfcheck.sweep.region import REGION_PARAMS, pave
-        from apfcheck.sweep.run import _atomic_write_bytes
 
         settings = get_profile(profile)
         domain: dict[str, tuple[float, float]] = {}
@@ -374,7 +374,7 @@ def register(app: typer.Typer) -> None:
             raise InvalidArgument("param: give one or two distinct --param NAME=LO:HI")
         if not 0 <= depth <= 12:
             raise InvalidArgument(f"depth: expected 0..12, got {depth}")
-        from apfcheck.report.write import check_out_file
+        from apfcheck.fileio import check_out_file
 
         check_out_file(out, option="out")
         base = load_scenario(scenario)
@@ -382,7 +382,7 @@ def register(app: typer.Typer) -> None:
             resolve_goal(base, g)
         paving = pave(base, domain, depth=depth, goals=goal or None, settings=settings,
                       refute=not no_refute)
-        _atomic_write_bytes(out, (json.dumps(paving.to_json_dict(), indent=1) + "\n").encode())
+        write_atomic(out, (json.dumps(paving.to_json_dict(), indent=1) + "\n").encode())
         fr = paving.to_json_dict()["fractions"]
         print(f"region: {len(paving.boxes)} boxes; proved {fr['proved']:.1%}, refuted "
               f"{fr['refuted']:.1%}, undecided {fr['undecided']:.1%}; wrote {out}")
@@ -403,20 +403,17 @@ def register(app: typer.Typer) -> None:
         ] = None,
     ) -> int:
         """Render the "where it holds" section (Markdown + HTML) from sweeps and pavings."""
-        from apfcheck.sweep.run import _atomic_write_bytes
-        from apfcheck.sweep.where import (
-            html_section,
-            load_paving,
-            load_sweep,
-            markdown_section,
-            svg,
-        )
+        from apfcheck.fileio import write_atomic
+        from apfcheck.report.html import where_page
+        from apfcheck.report.markdown import markdown_section
+        from apfcheck.report.where import svg
+        from apfcheck.sweep.where import load_paving, load_sweep
 
         if not sweep and not paving:
             raise InvalidArgument("where: give --sweep DIR and/or --paving FILE")
-        from apfcheck.report.write import check_out_dir
+        from apfcheck.fileio import check_out_dir
 
-        check_out_dir(out, figures=False)
+        check_out_dir(out)
         items = [load_sweep(d, column=column[k] if column and k < len(column) else None)
                  for k, d in enumerate(sweep or ())]
         items += [load_paving(f) for f in paving or ()]
@@ -424,11 +421,9 @@ def register(app: typer.Typer) -> None:
         figs = []
         for i, d in enumerate(items):
             name = f"where-{i + 1}.svg"
-            _atomic_write_bytes(out / name, svg(d).encode("utf-8"))
+            write_atomic(out / name, svg(d).encode("utf-8"))
             figs.append((d, name))
-        _atomic_write_bytes(out / "where-it-holds.md", markdown_section(figs).encode("utf-8"))
-        page = ("<!doctype html><html><head><meta charset=\"utf-8\"><title>Where it holds"
-                "</title></head><body>" + html_section(items) + "</body></html>\n")
-        _atomic_write_bytes(out / "where-it-holds.html", page.encode("utf-8"))
+        write_atomic(out / "where-it-holds.md", markdown_section(figs).encode("utf-8"))
+        write_atomic(out / "where-it-holds.html", where_page(items).encode("utf-8"))
         print(f"where: {len(items)} diagrams; wrote {out / 'where-it-holds.md'} and .html")
         return 0
