@@ -149,6 +149,51 @@ def _scenario_root(ctx: typer.Context) -> None:
         raise typer.Exit(0)
 
 
+def _verify_settings(profile: str, *, seed: int | None, workers: int | None, force: bool,
+                     scheduler: str | None, sensitivity_runs: int | None, fail_on: str):
+    """The profile with ``verify``'s overrides, each option checked first."""
+    from apfcheck.claims.runner import FAIL_ON
+    from apfcheck.settings import get_profile
+
+    settings = get_profile(profile)
+    if seed is not None:
+        settings = settings.replace(seed=seed)
+    if workers is not None:
+        if workers < 1:
+            raise InvalidArgument(f"--workers must be at least 1, got --workers {workers}")
+        from apfcheck.sweep.commands import check_workers
+
+        check_workers(workers, force=force)  # N processes: at most the cores unless --force
+    if scheduler is not None and not scheduler.strip():
+        raise InvalidArgument(f"--scheduler must be an address, got --scheduler {scheduler!r}")
+    if sensitivity_runs is not None:
+        if sensitivity_runs < 0:
+            raise InvalidArgument(f"sensitivity-runs: expected an integer >= 0, got "
+                                  f"{sensitivity_runs}")
+        settings = settings.replace(sensitivity_runs=sensitivity_runs)
+    if fail_on not in FAIL_ON:
+        raise InvalidArgument(f"fail-on: expected one of {', '.join(FAIL_ON)}, got {fail_on!r}")
+    return settings
+
+
+def _selected_claims(claims: list[Path] | None, claims_glob: str, builtin: bool | None,
+                     claims_id: list[str] | None) -> list:
+    """The collected claims ``verify`` runs, narrowed by ``--claims-id`` (with a warning for
+    a pattern that matches none)."""
+    from apfcheck.claims import collect_claims
+
+    include_builtin = builtin if builtin is not None else not claims
+    collected = collect_claims(claims or None, glob=claims_glob, include_builtin=include_builtin)
+    if claims_id:
+        for pattern in claims_id:
+            if not any(fnmatch.fnmatchcase(c.spec.id, pattern) for c in collected):
+                _say(f"warning: --claims-id {pattern!r} matches no collected claim")
+        collected = [
+            c for c in collected if any(fnmatch.fnmatchcase(c.spec.id, p) for p in claims_id)
+        ]
+    return collected
+
+
 @app.command()
 def verify(
     scenario: Annotated[
@@ -247,32 +292,15 @@ def verify(
     ] = None,
 ) -> int:
     """Check every claim on every scenario and write the reports."""
-    from apfcheck.claims.runner import FAIL_ON
     from apfcheck.fileio import check_out_dir
     from apfcheck.report.base import RENDERERS, get_renderer, parse_formats
     from apfcheck.report.write import FIGURES_DIR
-    from apfcheck.settings import get_profile
 
     # Everything is validated before the first claim runs: bad input must not cost a run,
     # and the report folder is checked before anything is imported or loaded.
-    settings = get_profile(profile)
-    if seed is not None:
-        settings = settings.replace(seed=seed)
-    if workers is not None:
-        if workers < 1:
-            raise InvalidArgument(f"--workers must be at least 1, got --workers {workers}")
-        from apfcheck.sweep.commands import check_workers
-
-        check_workers(workers, force=force)  # N processes: at most the cores unless --force
-    if scheduler is not None and not scheduler.strip():
-        raise InvalidArgument(f"--scheduler must be an address, got --scheduler {scheduler!r}")
-    if sensitivity_runs is not None:
-        if sensitivity_runs < 0:
-            raise InvalidArgument(f"sensitivity-runs: expected an integer >= 0, got "
-                                  f"{sensitivity_runs}")
-        settings = settings.replace(sensitivity_runs=sensitivity_runs)
-    if fail_on not in FAIL_ON:
-        raise InvalidArgument(f"fail-on: expected one of {', '.join(FAIL_ON)}, got {fail_on!r}")
+    settings = _verify_settings(profile, seed=seed, workers=workers, force=force,
+                                scheduler=scheduler, sensitivity_runs=sensitivity_runs,
+                                fail_on=fail_on)
     format_names = parse_formats(formats if formats is not None else ",".join(RENDERERS))
     shows_figures = any(getattr(get_renderer(f), "uses_figures", False) for f in format_names)
     check_out_dir(out, subfolder=FIGURES_DIR if shows_figures else None)
@@ -291,19 +319,7 @@ def verify(
         for s in scenarios.values():
             limits.check_verify_budget(s)
 
-    from apfcheck.claims import collect_claims
-
-    include_builtin = builtin if builtin is not None else not claims
-    collected = collect_claims(
-        claims or None, glob=claims_glob, include_builtin=include_builtin
-    )
-    if claims_id:
-        for pattern in claims_id:
-            if not any(fnmatch.fnmatchcase(c.spec.id, pattern) for c in collected):
-                _say(f"warning: --claims-id {pattern!r} matches no collected claim")
-        collected = [
-            c for c in collected if any(fnmatch.fnmatchcase(c.spec.id, p) for p in claims_id)
-        ]
+    collected = _selected_claims(claims, claims_glob, builtin, claims_id)
     if not collected:
         _say("no claims collected")
         return ExitCode.NO_CLAIMS
