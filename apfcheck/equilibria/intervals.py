@@ -32,6 +32,7 @@ from apfcheck.analysis.radial import radial_profile
 from apfcheck.equilibria._codac import codac, interval_class, with_interval_rounding
 from apfcheck.errors import InvalidArgument
 from apfcheck.potential import PotentialModel, exact
+from apfcheck.potential.translate import Translator
 
 __all__ = ["CartesianIntervalModel", "IntervalModel", "RepellerGroup", "compile_function",
            "exact_interval", "interval_model_for", "sympy_to_codac", "uses_radial_model"]
@@ -90,6 +91,61 @@ def _switch(cond: sp.Basic, rec):
     raise InvalidArgument(f"cannot translate condition {cond} to codac")
 
 
+class _Codac(Translator):
+    """The codac back end of :class:`~apfcheck.potential.translate.Translator`."""
+
+    target = "codac"
+    unary: ClassVar[dict] = {sp.Abs: codac.abs, **_UNARY}
+    fmin, fmax = staticmethod(codac.min), staticmethod(codac.max)
+
+    def number(self, expr: sp.Number):
+        return codac.ScalarExpr(exact_interval(expr))
+
+    def node(self, expr: sp.Basic):
+        if isinstance(expr, sp.Pow):
+            return self._pow(expr)
+        if isinstance(expr, sp.Piecewise) and len(expr.args) > 2:
+            # Nested from the first branch on: chi(c1, v1, Piecewise(rest)).
+            return self(sp.Piecewise(expr.args[0], (sp.Piecewise(*expr.args[1:]), True)))
+        if isinstance(expr, sp.Piecewise):
+            (value, cond), (default, last) = expr.args[0], expr.args[-1]
+            if len(expr.args) != 2 or last is not sp.true:
+                raise InvalidArgument(f"cannot translate Piecewise {expr} to codac")
+            return codac.chi(_switch(cond, self), self(value), self(default))
+        if isinstance(expr, sp.Heaviside):
+            # 1 for s > 0, 0 for s < 0, H(0) at 0; [0, 1] on a box across the switch.
+            s = self(expr.args[0])
+            at_zero = exact_interval(expr.args[1] if len(expr.args) > 1 else sp.Rational(1, 2))
+            return codac.chi(s, codac.chi(-s, codac.ScalarExpr(at_zero),
+                                          codac.ScalarExpr(codac.Interval(0.0))),
+                             codac.ScalarExpr(codac.Interval(1.0)))
+        if isinstance(expr, sp.DiracDelta):
+            # Zero off its switching set, a set of measure zero; the Clarke Jacobian that
+            # Krawczyk's test needs of a C^1 gradient is the hull of the limits from either side.
+            return codac.ScalarExpr(codac.Interval(0.0))
+        if isinstance(expr, sp.sign):
+            return codac.sign(self(expr.args[0]))
+        return None
+
+    def _pow(self, expr: sp.Pow):
+        base, e = expr.args
+        if base is sp.E:
+            return codac.exp(self(e))
+        if not e.is_Rational:
+            raise InvalidArgument(f"cannot translate power {expr} to codac")
+        if e.q not in (1, 2):
+            # x^(p/q) = exp((p/q) log x) is undefined for x <= 0 as in SymPy; codac's pow
+            # with an interval exponent encloses it on x > 0.
+            return codac.pow(self(base), codac.ScalarExpr(exact_interval(e)))
+        b = self(base)
+        if e.q == 2:
+            b = codac.sqrt(b)
+        out = _power(b, abs(int(e.p)))
+        if e < 0:
+            out = codac.ScalarExpr(codac.Interval(1.0)) / out
+        return out
+
+
 @with_interval_rounding
 def sympy_to_codac(expr: sp.Basic, mapping: dict, _cache: dict | None = None):
     """Translate a SymPy expression node by node into a codac scalar expression.
@@ -110,79 +166,7 @@ def sympy_to_codac(expr: sp.Basic, mapping: dict, _cache: dict | None = None):
     ...     print(f.eval(codac.EvalMode.NATURAL, codac.IntervalVector([[0.5, 2]])))
     [0, 4]
     """
-    cache = {} if _cache is None else _cache
-    if expr in cache:
-        return cache[expr]
-
-    def rec(e):
-        return sympy_to_codac(e, mapping, cache)
-
-    if isinstance(expr, sp.Symbol):
-        if expr not in mapping:
-            raise InvalidArgument(f"no codac variable for symbol {expr}")
-        out = mapping[expr]
-    elif expr.is_Number:
-        out = codac.ScalarExpr(exact_interval(expr))
-    elif isinstance(expr, sp.Add):
-        out = rec(expr.args[0])
-        for a in expr.args[1:]:
-            out = out + rec(a)
-    elif isinstance(expr, sp.Mul):
-        out = rec(expr.args[0])
-        for a in expr.args[1:]:
-            out = out * rec(a)
-    elif isinstance(expr, sp.Pow):
-        base, e = expr.args
-        if base is sp.E:
-            out = codac.exp(rec(e))
-        elif not e.is_Rational:
-            raise InvalidArgument(f"cannot translate power {expr} to codac")
-        elif e.q not in (1, 2):
-            # x^(p/q) = exp((p/q) log x) is undefined for x <= 0 as in SymPy; codac's pow
-            # with an interval exponent encloses it on x > 0.
-            out = codac.pow(rec(base), codac.ScalarExpr(exact_interval(e)))
-        else:
-            b = rec(base)
-            if e.q == 2:
-                b = codac.sqrt(b)
-            n = abs(int(e.p))
-            out = _power(b, n)
-            if e < 0:
-                out = codac.ScalarExpr(codac.Interval(1.0)) / out
-    elif isinstance(expr, sp.Abs):
-        out = codac.abs(rec(expr.args[0]))
-    elif type(expr) in _UNARY:
-        out = _UNARY[type(expr)](rec(expr.args[0]))
-    elif isinstance(expr, sp.Min | sp.Max):
-        fold = codac.min if isinstance(expr, sp.Min) else codac.max
-        out = rec(expr.args[0])
-        for a in expr.args[1:]:
-            out = fold(out, rec(a))
-    elif isinstance(expr, sp.Piecewise) and len(expr.args) > 2:
-        # Nested from the first branch on: chi(c1, v1, Piecewise(rest)).
-        out = rec(sp.Piecewise(expr.args[0], (sp.Piecewise(*expr.args[1:]), True)))
-    elif isinstance(expr, sp.Piecewise):
-        (value, cond), (default, last) = expr.args[0], expr.args[-1]
-        if len(expr.args) != 2 or last is not sp.true:
-            raise InvalidArgument(f"cannot translate Piecewise {expr} to codac")
-        out = codac.chi(_switch(cond, rec), rec(value), rec(default))
-    elif isinstance(expr, sp.Heaviside):
-        # 1 for s > 0, 0 for s < 0, H(0) at 0; [0, 1] on a box across the switch.
-        s = rec(expr.args[0])
-        at_zero = exact_interval(expr.args[1] if len(expr.args) > 1 else sp.Rational(1, 2))
-        out = codac.chi(s, codac.chi(-s, codac.ScalarExpr(at_zero),
-                                     codac.ScalarExpr(codac.Interval(0.0))),
-                        codac.ScalarExpr(codac.Interval(1.0)))
-    elif isinstance(expr, sp.DiracDelta):
-        # Zero off its switching set, a set of measure zero; the Clarke Jacobian that
-        # Krawczyk's test needs of a C^1 gradient is the hull of the limits from either side.
-        out = codac.ScalarExpr(codac.Interval(0.0))
-    elif isinstance(expr, sp.sign):
-        out = codac.sign(rec(expr.args[0]))
-    else:
-        raise InvalidArgument(f"cannot translate {type(expr).__name__} to codac: {expr}")
-    cache[expr] = out
-    return out
+    return _Codac(mapping, _cache)(expr)
 
 
 @with_interval_rounding

@@ -17,6 +17,7 @@ import numpy as np
 import sympy as sp
 
 from apfcheck.errors import InvalidArgument
+from apfcheck.potential.translate import Translator
 
 __all__ = ["NUMPY_MODULES", "CasadiPotential", "NumpyPotential", "sympy_to_casadi"]
 
@@ -183,6 +184,60 @@ _FUNCTIONS = {
 }
 
 
+class _Casadi(Translator):
+    """The CasADi back end of :class:`~apfcheck.potential.translate.Translator`."""
+
+    target = "CasADi"
+    unary = _FUNCTIONS
+    fmin, fmax = staticmethod(ca.fmin), staticmethod(ca.fmax)
+
+    def number(self, expr: sp.Number) -> ca.SX:
+        return ca.SX(float(expr))
+
+    def node(self, expr: sp.Basic) -> ca.SX | None:
+        if expr in (sp.pi, sp.E):
+            return ca.SX(float(expr))
+        if expr is sp.true or expr is sp.false:
+            return ca.SX(1.0 if expr is sp.true else 0.0)
+        if isinstance(expr, sp.Pow):
+            base, e = expr.args
+            if e == sp.Rational(1, 2):
+                return ca.sqrt(self(base))
+            if e == -1:
+                return 1 / self(base)
+            if e.is_Integer:
+                return ca.power(self(base), int(e))
+            return ca.power(self(base), self(e))
+        if isinstance(expr, sp.Piecewise):
+            out = None
+            for value, cond in reversed(expr.args):
+                branch = self(value)
+                out = branch if (cond is sp.true and out is None) else ca.if_else(
+                    self(cond), branch, out if out is not None else ca.SX(float("nan")))
+            return out
+        if type(expr) in _RELATIONS:
+            return _RELATIONS[type(expr)](self(expr.lhs), self(expr.rhs))
+        if isinstance(expr, sp.And | sp.Or):
+            fold = ca.logic_and if isinstance(expr, sp.And) else ca.logic_or
+            out = self(expr.args[0])
+            for a in expr.args[1:]:
+                out = fold(out, self(a))
+            return out
+        if isinstance(expr, sp.Not):
+            return ca.logic_not(self(expr.args[0]))
+        if isinstance(expr, sp.atan2):
+            return ca.atan2(self(expr.args[0]), self(expr.args[1]))
+        if isinstance(expr, sp.Heaviside):
+            s = self(expr.args[0])
+            at_zero = float(expr.args[1]) if len(expr.args) > 1 else 0.5
+            return ca.if_else(s > 0, 1.0, ca.if_else(s < 0, 0.0, at_zero))
+        if isinstance(expr, sp.sign):
+            return ca.sign(self(expr.args[0]))
+        if isinstance(expr, sp.DiracDelta):
+            return ca.SX(0.0)  # zero off its switching set, a set of measure zero
+        return None
+
+
 def sympy_to_casadi(expr: sp.Basic, mapping: dict[sp.Symbol, ca.SX],
                     _cache: dict | None = None) -> ca.SX:
     """Translate a SymPy expression tree node by node into CasADi SX.
@@ -201,78 +256,7 @@ def sympy_to_casadi(expr: sp.Basic, mapping: dict[sp.Symbol, ca.SX],
     >>> float(f(1.0)), float(f(4.0))
     (1.0, 0.0)
     """
-    cache = {} if _cache is None else _cache
-    if expr in cache:
-        return cache[expr]
-
-    def rec(e: sp.Basic) -> ca.SX:
-        return sympy_to_casadi(e, mapping, cache)
-
-    if isinstance(expr, sp.Symbol):
-        if expr not in mapping:
-            raise InvalidArgument(f"no CasADi variable for symbol {expr}")
-        out = mapping[expr]
-    elif expr.is_Number or expr in (sp.pi, sp.E):
-        out = ca.SX(float(expr))
-    elif expr is sp.true or expr is sp.false:
-        out = ca.SX(1.0 if expr is sp.true else 0.0)
-    elif isinstance(expr, sp.Add):
-        out = rec(expr.args[0])
-        for a in expr.args[1:]:
-            out = out + rec(a)
-    elif isinstance(expr, sp.Mul):
-        out = rec(expr.args[0])
-        for a in expr.args[1:]:
-            out = out * rec(a)
-    elif isinstance(expr, sp.Pow):
-        base, e = expr.args
-        if e == sp.Rational(1, 2):
-            out = ca.sqrt(rec(base))
-        elif e == -1:
-            out = 1 / rec(base)
-        elif e.is_Integer:
-            out = ca.power(rec(base), int(e))
-        else:
-            out = ca.power(rec(base), rec(e))
-    elif isinstance(expr, sp.Piecewise):
-        out = None
-        for value, cond in reversed(expr.args):
-            branch = rec(value)
-            out = branch if (cond is sp.true and out is None) else ca.if_else(
-                rec(cond), branch, out if out is not None else ca.SX(float("nan")))
-    elif type(expr) in _RELATIONS:
-        out = _RELATIONS[type(expr)](rec(expr.lhs), rec(expr.rhs))
-    elif isinstance(expr, sp.And):
-        out = rec(expr.args[0])
-        for a in expr.args[1:]:
-            out = ca.logic_and(out, rec(a))
-    elif isinstance(expr, sp.Or):
-        out = rec(expr.args[0])
-        for a in expr.args[1:]:
-            out = ca.logic_or(out, rec(a))
-    elif isinstance(expr, sp.Not):
-        out = ca.logic_not(rec(expr.args[0]))
-    elif type(expr) in _FUNCTIONS:
-        out = _FUNCTIONS[type(expr)](rec(expr.args[0]))
-    elif isinstance(expr, sp.Min | sp.Max):
-        fold = ca.fmin if isinstance(expr, sp.Min) else ca.fmax
-        out = rec(expr.args[0])
-        for a in expr.args[1:]:
-            out = fold(out, rec(a))
-    elif isinstance(expr, sp.atan2):
-        out = ca.atan2(rec(expr.args[0]), rec(expr.args[1]))
-    elif isinstance(expr, sp.Heaviside):
-        s = rec(expr.args[0])
-        at_zero = float(expr.args[1]) if len(expr.args) > 1 else 0.5
-        out = ca.if_else(s > 0, 1.0, ca.if_else(s < 0, 0.0, at_zero))
-    elif isinstance(expr, sp.sign):
-        out = ca.sign(rec(expr.args[0]))
-    elif isinstance(expr, sp.DiracDelta):
-        out = ca.SX(0.0)  # zero off its switching set, a set of measure zero
-    else:
-        raise InvalidArgument(f"cannot translate {type(expr).__name__} to CasADi: {expr}")
-    cache[expr] = out
-    return out
+    return _Casadi(mapping, _cache)(expr)
 
 
 @dataclass(frozen=True, eq=False)
