@@ -39,8 +39,28 @@ import numpy as np
 from apfcheck.cbf.compiled import robotarium_qp
 from apfcheck.numerics import norm2, norm_from_squares, register_with_numba
 from apfcheck.sim import _force_hook
-from apfcheck.sim.state import (
+from apfcheck.sim.state import (  # noqa: F401 - the A_* columns are re-exported
+    A_ARENA,
+    A_ARENA_I,
+    A_ARENA_T,
+    A_COLL,
+    A_COLL_I,
+    A_COLL_J,
+    A_COLL_T,
+    A_GAP,
+    A_GAP_I,
+    A_GAP_M,
+    A_GAP_T,
+    A_PAIR,
+    A_PAIR_I,
+    A_PAIR_J,
+    A_PAIR_T,
+    A_TREE,
+    A_TREE_I,
+    A_TREE_M,
+    A_TREE_T,
     MAX_EVENTS,
+    N_ACC,
     ROBOTARIUM_GAMMA,
     ROBOTARIUM_SAFETY_RADIUS,
     STUCK_PROGRESS,
@@ -50,8 +70,7 @@ from apfcheck.sim.state import (
     P,
 )
 
-__all__ = ["HAVE_NUMBA", "advance", "advance_robotarium", "apply_all", "check_state",
-           "copy_events", "nominal_all"]
+__all__ = ["HAVE_NUMBA", "advance", "apply_all", "check_state", "copy_events", "nominal_all"]
 
 # The force hook: the paper's generated force, or another family's while
 # apfcheck.sim.kernel_cache loads a copy of this module for it. numba's disk cache is keyed
@@ -123,13 +142,6 @@ _SLACK = 1.0 + 1e-9
 _QP_GAMMA = ROBOTARIUM_GAMMA
 _QP_RADIUS = ROBOTARIUM_SAFETY_RADIUS
 
-# Columns of the accumulator array acc (B, N_ACC).
-A_PAIR, A_PAIR_T, A_PAIR_I, A_PAIR_J = 0, 1, 2, 3
-A_TREE, A_TREE_T, A_TREE_I, A_TREE_M = 4, 5, 6, 7
-A_GAP, A_GAP_T, A_GAP_I, A_GAP_M = 8, 9, 10, 11
-A_ARENA, A_ARENA_T, A_ARENA_I = 12, 13, 14
-A_COLL, A_COLL_T, A_COLL_I, A_COLL_J = 15, 16, 17, 18
-N_ACC = 19
 
 (_K_ATT, _K_REP, _PAIR_RHO0, _PAIR_OFF, _REPEL, _VMAX, _DT, _DECAY, _LOW, _RECH, _DCOST,
  _OCOST, _ECOST, _RED, _FTHR, _PAUSE, _UNI, _PROJ, _WMAX, _WHEEL, _WR, _BASE, _CDIST, _COFF,
@@ -139,7 +151,8 @@ N_ACC = 19
 
 
 @_jit
-def _event(b, t, kind, a, c, val, events, ev_val, ev_count):
+def _event(b, t, kind, a, c, val, log):
+    events, ev_val, ev_count = log
     k = ev_count[b]
     # The buffer grows on demand (see _room); at MAX_EVENTS, overflow is counted, not stored.
     if k < events.shape[1]:
@@ -152,17 +165,20 @@ def _event(b, t, kind, a, c, val, events, ev_val, ev_count):
 
 
 @_jit
-def _room(b, events, ev_count, room):
+def _room(b, log, room):
     # False when one more step could log past the current capacity (at most ``room`` events)
     # and the buffer may still grow: the kernel then returns so the caller can grow it.
-    cap = events.shape[1]
-    return cap >= _MAXE or ev_count[b] + room <= cap
+    cap = log.events.shape[1]
+    return cap >= _MAXE or log.ev_count[b] + room <= cap
 
 
 @_jit
-def copy_events(events, ev_val, new_events, new_val, ev_count):
-    """Copy each scenario's logged events into a larger (zeroed) buffer: only the used rows
-    are touched, so growing costs what was logged, not the batch times the capacity."""
+def copy_events(log, new):
+    """Copy each scenario's logged events into the larger (zeroed) buffers of the
+    :class:`~apfcheck.sim.state.Log` ``new``: only the used rows are touched, so growing costs
+    what was logged, not the batch times the capacity."""
+    events, ev_val, ev_count = log
+    new_events, new_val = new.events, new.ev_val
     cap = events.shape[1]
     for b in range(events.shape[0]):
         for k in range(min(ev_count[b], cap)):
@@ -340,11 +356,16 @@ def _assign_one(b, par, fires, pos, batt, inten, assign, fw, iw):
 
 
 @_jit_inline
-def _nominal_one(b, par, rep, fires, stargets, pos, head, batt, inten, assign, step,
-                 prev_avail, prev_burn, mode_now, target_now, u_out, cps_all, flags_robot,
-                 events, ev_val, ev_count, kassign, fw, iw):
+def _nominal_one(b, tb, sv, ch, log, wk):
     """Phase A for scenario b. Returns True when nearest-energy needs a new assignment that
     the kernel does not compute itself (``kassign[b]`` false, or the compiled solve failed)."""
+    par, rep, fires, stargets = tb.par, tb.rep, tb.fires, tb.stargets
+    pos, head, batt, inten, assign, step = (sv.pos, sv.head, sv.batt, sv.inten, sv.assign,
+                                            sv.step)
+    prev_avail, prev_burn, mode_now, target_now = (sv.prev_avail, sv.prev_burn, sv.mode,
+                                                   sv.target)
+    u_out, cps_all, flags_robot = sv.u, sv.cps, ch.flags_robot
+    kassign, fw, iw = wk.kassign, wk.fw, wk.iw
     n = pos.shape[1]
     nf = inten.shape[1]
     t = step[b]
@@ -481,7 +502,7 @@ def _nominal_one(b, par, rep, fires, stargets, pos, head, batt, inten, assign, s
             # and it is logged (first time per robot) so no check mistakes it for a quiet run.
             if flags_robot[b, i, 2] == 0:
                 flags_robot[b, i, 2] = 1
-                _event(b, t, _EV_NONFIN, i, -1, 0.0, events, ev_val, ev_count)
+                _event(b, t, _EV_NONFIN, i, -1, 0.0, log)
             ux = 0.0
             uy = 0.0
         norm = _norm(ux, uy)
@@ -494,8 +515,10 @@ def _nominal_one(b, par, rep, fires, stargets, pos, head, batt, inten, assign, s
 
 
 @_jit_inline
-def _check_one(b, t, par, trees, pos, head, flags_pair, flags_tree, flags_robot, acc,
-               events, ev_val, ev_count, min_barrier):
+def _check_one(b, t, tb, sv, ch, log):
+    """The validity checks of scenario b on its state at step t (logged at t)."""
+    par, trees, pos, head = tb.par, tb.trees, sv.pos, sv.head
+    flags_pair, flags_tree, flags_robot, acc, min_barrier = ch
     n = pos.shape[1]
     nm = trees.shape[1]
     rr = par[b, _RR]
@@ -537,7 +560,7 @@ def _check_one(b, t, par, trees, pos, head, flags_pair, flags_tree, flags_robot,
                     a_pair, a_pair_i, a_pair_j = d, i, j
                 over = d < contact
                 if over and flags_pair[b, i, j, 1] == 0:
-                    _event(b, t, _EV_OVL, i, j, d, events, ev_val, ev_count)
+                    _event(b, t, _EV_OVL, i, j, d, log)
                 flags_pair[b, i, j, 1] = 1 if over else 0
             c2 = d2
             ex, ey = dx, dy
@@ -555,7 +578,7 @@ def _check_one(b, t, par, trees, pos, head, flags_pair, flags_tree, flags_robot,
                 a_coll, a_coll_i, a_coll_j = gap, i, j
             coll = gap < 0.0
             if coll and flags_pair[b, i, j, 0] == 0:
-                _event(b, t, _EV_COLL, i, j, dc, events, ev_val, ev_count)
+                _event(b, t, _EV_COLL, i, j, dc, log)
             flags_pair[b, i, j, 0] = 1 if coll else 0
         for m in range(nm):
             ex = xi - trees[b, m, 0]
@@ -573,11 +596,11 @@ def _check_one(b, t, par, trees, pos, head, flags_pair, flags_tree, flags_robot,
                 a_gap, a_gap_i, a_gap_m = gap, i, m
             hit = gap < 0.0
             if hit and flags_tree[b, i, m] == 0:
-                _event(b, t, _EV_TREE, i, m, gap, events, ev_val, ev_count)
+                _event(b, t, _EV_TREE, i, m, gap, log)
             flags_tree[b, i, m] = 1 if hit else 0
         out = xi < cx0 or xi > cx1 or yi < cy0 or yi > cy1
         if out and flags_robot[b, i, 0] == 0:
-            _event(b, t, _EV_BOUND, i, -1, 0.0, events, ev_val, ev_count)
+            _event(b, t, _EV_BOUND, i, -1, 0.0, log)
         flags_robot[b, i, 0] = 1 if out else 0
         margin = min(xi - ax0, ax1 - xi, yi - ay0, ay1 - yi)
         if margin < a_arena:
@@ -600,8 +623,10 @@ def _check_one(b, t, par, trees, pos, head, flags_pair, flags_tree, flags_robot,
 
 
 @_jit
-def _record_one(b, t, par, pos, head, batt, inten, mode_now, target_now, tr_pos, tr_head,
-                tr_cp, tr_batt, tr_int, tr_mode, tr_tgt):
+def _record_one(b, t, tb, sv, tr):
+    par, pos, head, batt, inten, mode_now, target_now = (tb.par, sv.pos, sv.head, sv.batt,
+                                                         sv.inten, sv.mode, sv.target)
+    tr_pos, tr_head, tr_cp, tr_batt, tr_int, tr_mode, tr_tgt = tr
     n = pos.shape[1]
     for i in range(n):
         tr_pos[b, t, i, 0] = pos[b, i, 0]
@@ -619,20 +644,19 @@ def _record_one(b, t, par, pos, head, batt, inten, mode_now, target_now, tr_pos,
 
 
 @_jit
-def _dock(b, i, t1, par, batt, mode_now, cps_all, events, ev_val, ev_count):
+def _dock(b, i, t1, par, sv, log):
+    batt, mode_now, cps_all = sv.batt, sv.mode, sv.cps
     # A low robot whose zone-test point (cps_all, see _apply_one) is within the dock radius is
     # recharged; the event keeps the level it had.
     if _norm(cps_all[b, i, 0] - par[b, _DX], cps_all[b, i, 1] - par[b, _DY]) <= par[b, _DR]:
         level = batt[b, i]
         batt[b, i] = par[b, _RECH]
         mode_now[b, i] = _CHG
-        _event(b, t1, _EV_RECH, i, -1, level, events, ev_val, ev_count)
+        _event(b, t1, _EV_RECH, i, -1, level, log)
 
 
 @_jit_inline
-def _apply_one(b, u, par, fires, trees, pos, head, batt, inten, step, done, mode_now,
-               target_now, flags_robot, stuck_i, stuck_f, minbatt, fire_out, events, ev_val,
-               ev_count, cps_all):
+def _apply_one(b, tb, sv, ch, log):
     """Phase B for scenario b: move with velocities u[b], then battery, dock and fires.
 
     On entry ``cps_all[b]`` holds the control points the step starts from (the nominal phase
@@ -644,6 +668,11 @@ def _apply_one(b, u, par, fires, trees, pos, head, batt, inten, step, done, mode
     update, so that step's freeze still sees the robot low; ``fire.burn = "current"`` lowers
     only the first fire still burning.
     """
+    par, fires, trees = tb.par, tb.fires, tb.trees
+    u, pos, head, batt, inten, step, done = (sv.u, sv.pos, sv.head, sv.batt, sv.inten, sv.step,
+                                             sv.done)
+    mode_now, target_now, cps_all, flags_robot = sv.mode, sv.target, sv.cps, ch.flags_robot
+    stuck_i, stuck_f, minbatt, fire_out = sv.stuck_i, sv.stuck_f, sv.minbatt, sv.fire_out
     n = pos.shape[1]
     nf = inten.shape[1]
     t = step[b]
@@ -684,8 +713,7 @@ def _apply_one(b, u, par, fires, trees, pos, head, batt, inten, step, done, mode
             cap = par[b, _WHEEL]
             over = abs(left) > cap or abs(right) > cap
             if over and flags_robot[b, i, 1] == 0:
-                _event(b, t1, _EV_WHEEL, i, -1, max(abs(left), abs(right)), events, ev_val,
-                       ev_count)
+                _event(b, t1, _EV_WHEEL, i, -1, max(abs(left), abs(right)), log)
             flags_robot[b, i, 1] = 1 if over else 0
             if par[b, _ROUND_TRIP] > 0.5:
                 left = min(max(left, -cap), cap)
@@ -717,11 +745,11 @@ def _apply_one(b, u, par, fires, trees, pos, head, batt, inten, step, done, mode
             after = max(before - cost, 0.0)
             batt[b, i] = after
             if before >= low and after < low:
-                _event(b, t1, _EV_LOW, i, -1, after, events, ev_val, ev_count)
+                _event(b, t1, _EV_LOW, i, -1, after, log)
             if before > 0.0 and after <= 0.0:
-                _event(b, t1, _EV_DEPL, i, -1, after, events, ev_val, ev_count)
+                _event(b, t1, _EV_DEPL, i, -1, after, log)
             if after < low and not recharge_after:
-                _dock(b, i, t1, par, batt, mode_now, cps_all, events, ev_val, ev_count)
+                _dock(b, i, t1, par, sv, log)
     if not startup:
         frozen = False
         if par[b, _PAUSE] > 0.5:
@@ -751,14 +779,13 @@ def _apply_one(b, u, par, fires, trees, pos, head, batt, inten, step, done, mode
                     inten[b, f] = max(inten[b, f] - par[b, _RED] * count, 0.0)
                     if inten[b, f] <= fthr:
                         fire_out[b, f] = t1
-                        _event(b, t1, _EV_OUT, f, count, inten[b, f], events, ev_val,
-                               ev_count)
+                        _event(b, t1, _EV_OUT, f, count, inten[b, f], log)
                 if current_only:
                     break  # the first fire still burning is the current one
         if recharge_after:
             for i in range(n):
                 if batt[b, i] < low:
-                    _dock(b, i, t1, par, batt, mode_now, cps_all, events, ev_val, ev_count)
+                    _dock(b, i, t1, par, sv, log)
     for i in range(n):
         if batt[b, i] < minbatt[b, i, 0]:
             minbatt[b, i, 0] = batt[b, i]
@@ -783,7 +810,7 @@ def _apply_one(b, u, par, fires, trees, pos, head, batt, inten, step, done, mode
             dist = _norm(cx - tx, cy - ty)
             progress = stuck_f[b, i, 0] - dist
             if progress < _PROGRESS:
-                _event(b, t1, _EV_STUCK, i, -1, progress, events, ev_val, ev_count)
+                _event(b, t1, _EV_STUCK, i, -1, progress, log)
             stuck_i[b, i] = t1
             stuck_f[b, i, 0] = dist
     step[b] = t1
@@ -800,76 +827,20 @@ def _apply_one(b, u, par, fires, trees, pos, head, batt, inten, step, done, mode
 
 
 @_jit
-def check_state(par, trees, pos, head, step, flags_pair, flags_tree, flags_robot, acc, events,
-                ev_val, ev_count, min_barrier):
+def check_state(tb, sv, ch, log):
     """Run the validity checks on the current state of every scenario (used at t = 0)."""
-    for b in range(pos.shape[0]):
-        _check_one(b, step[b], par, trees, pos, head, flags_pair, flags_tree, flags_robot, acc,
-                   events, ev_val, ev_count, min_barrier)
+    for b in range(sv.pos.shape[0]):
+        _check_one(b, sv.step[b], tb, sv, ch, log)
 
 
 @_jit
-def nominal_all(par, rep, fires, stargets, pos, head, batt, inten, assign, step, done,
-                prev_avail, prev_burn, mode_now, target_now, u_out, need, cps_all, flags_robot,
-                events, ev_val, ev_count, kassign, fw, iw):
+def nominal_all(tb, sv, ch, log, wk):
     """Phase A for every running scenario; ``need[b]`` says nearest-energy must re-assign."""
-    for b in range(pos.shape[0]):
-        need[b] = False
-        if done[b]:
+    for b in range(sv.pos.shape[0]):
+        sv.need[b] = False
+        if sv.done[b]:
             continue
-        need[b] = _nominal_one(b, par, rep, fires, stargets, pos, head, batt, inten, assign,
-                               step, prev_avail, prev_burn, mode_now, target_now, u_out,
-                               cps_all, flags_robot, events, ev_val, ev_count, kassign, fw,
-                               iw)
-
-
-@_jit
-def apply_all(u, par, fires, trees, pos, head, batt, inten, step, done, mode_now, target_now,
-              flags_pair, flags_tree, flags_robot, stuck_i, stuck_f, acc, minbatt, fire_out,
-              events, ev_val, ev_count, min_barrier, cps_all, record, tr_pos, tr_head, tr_cp,
-              tr_batt, tr_int, tr_mode, tr_tgt):
-    """Phase B, checks and recording for every running scenario, with given velocities."""
-    for b in range(pos.shape[0]):
-        if done[b]:
-            continue
-        _apply_one(b, u, par, fires, trees, pos, head, batt, inten, step, done, mode_now,
-                   target_now, flags_robot, stuck_i, stuck_f, minbatt, fire_out, events,
-                   ev_val, ev_count, cps_all)
-        t = step[b]
-        _check_one(b, t, par, trees, pos, head, flags_pair, flags_tree, flags_robot, acc,
-                   events, ev_val, ev_count, min_barrier)
-        if record:
-            _record_one(b, t, par, pos, head, batt, inten, mode_now, target_now, tr_pos,
-                        tr_head, tr_cp, tr_batt, tr_int, tr_mode, tr_tgt)
-
-
-@_jit
-def advance(par, rep, fires, trees, stargets, pos, head, batt, inten, assign, step, done,
-            prev_avail, prev_burn, mode_now, target_now, u, need, flags_pair, flags_tree,
-            flags_robot, stuck_i, stuck_f, acc, minbatt, fire_out, events, ev_val, ev_count,
-            min_barrier, cps_all, kassign, fw, iw, room, record, tr_pos, tr_head, tr_cp, tr_batt,
-            tr_int, tr_mode, tr_tgt):
-    """Run each unfiltered scenario until it is done, needs a new assignment Python makes
-    (``need``), or its event buffer needs to grow (neither done nor need)."""
-    for b in range(pos.shape[0]):
-        need[b] = False
-        while not done[b]:
-            if not _room(b, events, ev_count, room):
-                break
-            if _nominal_one(b, par, rep, fires, stargets, pos, head, batt, inten, assign, step,
-                            prev_avail, prev_burn, mode_now, target_now, u, cps_all,
-                            flags_robot, events, ev_val, ev_count, kassign, fw, iw):
-                need[b] = True
-                break
-            _apply_one(b, u, par, fires, trees, pos, head, batt, inten, step, done, mode_now,
-                       target_now, flags_robot, stuck_i, stuck_f, minbatt, fire_out, events,
-                       ev_val, ev_count, cps_all)
-            t = step[b]
-            _check_one(b, t, par, trees, pos, head, flags_pair, flags_tree, flags_robot, acc,
-                       events, ev_val, ev_count, min_barrier)
-            if record:
-                _record_one(b, t, par, pos, head, batt, inten, mode_now, target_now, tr_pos,
-                            tr_head, tr_cp, tr_batt, tr_int, tr_mode, tr_tgt)
+        sv.need[b] = _nominal_one(b, tb, sv, ch, log, wk)
 
 
 @_jit_inline
@@ -898,43 +869,70 @@ def _filter_one(b, par, pos, head, u, cps_all, startup, qw):
 
 
 @_jit
-def advance_robotarium(par, rep, fires, trees, stargets, pos, head, batt, inten, assign, step,
-                       done, prev_avail, prev_burn, mode_now, target_now, u, need, fallback,
-                       flags_pair, flags_tree, flags_robot, stuck_i, stuck_f, acc, minbatt,
-                       fire_out, events, ev_val, ev_count, min_barrier, cps_all, kassign, fw, iw,
-                       room, qw, record, tr_pos, tr_head, tr_cp, tr_batt, tr_int, tr_mode, tr_tgt):
-    """:func:`advance` with the Robotarium certificate solved in the kernel.  A scenario stops
-    with ``need`` (re-assignment) or ``fallback`` (the compiled QP gave no verified answer;
-    ``u`` then holds this step's nominal input for the caller's Clarabel path), or to let the
-    caller grow the event buffer."""
-    for b in range(pos.shape[0]):
-        need[b] = False
-        fallback[b] = False
-        while not done[b]:
-            if not _room(b, events, ev_count, room):
+def _certify(b, tb, sv, qw):
+    """:func:`_filter_one` on scenario b; on failure ``sv.u[b]`` is restored to the nominal
+    input (for the caller's Clarabel path) and False returned."""
+    u = sv.u
+    # Kept for the fallback: the compiled solve changes u only when it succeeds, but the
+    # start-up's second solve follows a clip.
+    for i in range(u.shape[1]):
+        qw[9][b, i, 0] = u[b, i, 0]
+        qw[9][b, i, 1] = u[b, i, 1]
+    startup = sv.step[b] < tb.par[b, _STARTUP]
+    if _filter_one(b, tb.par, sv.pos, sv.head, u, sv.cps, startup, qw):
+        return True
+    for i in range(u.shape[1]):
+        u[b, i, 0] = qw[9][b, i, 0]
+        u[b, i, 1] = qw[9][b, i, 1]
+    return False
+
+
+@_jit
+def _steps(b, once, tb, sv, ch, log, wk, tr, qw):
+    """The one step loop of scenario b: nominal input, certificate, motion and books, checks,
+    record.  ``once``: one step with the given ``sv.u`` (no nominal phase, no certificate).
+    Otherwise run until done, until a re-assignment Python makes is due (``need``), until the
+    event buffer must grow (neither), or, with the Robotarium certificate's work arrays ``qw``
+    (None: unfiltered), until its compiled QP gives no verified answer (``fallback``).  The
+    ``qw is None`` tests are decided when numba compiles, so the unfiltered kernels never
+    compile the QP."""
+    while not sv.done[b]:
+        if not once:
+            if not _room(b, log, wk.room):
                 break
-            if _nominal_one(b, par, rep, fires, stargets, pos, head, batt, inten, assign, step,
-                            prev_avail, prev_burn, mode_now, target_now, u, cps_all,
-                            flags_robot, events, ev_val, ev_count, kassign, fw, iw):
-                need[b] = True
+            if _nominal_one(b, tb, sv, ch, log, wk):
+                sv.need[b] = True
                 break
-            # Kept for the fallback: the compiled solve changes u only when it succeeds,
-            # but the start-up's second solve follows a clip.
-            for i in range(pos.shape[1]):
-                qw[9][b, i, 0] = u[b, i, 0]
-                qw[9][b, i, 1] = u[b, i, 1]
-            if not _filter_one(b, par, pos, head, u, cps_all, step[b] < par[b, _STARTUP], qw):
-                for i in range(pos.shape[1]):
-                    u[b, i, 0] = qw[9][b, i, 0]
-                    u[b, i, 1] = qw[9][b, i, 1]
-                fallback[b] = True
-                break
-            _apply_one(b, u, par, fires, trees, pos, head, batt, inten, step, done, mode_now,
-                       target_now, flags_robot, stuck_i, stuck_f, minbatt, fire_out, events,
-                       ev_val, ev_count, cps_all)
-            t = step[b]
-            _check_one(b, t, par, trees, pos, head, flags_pair, flags_tree, flags_robot, acc,
-                       events, ev_val, ev_count, min_barrier)
-            if record:
-                _record_one(b, t, par, pos, head, batt, inten, mode_now, target_now, tr_pos,
-                            tr_head, tr_cp, tr_batt, tr_int, tr_mode, tr_tgt)
+            if qw is not None:
+                if not _certify(b, tb, sv, qw):
+                    sv.fallback[b] = True
+                    break
+        _apply_one(b, tb, sv, ch, log)
+        t = sv.step[b]
+        _check_one(b, t, tb, sv, ch, log)
+        if wk.record:
+            _record_one(b, t, tb, sv, tr)
+        if once:
+            break
+
+
+@_jit
+def apply_all(tb, sv, ch, log, wk, tr):
+    """Phase B, checks and recording for every running scenario, with given velocities
+    ``sv.u``."""
+    for b in range(sv.pos.shape[0]):
+        _steps(b, True, tb, sv, ch, log, wk, tr, None)
+
+
+@_jit
+def advance(tb, sv, ch, log, wk, tr, qw):
+    """Run each scenario until it is done, needs a new assignment Python makes (``need``),
+    or its event buffer needs to grow (neither done nor need).  With the Robotarium
+    certificate's work arrays ``qw`` (not None) the certificate is solved in the kernel, and a
+    scenario also stops with ``fallback`` when the compiled QP gave no verified answer
+    (``u`` then holds this step's nominal input for the caller's Clarabel path)."""
+    for b in range(sv.pos.shape[0]):
+        sv.need[b] = False
+        if qw is not None:
+            sv.fallback[b] = False
+        _steps(b, False, tb, sv, ch, log, wk, tr, qw)

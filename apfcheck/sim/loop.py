@@ -11,6 +11,7 @@ restate the step (see :mod:`apfcheck.sim.kernels`).
 from __future__ import annotations
 
 import dataclasses
+import types
 from collections.abc import Callable, Sequence
 
 import numpy as np
@@ -22,7 +23,37 @@ from apfcheck.scenario.model import ENGINES, FILTERS
 from apfcheck.sim.allocation import assign_rows
 from apfcheck.sim.controller import apply_filter
 from apfcheck.sim.result import Event, Extremum, SimResult
-from apfcheck.sim.state import MAX_EVENTS, EventKind, P, build_batch
+from apfcheck.sim.state import (
+    A_ARENA,
+    A_ARENA_I,
+    A_ARENA_T,
+    A_COLL,
+    A_COLL_I,
+    A_COLL_T,
+    A_GAP,
+    A_GAP_I,
+    A_GAP_M,
+    A_GAP_T,
+    A_PAIR,
+    A_PAIR_I,
+    A_PAIR_T,
+    A_TREE,
+    A_TREE_I,
+    A_TREE_M,
+    A_TREE_T,
+    MAX_EVENTS,
+    N_ACC,
+    BatchState,
+    Checks,
+    EventKind,
+    Log,
+    P,
+    State,
+    Tables,
+    Trace,
+    Work,
+    build_batch,
+)
 
 __all__ = ["score_poses", "simulate", "simulate_batch", "with_overrides"]
 
@@ -207,212 +238,20 @@ def score_poses(scenario: Scenario, poses: np.ndarray, *, record: bool = False) 
 def _run(scenarios: list[Scenario], st, record: bool,
          progress: Callable[[int, int], None] | None = None, *,
          trace: np.ndarray | None = None) -> tuple[SimResult, ...]:
-    # The kernels compiled with this batch's own potential (the paper's: the module itself).
-    from apfcheck.sim.codegen import kernels_for
-
-    K = kernels_for(scenarios)
-    b, n = st.battery.shape
-    nf, nm = st.intensity.shape[1], st.trees.shape[1]
-    total = int(st.params[0, P.STARTUP_STEPS] + st.params[0, P.STEPS])
+    run = _Run.start(scenarios, st, record, trace)
     filt = scenarios[0].sim.filter
-    tlen = total + 1 if record else 1
-    step = np.zeros(b, dtype=np.int64)
-    done = np.zeros(b, dtype=np.bool_)
-    prev_avail = np.full((b, n), -1, dtype=np.int8)
-    prev_burn = np.full((b, nf), -1, dtype=np.int8)
-    mode_now = np.zeros((b, n), dtype=np.int64)
-    cp_work = np.zeros((b, n, 2))
-    target_now = np.zeros((b, n, 2))
-    u = np.zeros((b, n, 2))
-    need = np.zeros(b, dtype=np.bool_)
-    flags_pair = np.zeros((b, n, n, 2), dtype=np.uint8)
-    flags_tree = np.zeros((b, n, max(nm, 1)), dtype=np.uint8)
-    # Per robot: outside the bounds, over the wheel cap, non-finite force already logged.
-    flags_robot = np.zeros((b, n, 3), dtype=np.uint8)
-    stuck_i = np.full((b, n), -1, dtype=np.int64)
-    stuck_f = np.zeros((b, n, 3))
-    acc = np.zeros((b, K.N_ACC))
-    for col in (K.A_PAIR, K.A_TREE, K.A_GAP, K.A_ARENA, K.A_COLL):
-        acc[:, col] = np.inf
-        acc[:, col + 1] = -1
-    minbatt = np.zeros((b, n, 2))
-    minbatt[:, :, 0] = st.battery
-    fire_out = np.full((b, nf), -1, dtype=np.int64)
-    # Events one step can log at most (pairs, trees, per-robot kinds, fires): the kernels
-    # stop before a step that might not fit, and the buffer grows (to MAX_EVENTS at most).
-    room = n * (n - 1) + n * nm + 7 * n + nf + 1
-    grows = (trace is None and scenarios[0].sim.engine != "robotarium"
-             and filt in ("none", "robotarium"))
-    cap = min(MAX_EVENTS, max(EVENT_BUFFER_START, room)) if grows else MAX_EVENTS
-    events = np.zeros((b, cap, 4), dtype=np.int32)
-    ev_val = np.zeros((b, cap))
-    ev_count = np.zeros(b, dtype=np.int64)
-    min_barrier = np.full((b, total + 1), np.nan)
-    tr = (np.zeros((b, tlen, n, 2)), np.zeros((b, tlen, n)), np.zeros((b, tlen, n, 2)),
-          np.zeros((b, tlen, n)), np.zeros((b, tlen, nf)), np.zeros((b, tlen, n), dtype=np.int64),
-          np.zeros((b, tlen, n, 2)))
-    pos, head, batt, inten = st.positions, st.headings, st.battery, st.intensity
-    poses0 = np.concatenate([pos, head[:, :, None]], axis=2)
-    K.check_state(st.params, st.trees, pos, head, step, flags_pair, flags_tree, flags_robot, acc,
-                  events, ev_val, ev_count, min_barrier)
-    if record:
-        for k in range(b):
-            K._record_one(k, 0, st.params, pos, head, batt, inten, mode_now, target_now, *tr)
-    filter_events: list[list[Event]] = [[] for _ in range(b)]
-    kassign, fw, iw = _kernel_assignment(scenarios, n, nf)
-
-    def grow() -> None:
-        nonlocal events, ev_val
-        cap = events.shape[1]
-        need_cap = int(ev_count.max()) + room
-        if cap >= MAX_EVENTS or need_cap <= cap:
-            return
-        new = min(MAX_EVENTS, max(4 * cap, need_cap))
-        # Fresh zeroed buffers are mapped lazily; only the logged rows are copied.
-        grown = np.zeros((b, new, 4), dtype=np.int32), np.zeros((b, new))
-        K.copy_events(events, ev_val, *grown, ev_count)
-        events, ev_val = grown
-
-    def reassign(which: np.ndarray) -> None:
-        ks = np.flatnonzero(which)
-        par = st.params[ks]
-        low, rech = par[:, P.LOW], par[:, P.RECHARGE_TO]
-        burning = inten[ks] > par[:, P.FIRE_THRESHOLD, None]
-        bat = batt[ks]
-        # One conversion to plain lists for the whole set: per scenario, the assignment is a
-        # few scalar operations and one small linear_sum_assignment.
-        rows = zip(_control_points(pos[ks], head[ks], par).tolist(), bat.tolist(),
-                   st.fires[ks, :, :2].tolist(), burning.tolist(), low.tolist(), rech.tolist(),
-                   (par[:, P.NEAREST] > 0.5).tolist(), strict=True)
-        st.assign[ks] = [assign_rows(*row) for row in rows]
-        prev_avail[ks] = ((bat >= low[:, None]) & (bat > 0)).astype(np.int8)
-        prev_burn[ks] = burning.astype(np.int8)
-
     if trace is not None:
-        _drive_trace(trace, st, locals())
+        _drive_external(run, _TraceMotion(trace))
     elif scenarios[0].sim.engine == "robotarium":
-        _drive_robotarium(scenarios[0], st, record, filter_events[0], locals())
-    elif filt == "robotarium":
-        # The certificate's QP solved exactly inside the kernel; Clarabel only where the
-        # compiled solve gives no verified answer (e.g. a state with some h < 0).
-        from apfcheck.cbf.compiled import qp_work
-
-        qw = (*(np.stack([a] * b) for a in qp_work(n)), np.zeros((b, n, 2)))
-        fallback = np.zeros(b, dtype=np.bool_)
-        while not done.all():
-            grow()
-            K.advance_robotarium(st.params, st.rep, st.fires, st.trees, st.startup_targets,
-                                 pos, head, batt, inten, st.assign, step, done, prev_avail,
-                                 prev_burn, mode_now, target_now, u, need, fallback,
-                                 flags_pair, flags_tree, flags_robot, stuck_i, stuck_f, acc,
-                                 minbatt, fire_out, events, ev_val, ev_count, min_barrier,
-                                 cp_work, kassign, fw, iw, room, qw, record, *tr)
-            if need.any():
-                reassign(need)
-            if progress is not None:
-                progress(int(step.sum()), b * total)
-            if not fallback.any():
-                continue
-            ks = np.flatnonzero(fallback)
-            for k in ks:
-                pts = _control_points(pos[k], head[k], st.params[k])
-                u[k], bad = filtered_input(filt, pts, u[k], scenarios[k],
-                                           startup=step[k] < st.params[k, P.STARTUP_STEPS])
-                if bad is not None:
-                    filter_events[k].append(Event(int(step[k]) + 1, "filter", tuple(range(n)),
-                                                  {"status": bad}))
-            # One step for the fallback scenarios only: the others are held as done.
-            held = ~fallback & ~done
-            done[held] = True
-            K.apply_all(u, st.params, st.fires, st.trees, pos, head, batt, inten, step, done,
-                        mode_now, target_now, flags_pair, flags_tree, flags_robot, stuck_i,
-                        stuck_f, acc, minbatt, fire_out, events, ev_val, ev_count, min_barrier,
-                        cp_work, record, *tr)
-            done[held] = False
-            if progress is not None:
-                progress(int(step.sum()), b * total)
-    elif filt == "none":
-        while not done.all():
-            grow()
-            K.advance(st.params, st.rep, st.fires, st.trees, st.startup_targets, pos, head, batt,
-                      inten, st.assign, step, done, prev_avail, prev_burn, mode_now, target_now,
-                      u, need, flags_pair, flags_tree, flags_robot, stuck_i, stuck_f, acc,
-                      minbatt, fire_out, events, ev_val, ev_count, min_barrier, cp_work, kassign,
-                      fw, iw, room, record, *tr)
-            if need.any():
-                reassign(need)
-            if progress is not None:
-                progress(int(step.sum()), b * total)
+        _drive_external(run, _RpsMotion(run))
+    elif filt in ("none", "robotarium"):
+        _drive_compiled(run, progress, certified=filt == "robotarium")
     else:
-        while not done.all():
-            K.nominal_all(st.params, st.rep, st.fires, st.startup_targets, pos, head, batt,
-                          inten, st.assign, step, done, prev_avail, prev_burn, mode_now,
-                          target_now, u, need, cp_work, flags_robot, events, ev_val,
-                          ev_count, kassign, fw, iw)
-            if need.any():
-                reassign(need)
-                continue
-            for k in np.flatnonzero(~done):
-                pts = _control_points(pos[k], head[k], st.params[k])
-                u[k], bad = filtered_input(filt, pts, u[k], scenarios[k],
-                                           startup=step[k] < st.params[k, P.STARTUP_STEPS])
-                if bad is not None:
-                    filter_events[k].append(Event(int(step[k]) + 1, "filter", tuple(range(n)),
-                                                  {"status": bad}))
-            K.apply_all(u, st.params, st.fires, st.trees, pos, head, batt, inten, step, done,
-                        mode_now, target_now, flags_pair, flags_tree, flags_robot, stuck_i,
-                        stuck_f, acc, minbatt, fire_out, events, ev_val, ev_count, min_barrier,
-                        cp_work, record, *tr)
-            if progress is not None:
-                progress(int(step.sum()), b * total)
+        _drive_filtered(run, progress)
     if progress is not None:
-        progress(int(step.sum()), int(step.sum()))
-    # One conversion of the small per-scenario tables to Python numbers for the whole batch.
-    steps_l, count_l, acc_l = step.tolist(), ev_count.tolist(), acc.tolist()
-    minbatt_l, out_l = minbatt.tolist(), fire_out.tolist()
-    results = []
-    for k, s in enumerate(scenarios):
-        t_end = steps_l[k]
-        kept = min(count_l[k], events.shape[1])
-        rows, vals = events[k, :kept, :4].copy(), ev_val[k, :kept].copy()
-        if trace is not None:
-            # Given poses: the scenario's controller never drove them.
-            keep = rows[:, 1] != int(EventKind.NON_FINITE_FORCE)
-            rows, vals = rows[keep], vals[keep]
-        elif s.sim.engine == "robotarium":
-            # rps's own checks decide these kinds there (see robotarium_engine).
-            keep = ~np.isin(rows[:, 1], _RPS_KINDS)
-            rows, vals = rows[keep], vals[keep]
-        table = (rows, vals, tuple(filter_events[k]))
-        traces = {}
-        if record:
-            names = ("positions", "headings", "control_points", "battery", "fire_intensity",
-                     "mode", "targets")
-            for name, arr in zip(names, tr, strict=True):
-                traces[name] = arr[k, : t_end + 1].copy()
-            if t_end >= 1:
-                traces["mode"][0] = traces["mode"][1]
-                traces["targets"][0] = traces["targets"][1]
-        a = acc_l[k]
-        results.append(SimResult(
-            scenario=s, steps_run=t_end, dt=s.sim.dt, startup_steps=s.sim.startup_steps,
-            filter=s.sim.filter, event_table=table,
-            min_barrier=min_barrier[k, : t_end + 1].copy(),
-            min_robot_distance=Extremum(a[K.A_PAIR], int(a[K.A_PAIR_T]), _pair(a, K.A_PAIR_I)),
-            min_tree_distance=Extremum(a[K.A_TREE], int(a[K.A_TREE_T]), _one(a, K.A_TREE_I),
-                                       int(a[K.A_TREE_M]) if a[K.A_TREE_T] >= 0 else -1),
-            min_tree_gap=Extremum(a[K.A_GAP], int(a[K.A_GAP_T]), _one(a, K.A_GAP_I),
-                                  int(a[K.A_GAP_M]) if a[K.A_GAP_T] >= 0 else -1),
-            min_arena_margin=Extremum(a[K.A_ARENA], int(a[K.A_ARENA_T]), _one(a, K.A_ARENA_I)),
-            min_collision_gap=Extremum(a[K.A_COLL], int(a[K.A_COLL_T]), _pair(a, K.A_COLL_I)),
-            min_battery=tuple(Extremum(v, int(t), (i,)) for i, (v, t) in enumerate(minbatt_l[k])),
-            fires_out_step=tuple(x if x >= 0 else None for x in out_l[k]),
-            final_battery=batt[k].copy(), final_intensity=inten[k].copy(),
-            events_dropped=max(count_l[k] - events.shape[1], 0),
-            initial_poses=poses0[k].copy(), startup_targets=st.startup_targets[k].copy(),
-            engine="trace" if trace is not None else s.sim.engine,
-            **traces))
-    return tuple(results)
+        done = int(run.s.step.sum())
+        progress(done, done)
+    return run.freeze()
 
 
 #: Initial per-scenario capacity of the event buffer (grown on demand up to MAX_EVENTS).
@@ -442,72 +281,308 @@ def _kernel_assignment(scenarios: list[Scenario], n: int, nf: int) -> tuple:
     return kassign, fw, iw
 
 
-def _drive_robotarium(s: Scenario, st, record: bool, extra: list[Event], w: dict) -> None:
-    """Run the single scenario of ``st`` with rps moving the robots (see
-    :mod:`apfcheck.sim.robotarium_engine`); the kernels keep the books."""
-    from apfcheck.sim.robotarium_engine import RobotariumStepper
+def new_records(st: BatchState, *, record: bool = False, steps: int | None = None,
+                events: int = MAX_EVENTS, scenarios: list[Scenario] | None = None
+                ) -> tuple[Tables, State, Checks, Log, Work, Trace]:
+    """Fresh kernel records for the batch ``st`` at step 0 (nothing checked or logged yet).
 
-    K = w["K"]  # the kernels compiled with this scenario's own potential (see _run)
-    pos, head = st.positions, st.headings
-    stepper = RobotariumStepper(s, w["poses0"][0], st.startup_targets[0])
-    st.params[0, P.EXTERNAL_MOTION] = 1.0
-    step, done, need, u, cp_work = w["step"], w["done"], w["need"], w["u"], w["cp_work"]
-    n = pos.shape[1]
-    while not done[0]:
-        K.nominal_all(st.params, st.rep, st.fires, st.startup_targets, pos, head, st.battery,
-                      st.intensity, st.assign, step, done, w["prev_avail"], w["prev_burn"],
-                      w["mode_now"], w["target_now"], u, need, cp_work, w["flags_robot"],
-                      w["events"], w["ev_val"], w["ev_count"], w["kassign"], w["fw"], w["iw"])
-        if need[0]:
-            w["reassign"](need)
+    ``steps`` (default: the batch's start-up plus main-loop steps) sizes the barrier and trace
+    rows, ``events`` the event buffer; ``scenarios`` decide the compiled assignment (none
+    without them).
+
+    Examples
+    --------
+    >>> from apfcheck.scenario import load_scenario
+    >>> tb, s, ch, log, wk, tr = new_records(build_batch([load_scenario("paper")]))
+    >>> s.u.shape, log.events.shape, tr.pos.shape
+    ((1, 5, 2), (1, 4096, 4), (1, 1, 5, 2))
+    """
+    b, n = st.battery.shape
+    nf, nm = st.intensity.shape[1], st.trees.shape[1]
+    total = int(st.params[0, P.STARTUP_STEPS] + st.params[0, P.STEPS]) if steps is None \
+        else steps
+    tlen = total + 1 if record else 1
+    tb = Tables(st.params, st.rep, st.fires, st.trees, st.startup_targets)
+    minbatt = np.zeros((b, n, 2))
+    minbatt[:, :, 0] = st.battery
+    s = State(pos=st.positions, head=st.headings, batt=st.battery, inten=st.intensity,
+              assign=st.assign, step=np.zeros(b, dtype=np.int64),
+              done=np.zeros(b, dtype=np.bool_), need=np.zeros(b, dtype=np.bool_),
+              fallback=np.zeros(b, dtype=np.bool_),
+              prev_avail=np.full((b, n), -1, dtype=np.int8),
+              prev_burn=np.full((b, nf), -1, dtype=np.int8),
+              mode=np.zeros((b, n), dtype=np.int64), target=np.zeros((b, n, 2)),
+              u=np.zeros((b, n, 2)), cps=np.zeros((b, n, 2)),
+              stuck_i=np.full((b, n), -1, dtype=np.int64), stuck_f=np.zeros((b, n, 3)),
+              minbatt=minbatt, fire_out=np.full((b, nf), -1, dtype=np.int64))
+    acc = np.zeros((b, N_ACC))
+    for col in (A_PAIR, A_TREE, A_GAP, A_ARENA, A_COLL):
+        acc[:, col] = np.inf
+        acc[:, col + 1] = -1
+    ch = Checks(np.zeros((b, n, n, 2), dtype=np.uint8),
+                np.zeros((b, n, max(nm, 1)), dtype=np.uint8),
+                np.zeros((b, n, 3), dtype=np.uint8), acc, np.full((b, total + 1), np.nan))
+    log = Log(np.zeros((b, events, 4), dtype=np.int32), np.zeros((b, events)),
+              np.zeros(b, dtype=np.int64))
+    kassign, fw, iw = _kernel_assignment(scenarios or [], n, nf)
+    if scenarios is None:
+        kassign = np.zeros(b, dtype=np.uint8)
+    # Events one step can log at most (pairs, trees, per-robot kinds, fires): the kernels
+    # stop before a step that might not fit, and the buffer grows (to MAX_EVENTS at most).
+    room = n * (n - 1) + n * nm + 7 * n + nf + 1
+    wk = Work(kassign, fw, iw, room, record)
+    tr = Trace(np.zeros((b, tlen, n, 2)), np.zeros((b, tlen, n)), np.zeros((b, tlen, n, 2)),
+               np.zeros((b, tlen, n)), np.zeros((b, tlen, nf)),
+               np.zeros((b, tlen, n), dtype=np.int64), np.zeros((b, tlen, n, 2)))
+    return tb, s, ch, log, wk, tr
+
+
+@dataclasses.dataclass(eq=False)
+class _Run:
+    """One batch in flight: its kernels, the records they work on, and the Python side."""
+
+    K: types.ModuleType
+    scenarios: list[Scenario]
+    tb: Tables
+    s: State
+    ch: Checks
+    log: Log
+    wk: Work
+    tr: Trace
+    poses0: np.ndarray
+    total: int
+    trace: bool
+    filter_events: list[list[Event]]
+
+    @classmethod
+    def start(cls, scenarios: list[Scenario], st: BatchState, record: bool,
+              trace: np.ndarray | None) -> _Run:
+        # The kernels compiled with this batch's own potential (the paper's: the module).
+        from apfcheck.sim.codegen import kernels_for
+
+        K = kernels_for(scenarios)
+        first = scenarios[0]
+        grows = (trace is None and first.sim.engine != "robotarium"
+                 and first.sim.filter in ("none", "robotarium"))
+        n, nf, nm = st.battery.shape[1], st.intensity.shape[1], st.trees.shape[1]
+        room = n * (n - 1) + n * nm + 7 * n + nf + 1
+        cap = min(MAX_EVENTS, max(EVENT_BUFFER_START, room)) if grows else MAX_EVENTS
+        tb, s, ch, log, wk, tr = new_records(st, record=record, events=cap,
+                                             scenarios=scenarios)
+        poses0 = np.concatenate([s.pos, s.head[:, :, None]], axis=2)
+        K.check_state(tb, s, ch, log)
+        if record:
+            for k in range(len(scenarios)):
+                K._record_one(k, 0, tb, s, tr)
+        total = int(st.params[0, P.STARTUP_STEPS] + st.params[0, P.STEPS])
+        return cls(K, scenarios, tb, s, ch, log, wk, tr, poses0, total, trace is not None,
+                   [[] for _ in scenarios])
+
+    def report(self, progress: Callable[[int, int], None] | None) -> None:
+        if progress is not None:
+            progress(int(self.s.step.sum()), len(self.scenarios) * self.total)
+
+    def grow(self) -> None:
+        """Make room for one more step of every scenario (see :func:`kernels._room`)."""
+        log = self.log
+        cap = log.events.shape[1]
+        need_cap = int(log.ev_count.max()) + self.wk.room
+        if cap >= MAX_EVENTS or need_cap <= cap:
+            return
+        new = min(MAX_EVENTS, max(4 * cap, need_cap))
+        # Fresh zeroed buffers are mapped lazily; only the logged rows are copied.
+        b = len(self.scenarios)
+        grown = Log(np.zeros((b, new, 4), dtype=np.int32), np.zeros((b, new)), log.ev_count)
+        self.K.copy_events(log, grown)
+        self.log = grown
+
+    def reassign(self, which: np.ndarray) -> None:
+        """The ``nearest-energy`` assignment of the scenarios ``which``, in Python."""
+        s = self.s
+        ks = np.flatnonzero(which)
+        par = self.tb.par[ks]
+        low, rech = par[:, P.LOW], par[:, P.RECHARGE_TO]
+        burning = s.inten[ks] > par[:, P.FIRE_THRESHOLD, None]
+        bat = s.batt[ks]
+        # One conversion to plain lists for the whole set: per scenario, the assignment is a
+        # few scalar operations and one small linear_sum_assignment.
+        rows = zip(_control_points(s.pos[ks], s.head[ks], par).tolist(), bat.tolist(),
+                   self.tb.fires[ks, :, :2].tolist(), burning.tolist(), low.tolist(),
+                   rech.tolist(), (par[:, P.NEAREST] > 0.5).tolist(), strict=True)
+        s.assign[ks] = [assign_rows(*row) for row in rows]
+        s.prev_avail[ks] = ((bat >= low[:, None]) & (bat > 0)).astype(np.int8)
+        s.prev_burn[ks] = burning.astype(np.int8)
+
+    def nominal(self) -> bool:
+        """Phase A of every running scenario; False when it had to re-assign first."""
+        self.K.nominal_all(self.tb, self.s, self.ch, self.log, self.wk)
+        if self.s.need.any():
+            self.reassign(self.s.need)
+            return False
+        return True
+
+    def apply(self) -> None:
+        """One step with the velocities in ``s.u`` for every running scenario."""
+        self.K.apply_all(self.tb, self.s, self.ch, self.log, self.wk, self.tr)
+
+    def filter_in_python(self, ks) -> None:
+        """Replace ``s.u[k]`` by the filtered input of each scenario k of ``ks``."""
+        s, n = self.s, self.s.pos.shape[1]
+        for k in ks:
+            scenario = self.scenarios[k]
+            pts = _control_points(s.pos[k], s.head[k], self.tb.par[k])
+            s.u[k], bad = filtered_input(scenario.sim.filter, pts, s.u[k], scenario,
+                                         startup=s.step[k] < self.tb.par[k, P.STARTUP_STEPS])
+            if bad is not None:
+                self.filter_events[k].append(Event(int(s.step[k]) + 1, "filter",
+                                                   tuple(range(n)), {"status": bad}))
+
+    def freeze(self) -> tuple[SimResult, ...]:
+        """The frozen results of the finished batch."""
+        s, log = self.s, self.log
+        # One conversion of the small per-scenario tables to Python numbers for the batch.
+        tables = (s.step.tolist(), log.ev_count.tolist(), self.ch.acc.tolist(),
+                  s.minbatt.tolist(), s.fire_out.tolist())
+        return tuple(self._result(k, *(t[k] for t in tables))
+                     for k in range(len(self.scenarios)))
+
+    def _result(self, k: int, t_end: int, count: int, a: list, minbatt: list,
+                out: list) -> SimResult:
+        s, log, sc = self.s, self.log, self.scenarios[k]
+        kept = min(count, log.events.shape[1])
+        rows, vals = log.events[k, :kept, :4].copy(), log.ev_val[k, :kept].copy()
+        if self.trace:
+            # Given poses: the scenario's controller never drove them.
+            keep = rows[:, 1] != int(EventKind.NON_FINITE_FORCE)
+            rows, vals = rows[keep], vals[keep]
+        elif sc.sim.engine == "robotarium":
+            # rps's own checks decide these kinds there (see robotarium_engine).
+            keep = ~np.isin(rows[:, 1], _RPS_KINDS)
+            rows, vals = rows[keep], vals[keep]
+        traces = {}
+        if self.wk.record:
+            for name, arr in zip(_TRACE_NAMES, self.tr, strict=True):
+                traces[name] = arr[k, : t_end + 1].copy()
+            if t_end >= 1:
+                traces["mode"][0] = traces["mode"][1]
+                traces["targets"][0] = traces["targets"][1]
+        return SimResult(
+            scenario=sc, steps_run=t_end, dt=sc.sim.dt, startup_steps=sc.sim.startup_steps,
+            filter=sc.sim.filter, event_table=(rows, vals, tuple(self.filter_events[k])),
+            min_barrier=self.ch.min_barrier[k, : t_end + 1].copy(),
+            min_robot_distance=Extremum(a[A_PAIR], int(a[A_PAIR_T]), _pair(a, A_PAIR_I)),
+            min_tree_distance=Extremum(a[A_TREE], int(a[A_TREE_T]), _one(a, A_TREE_I),
+                                       int(a[A_TREE_M]) if a[A_TREE_T] >= 0 else -1),
+            min_tree_gap=Extremum(a[A_GAP], int(a[A_GAP_T]), _one(a, A_GAP_I),
+                                  int(a[A_GAP_M]) if a[A_GAP_T] >= 0 else -1),
+            min_arena_margin=Extremum(a[A_ARENA], int(a[A_ARENA_T]), _one(a, A_ARENA_I)),
+            min_collision_gap=Extremum(a[A_COLL], int(a[A_COLL_T]), _pair(a, A_COLL_I)),
+            min_battery=tuple(Extremum(v, int(t), (i,)) for i, (v, t) in enumerate(minbatt)),
+            fires_out_step=tuple(x if x >= 0 else None for x in out),
+            final_battery=s.batt[k].copy(), final_intensity=s.inten[k].copy(),
+            events_dropped=max(count - log.events.shape[1], 0),
+            initial_poses=self.poses0[k].copy(), startup_targets=self.tb.stargets[k].copy(),
+            engine="trace" if self.trace else sc.sim.engine, **traces)
+
+
+_TRACE_NAMES = ("positions", "headings", "control_points", "battery", "fire_intensity", "mode",
+                "targets")
+
+
+def _drive_compiled(run: _Run, progress, *, certified: bool) -> None:
+    """Whole episodes in the kernel: unfiltered, or with the Robotarium certificate's QP
+    solved exactly inside it (Clarabel only where the compiled solve gives no verified answer,
+    e.g. a state with some h < 0)."""
+    s = run.s
+    qw = None
+    if certified:
+        from apfcheck.cbf.compiled import qp_work
+
+        b, n = s.batt.shape
+        qw = (*(np.stack([a] * b) for a in qp_work(n)), np.zeros((b, n, 2)))
+    while not s.done.all():
+        run.grow()
+        run.K.advance(run.tb, s, run.ch, run.log, run.wk, run.tr, qw)
+        if s.need.any():
+            run.reassign(s.need)
+        run.report(progress)
+        if qw is None or not s.fallback.any():
             continue
-        t = int(step[0])
-        dxi, bad = stepper.command(u[0], startup=t < st.params[0, P.STARTUP_STEPS])
+        run.filter_in_python(np.flatnonzero(s.fallback))
+        # One step for the fallback scenarios only: the others are held as done.
+        held = ~s.fallback & ~s.done
+        s.done[held] = True
+        run.apply()
+        s.done[held] = False
+        run.report(progress)
+
+
+def _drive_filtered(run: _Run, progress) -> None:
+    """A safety filter solved in Python: one QP per scenario and step between the phases."""
+    s = run.s
+    while not s.done.all():
+        if not run.nominal():
+            continue
+        run.filter_in_python(np.flatnonzero(~s.done))
+        run.apply()
+        run.report(progress)
+
+
+class _TraceMotion:
+    """Motion read from recorded ``poses`` (S, N, 3) instead of integrated."""
+
+    def __init__(self, poses: np.ndarray) -> None:
+        self.poses = poses
+
+    def __call__(self, u: np.ndarray, t: int, startup: bool) -> np.ndarray:
+        return self.poses[t + 1]
+
+    def finish(self, t: int) -> None:
+        pass
+
+
+class _RpsMotion:
+    """rps's Robotarium moving the single scenario of a run (see
+    :mod:`apfcheck.sim.robotarium_engine`); its events go to the run's filter events."""
+
+    def __init__(self, run: _Run) -> None:
+        from apfcheck.sim.robotarium_engine import RobotariumStepper
+
+        self.stepper = RobotariumStepper(run.scenarios[0], run.poses0[0], run.tb.stargets[0])
+        self.extra = run.filter_events[0]
+
+    def __call__(self, u: np.ndarray, t: int, startup: bool) -> np.ndarray:
+        dxi, bad = self.stepper.command(u, startup=startup)
         if bad is not None:
-            extra.append(Event(t + 1, "filter", tuple(range(n)), {"status": bad}))
-        errors = stepper.step(dxi)
-        extra.extend(stepper.events(errors, t, t + 1))
-        # External motion: u carries the previous centres (the distance cost) and cp_work
-        # keeps the control points the step started from (pre-step zone tests).
-        u[0] = pos[0]
-        poses = stepper.poses
-        pos[0] = poses[:, :2]
-        head[0] = poses[:, 2]
-        K.apply_all(u, st.params, st.fires, st.trees, pos, head, st.battery, st.intensity,
-                    step, done, w["mode_now"], w["target_now"], w["flags_pair"],
-                    w["flags_tree"], w["flags_robot"], w["stuck_i"], w["stuck_f"], w["acc"],
-                    w["minbatt"], w["fire_out"], w["events"], w["ev_val"], w["ev_count"],
-                    w["min_barrier"], cp_work, record, *w["tr"])
-    # rps checks the state it steps from; the final state gets the same check.
-    extra.extend(stepper.events(stepper.check(), int(step[0]), int(step[0])))
+            self.extra.append(Event(t + 1, "filter", tuple(range(u.shape[0])),
+                                    {"status": bad}))
+        errors = self.stepper.step(dxi)
+        self.extra.extend(self.stepper.events(errors, t, t + 1))
+        return self.stepper.poses
+
+    def finish(self, t: int) -> None:
+        # rps checks the state it steps from; the final state gets the same check.
+        self.extra.extend(self.stepper.events(self.stepper.check(), t, t))
 
 
-def _drive_trace(poses: np.ndarray, st, w: dict) -> None:
-    """Run the single scenario of ``st`` on recorded ``poses`` (S, N, 3): the kernels keep the
-    books (targets, battery, dock, fires, checks) while the motion is read, not integrated."""
-    K = w["K"]
-    pos, head = st.positions, st.headings
-    st.params[0, P.EXTERNAL_MOTION] = 1.0
-    step, done, need, u, cp_work = w["step"], w["done"], w["need"], w["u"], w["cp_work"]
-    while not done[0]:
-        # The nominal phase sets targets and modes and leaves the step's starting control
-        # points in cp_work; its velocities are not used.
-        K.nominal_all(st.params, st.rep, st.fires, st.startup_targets, pos, head, st.battery,
-                      st.intensity, st.assign, step, done, w["prev_avail"], w["prev_burn"],
-                      w["mode_now"], w["target_now"], u, need, cp_work, w["flags_robot"],
-                      w["events"], w["ev_val"], w["ev_count"], w["kassign"], w["fw"], w["iw"])
-        if need[0]:
-            w["reassign"](need)
+def _drive_external(run: _Run, motion) -> None:
+    """Run the single scenario of ``run`` with ``motion(u, t, startup)`` giving the next poses
+    (N, 3): the kernels keep the books (targets, battery, dock, fires, checks) while the
+    motion is not theirs."""
+    s, par = run.s, run.tb.par
+    par[0, P.EXTERNAL_MOTION] = 1.0
+    while not s.done[0]:
+        # The nominal phase sets targets and modes, leaves the step's starting control points
+        # in s.cps (pre-step zone tests) and the nominal velocities in s.u.
+        if not run.nominal():
             continue
-        t = int(step[0])
-        u[0] = pos[0]  # external motion: the previous centres (the distance cost)
-        pos[0] = poses[t + 1, :, :2]
-        head[0] = poses[t + 1, :, 2]
-        K.apply_all(u, st.params, st.fires, st.trees, pos, head, st.battery, st.intensity,
-                    step, done, w["mode_now"], w["target_now"], w["flags_pair"],
-                    w["flags_tree"], w["flags_robot"], w["stuck_i"], w["stuck_f"], w["acc"],
-                    w["minbatt"], w["fire_out"], w["events"], w["ev_val"], w["ev_count"],
-                    w["min_barrier"], cp_work, w["record"], *w["tr"])
+        t = int(s.step[0])
+        poses = motion(s.u[0], t, t < par[0, P.STARTUP_STEPS])
+        s.u[0] = s.pos[0]  # external motion: the previous centres (the distance cost)
+        s.pos[0] = poses[:, :2]
+        s.head[0] = poses[:, 2]
+        run.apply()
+    motion.finish(int(s.step[0]))
 
 
 def filtered_input(filt: str, points: np.ndarray, u_nominal: np.ndarray, scenario: Scenario,

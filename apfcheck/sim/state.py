@@ -13,6 +13,7 @@ from __future__ import annotations
 import enum
 from collections.abc import Sequence
 from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 
@@ -29,9 +30,15 @@ __all__ = [
     "STUCK_PROGRESS",
     "STUCK_WINDOW_STEPS",
     "BatchState",
+    "Checks",
     "EventKind",
+    "Log",
     "Mode",
     "P",
+    "State",
+    "Tables",
+    "Trace",
+    "Work",
     "build_batch",
 ]
 
@@ -50,6 +57,15 @@ STUCK_WINDOW_STEPS = 300
 STUCK_PROGRESS = 0.01
 #: Capacity of the per-scenario event buffer; overflow is counted, never silent.
 MAX_EVENTS = 4096
+
+# Columns of the running minima ``Checks.acc`` (B, N_ACC): value, step, robot, other robot or
+# tree, for the robot pair distance, tree distance, tree gap, arena margin, collision gap.
+A_PAIR, A_PAIR_T, A_PAIR_I, A_PAIR_J = 0, 1, 2, 3
+A_TREE, A_TREE_T, A_TREE_I, A_TREE_M = 4, 5, 6, 7
+A_GAP, A_GAP_T, A_GAP_I, A_GAP_M = 8, 9, 10, 11
+A_ARENA, A_ARENA_T, A_ARENA_I = 12, 13, 14
+A_COLL, A_COLL_T, A_COLL_I, A_COLL_J = 15, 16, 17, 18
+N_ACC = 19
 
 
 class Mode(enum.IntEnum):
@@ -165,6 +181,102 @@ class BatchState:
     fires: np.ndarray
     trees: np.ndarray
     startup_targets: np.ndarray
+
+
+class Tables(NamedTuple):
+    """What the kernels read and never write: ``par`` (B, len(P)), ``rep`` (B, R, 4),
+    ``fires`` (B, F, 3), ``trees`` (B, M, 3), ``stargets`` (B, N, 2) (see :class:`BatchState`).
+
+    The kernels take these records (numba accepts named tuples of arrays as arguments), so a
+    kernel's parameters name what it touches instead of listing some forty arrays.
+    """
+
+    par: np.ndarray
+    rep: np.ndarray
+    fires: np.ndarray
+    trees: np.ndarray
+    stargets: np.ndarray
+
+
+class State(NamedTuple):
+    """The mutable state of a running batch, per scenario ``b``.
+
+    ``pos`` (B, N, 2), ``head`` (B, N), ``batt`` (B, N), ``inten`` (B, F), ``assign`` (B, N)
+    as in :class:`BatchState`; ``step`` (B,) steps run; ``done``, ``need`` (a re-assignment is
+    due in Python) and ``fallback`` (the compiled QP gave no answer) (B,) flags;
+    ``prev_avail`` (B, N) and ``prev_burn`` (B, F) the availability the last assignment saw
+    (-1: none yet); ``mode`` (B, N) and ``target`` (B, N, 2) of the current step; ``u``
+    (B, N, 2) its velocities; ``cps`` (B, N, 2) the control points of the zone tests;
+    ``stuck_i`` (B, N) and ``stuck_f`` (B, N, 3) the progress window (start step; distance and
+    goal); ``minbatt`` (B, N, 2) lowest battery and its step; ``fire_out`` (B, F) the step
+    each fire went out (-1: burning).
+    """
+
+    pos: np.ndarray
+    head: np.ndarray
+    batt: np.ndarray
+    inten: np.ndarray
+    assign: np.ndarray
+    step: np.ndarray
+    done: np.ndarray
+    need: np.ndarray
+    fallback: np.ndarray
+    prev_avail: np.ndarray
+    prev_burn: np.ndarray
+    mode: np.ndarray
+    target: np.ndarray
+    u: np.ndarray
+    cps: np.ndarray
+    stuck_i: np.ndarray
+    stuck_f: np.ndarray
+    minbatt: np.ndarray
+    fire_out: np.ndarray
+
+
+class Checks(NamedTuple):
+    """The validity checks' memory: ``flags_pair`` (B, N, N, 2) (collision, overlap),
+    ``flags_tree`` (B, N, max(M, 1)), ``flags_robot`` (B, N, 3) (outside the bounds, over the
+    wheel cap, non-finite force logged), ``acc`` (B, N_ACC) the running minima (columns
+    ``A_*``) and ``min_barrier`` (B, steps + 1)."""
+
+    flags_pair: np.ndarray
+    flags_tree: np.ndarray
+    flags_robot: np.ndarray
+    acc: np.ndarray
+    min_barrier: np.ndarray
+
+
+class Log(NamedTuple):
+    """The event log: ``events`` (B, capacity, 4) rows ``(step, kind, a, b)``, ``ev_val``
+    (B, capacity) and ``ev_count`` (B,) events logged (overflow counted, not stored)."""
+
+    events: np.ndarray
+    ev_val: np.ndarray
+    ev_count: np.ndarray
+
+
+class Trace(NamedTuple):
+    """Recorded traces (B, T, ...): T = steps + 1 when recording, else 1 (never written)."""
+
+    pos: np.ndarray
+    head: np.ndarray
+    cp: np.ndarray
+    batt: np.ndarray
+    inten: np.ndarray
+    mode: np.ndarray
+    tgt: np.ndarray
+
+
+class Work(NamedTuple):
+    """Scratch and switches of the kernels: ``kassign`` (B,) whether the kernel re-assigns
+    ``nearest-energy`` itself, ``fw``/``iw`` its float and int scratch, ``room`` the events one
+    step can log at most, ``record`` whether to fill the :class:`Trace`."""
+
+    kassign: np.ndarray
+    fw: tuple
+    iw: tuple
+    room: int
+    record: bool
 
 
 def _params_row(s: Scenario) -> np.ndarray:

@@ -28,6 +28,7 @@ from apfcheck.scenario import load_scenario
 from apfcheck.sim import kernels as K
 from apfcheck.sim import simulate
 from apfcheck.sim.dynamics import control_points, si_to_unicycle
+from apfcheck.sim.loop import new_records
 from apfcheck.sim.robotarium_engine import rps_available
 from apfcheck.sim.script_start import script_start
 from apfcheck.sim.state import build_batch
@@ -104,16 +105,10 @@ def _nominal(s, poses, *, t, targets=None):
     b = build_batch([s])
     b.positions[0] = poses[:, :2]
     b.headings[0] = poses[:, 2]
-    n, nf = b.positions.shape[1], b.intensity.shape[1]
-    u = np.zeros((1, n, 2))
-    K.nominal_all(b.params, b.rep, b.fires, b.startup_targets, b.positions, b.headings,
-                  b.battery, b.intensity, b.assign, np.array([t]), np.zeros(1, np.bool_),
-                  np.full((1, n), -1, np.int8), np.full((1, nf), -1, np.int8),
-                  np.zeros((1, n), np.int64), np.zeros((1, n, 2)), u, np.zeros(1, np.bool_),
-                  np.zeros((1, n, 2)), np.zeros((1, n, 3), np.uint8),
-                  np.zeros((1, 64, 4), np.int32), np.zeros((1, 64)), np.zeros(1, np.int64),
-                  np.zeros(1, np.uint8), (np.zeros(1),) * 4, (np.zeros(1, np.int64),) * 8)
-    return u[0]
+    tb, sv, ch, log, wk, _ = new_records(b, events=64)
+    sv.step[0] = t
+    K.nominal_all(tb, sv, ch, log, wk)
+    return sv.u[0]
 
 
 @given(poses5, points5)
@@ -179,20 +174,9 @@ def test_kernel_step_is_rps_step_with_the_wheel_round_trip(poses, u):
     b = build_batch([s])
     b.positions[0] = poses[:, :2]
     b.headings[0] = poses[:, 2]
-    n = 5
-    args = dict(flags_pair=np.zeros((1, n, n, 2), np.uint8),
-                flags_tree=np.zeros((1, n, 3), np.uint8), flags_robot=np.zeros((1, n, 2), np.uint8))
-    acc = np.zeros((1, K.N_ACC))
-    acc[:, [K.A_PAIR, K.A_TREE, K.A_GAP, K.A_ARENA, K.A_COLL]] = np.inf
-    tr = (np.zeros((1, 1, n, 2)), np.zeros((1, 1, n)), np.zeros((1, 1, n, 2)), np.zeros((1, 1, n)),
-          np.zeros((1, 1, 3)), np.zeros((1, 1, n), np.int64), np.zeros((1, 1, n, 2)))
-    K.apply_all(u[None].copy(), b.params, b.fires, b.trees, b.positions, b.headings, b.battery,
-                b.intensity, np.zeros(1, np.int64), np.zeros(1, np.bool_),
-                np.zeros((1, n), np.int64), np.zeros((1, n, 2)), args["flags_pair"],
-                args["flags_tree"], args["flags_robot"], np.full((1, n), -1, np.int64),
-                np.zeros((1, n, 3)), acc, np.zeros((1, n, 2)), np.full((1, 3), -1, np.int64),
-                np.zeros((1, 64, 4), np.int32), np.zeros((1, 64)), np.zeros(1, np.int64),
-                np.zeros((1, 2)), np.zeros((1, n, 2)), False, *tr)
+    tb, sv, ch, log, wk, tr = new_records(b, events=64)
+    sv.u[0] = u
+    K.apply_all(tb, sv, ch, log, wk, tr)
     r = Robotarium(number_of_robots=5, show_figure=False, sim_in_real_time=False,
                    initial_conditions=poses.T.copy())
     r.get_poses()
