@@ -40,7 +40,7 @@ __all__ = ["CACHE_ENV", "KernelCacheInfo", "cache_root", "kernel_cache_info", "k
 CACHE_ENV = "APFCHECK_CACHE_DIR"
 
 # Modules whose code numba compiles into the kernels (their sources key the folder).
-_COMPILED_MODULES = ("apfcheck.sim.kernels", "apfcheck.sim._force_hook", "apfcheck.sim.state",
+_COMPILED_MODULES = ("apfcheck.sim.kernels", "apfcheck.sim.state",
                      "apfcheck.numerics", "apfcheck.cbf.compiled")
 # Cache folder (None: in memory) of each kernels module load_kernels made, by module name.
 _FOLDERS: dict[str, Path | None] = {}
@@ -157,19 +157,17 @@ def _prepare(folder: Path, files: dict[str, bytes]) -> bool:
 def _exec_file(name: str, path: Path, force: types.ModuleType | None = None, *,
                on_disk: bool = False) -> types.ModuleType:
     """Execute the file ``path`` as module ``name``; with ``force``, as a copy of the kernels
-    built around that force module (see :mod:`apfcheck.sim._force_hook`)."""
-    from apfcheck.sim import _force_hook
-
+    built around that force module: ``_FORCE`` and ``_FORCE_ON_DISK`` are set in the new
+    module's namespace before its code runs (see :mod:`apfcheck.sim.kernels`), so no state
+    outside the copy is touched."""
     spec = importlib.util.spec_from_file_location(name, path)
     mod = importlib.util.module_from_spec(spec)
+    if force is not None:
+        mod._FORCE, mod._FORCE_ON_DISK = force, on_disk
     # Registered under its unique name, so numba finds the module a cached function names.
     sys.modules[name] = mod
     try:
-        _force_hook.PENDING, _force_hook.PENDING_ON_DISK = force, on_disk
-        try:
-            spec.loader.exec_module(mod)
-        finally:
-            _force_hook.PENDING, _force_hook.PENDING_ON_DISK = None, False
+        spec.loader.exec_module(mod)
     except BaseException:
         sys.modules.pop(name, None)
         raise

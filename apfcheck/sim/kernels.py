@@ -38,7 +38,7 @@ import numpy as np
 
 from apfcheck.cbf.compiled import robotarium_qp
 from apfcheck.numerics import norm2, norm_from_squares, register_with_numba
-from apfcheck.sim import _force_hook
+from apfcheck.sim import _force_generated
 from apfcheck.sim.state import (  # noqa: F401 - the A_* columns are re-exported
     A_ARENA,
     A_ARENA_I,
@@ -72,12 +72,14 @@ from apfcheck.sim.state import (  # noqa: F401 - the A_* columns are re-exported
 
 __all__ = ["HAVE_NUMBA", "advance", "apply_all", "check_state", "copy_events", "nominal_all"]
 
-# The force hook: the paper's generated force, or another family's while
-# apfcheck.sim.kernel_cache loads a copy of this module for it. numba's disk cache is keyed
-# by the file, not by the force a copy was built with, so a copy is cached only when it was
-# loaded from a file in its own cache folder; else it is compiled in memory.
-_gen = _force_hook.force_module()
-_CACHE = _force_hook.numba_may_cache()
+# The force: the paper's generated one, unless apfcheck.sim.kernel_cache.load_kernels builds
+# a copy of this module for another family, in which case it presets ``_FORCE`` (that
+# family's generated module) and ``_FORCE_ON_DISK`` in the copy's namespace before running
+# it.  numba's disk cache is keyed by the file, not by the force a copy was built with, so a
+# copy is cached only when it was loaded from a file in its own cache folder; else it is
+# compiled in memory.
+_gen = globals().get("_FORCE") or _force_generated
+_CACHE = _gen is _force_generated or bool(globals().get("_FORCE_ON_DISK"))
 
 try:  # numba is optional: it only makes the same code fast.
     import numba
