@@ -39,7 +39,7 @@ import numpy as np
 from apfcheck.cbf.compiled import robotarium_qp
 from apfcheck.numerics import norm2, norm_from_squares, register_with_numba
 from apfcheck.sim import _force_generated
-from apfcheck.sim.state import (  # noqa: F401 - the A_* columns are re-exported
+from apfcheck.sim.state import (
     A_ARENA,
     A_ARENA_I,
     A_ARENA_T,
@@ -60,7 +60,6 @@ from apfcheck.sim.state import (  # noqa: F401 - the A_* columns are re-exported
     A_TREE_M,
     A_TREE_T,
     MAX_EVENTS,
-    N_ACC,
     ROBOTARIUM_GAMMA,
     ROBOTARIUM_SAFETY_RADIUS,
     STUCK_PROGRESS,
@@ -223,6 +222,29 @@ def _rep_reach(rho0, off):
     # Distance beyond which a repeller's term is exactly zero and has no pole, for the
     # prefilter; -1 (never "outside") where that shortcut does not hold.
     return rho0 + off if (rho0 >= 0.0 and off >= 0.0) else -1.0
+
+
+# What one repeller does to a robot (see _repulsion).
+_FAR, _POLE, _PUSH = 0, 1, 2
+
+
+@_jit_inline
+def _repulsion(x, y, cx, cy, off, r0, reach, krep, tx, ty):
+    """One repeller's term of ``grad U`` at (x, y): ``(_PUSH, gx, gy)``, ``(_POLE, 0, 0)`` on
+    its pole, or ``(_FAR, 0, 0)`` where the term is exactly zero (so nothing is added: adding
+    0.0 would turn a -0.0 sum into +0.0)."""
+    dx = x - cx
+    dy = y - cy
+    # Far from the repeller (rho > rho0, no pole): its term is exactly zero.
+    if _FINITE_REACH and _outside(dx * dx + dy * dy, reach):
+        return _FAR, 0.0, 0.0
+    rho = _rep_rho(x, y, cx, cy, off)
+    if rho == 0.0 or rho == -off:
+        return _POLE, 0.0, 0.0
+    if rho <= r0 or not _FINITE_REACH:
+        hx, hy = _grad_rep_inside(x, y, cx, cy, off, krep, r0, tx, ty)
+        return _PUSH, hx, hy
+    return _FAR, 0.0, 0.0
 
 
 @_jit
@@ -468,33 +490,23 @@ def _nominal_one(b, tb, sv, ch, log, wk):
             gx, gy = _grad_att(x, y, tx, ty, k_att)
         pole = False
         for r in range(n_rep):
-            cx, cy, off, r0 = rep[b, r, 0], rep[b, r, 1], rep[b, r, 2], rep[b, r, 3]
-            dx = x - cx
-            dy = y - cy
-            # Far from the repeller (rho > rho0, no pole): its term is exactly zero.
-            if _FINITE_REACH and _outside(dx * dx + dy * dy, _rep_reach(r0, off)):
-                continue
-            rho = _rep_rho(x, y, cx, cy, off)
-            if rho == 0.0 or rho == -off:
+            off, r0 = rep[b, r, 2], rep[b, r, 3]
+            hit, hx, hy = _repulsion(x, y, rep[b, r, 0], rep[b, r, 1], off, r0,
+                                     _rep_reach(r0, off), krep, tx, ty)
+            if hit == _POLE:
                 pole = True
-            elif rho <= r0 or not _FINITE_REACH:
-                hx, hy = _grad_rep_inside(x, y, cx, cy, off, krep, r0, tx, ty)
+            elif hit == _PUSH:
                 gx += hx
                 gy += hy
         if repel:
             for j in range(n):
                 if j == i:
                     continue
-                cx, cy = cps[j, 0], cps[j, 1]
-                dx = x - cx
-                dy = y - cy
-                if _FINITE_REACH and _outside(dx * dx + dy * dy, pair_reach):
-                    continue
-                rho = _rep_rho(x, y, cx, cy, pair_off)
-                if rho == 0.0 or rho == -pair_off:
+                hit, hx, hy = _repulsion(x, y, cps[j, 0], cps[j, 1], pair_off, pair_rho0,
+                                         pair_reach, krep, tx, ty)
+                if hit == _POLE:
                     pole = True
-                elif rho <= pair_rho0 or not _FINITE_REACH:
-                    hx, hy = _grad_rep_inside(x, y, cx, cy, pair_off, krep, pair_rho0, tx, ty)
+                elif hit == _PUSH:
                     gx += hx
                     gy += hy
         ux = -gx

@@ -20,29 +20,12 @@ from apfcheck.errors import InvalidArgument
 from apfcheck.numerics import row_norms
 from apfcheck.scenario import Scenario, limits
 from apfcheck.scenario.model import ENGINES, FILTERS
+from apfcheck.sim import state as cols
 from apfcheck.sim.allocation import assign_rows
 from apfcheck.sim.controller import apply_filter
 from apfcheck.sim.result import Event, Extremum, SimResult
 from apfcheck.sim.state import (
-    A_ARENA,
-    A_ARENA_I,
-    A_ARENA_T,
-    A_COLL,
-    A_COLL_I,
-    A_COLL_T,
-    A_GAP,
-    A_GAP_I,
-    A_GAP_M,
-    A_GAP_T,
-    A_PAIR,
-    A_PAIR_I,
-    A_PAIR_T,
-    A_TREE,
-    A_TREE_I,
-    A_TREE_M,
-    A_TREE_T,
     MAX_EVENTS,
-    N_ACC,
     BatchState,
     Checks,
     EventKind,
@@ -315,8 +298,8 @@ def new_records(st: BatchState, *, record: bool = False, steps: int | None = Non
               u=np.zeros((b, n, 2)), cps=np.zeros((b, n, 2)),
               stuck_i=np.full((b, n), -1, dtype=np.int64), stuck_f=np.zeros((b, n, 3)),
               minbatt=minbatt, fire_out=np.full((b, nf), -1, dtype=np.int64))
-    acc = np.zeros((b, N_ACC))
-    for col in (A_PAIR, A_TREE, A_GAP, A_ARENA, A_COLL):
+    acc = np.zeros((b, cols.N_ACC))
+    for col in (cols.A_PAIR, cols.A_TREE, cols.A_GAP, cols.A_ARENA, cols.A_COLL):
         acc[:, col] = np.inf
         acc[:, col + 1] = -1
     ch = Checks(np.zeros((b, n, n, 2), dtype=np.uint8),
@@ -470,13 +453,7 @@ class _Run:
             scenario=sc, steps_run=t_end, dt=sc.sim.dt, startup_steps=sc.sim.startup_steps,
             filter=sc.sim.filter, event_table=(rows, vals, tuple(self.filter_events[k])),
             min_barrier=self.ch.min_barrier[k, : t_end + 1].copy(),
-            min_robot_distance=Extremum(a[A_PAIR], int(a[A_PAIR_T]), _pair(a, A_PAIR_I)),
-            min_tree_distance=Extremum(a[A_TREE], int(a[A_TREE_T]), _one(a, A_TREE_I),
-                                       int(a[A_TREE_M]) if a[A_TREE_T] >= 0 else -1),
-            min_tree_gap=Extremum(a[A_GAP], int(a[A_GAP_T]), _one(a, A_GAP_I),
-                                  int(a[A_GAP_M]) if a[A_GAP_T] >= 0 else -1),
-            min_arena_margin=Extremum(a[A_ARENA], int(a[A_ARENA_T]), _one(a, A_ARENA_I)),
-            min_collision_gap=Extremum(a[A_COLL], int(a[A_COLL_T]), _pair(a, A_COLL_I)),
+            **_extrema(a),
             min_battery=tuple(Extremum(v, int(t), (i,)) for i, (v, t) in enumerate(minbatt)),
             fires_out_step=tuple(x if x >= 0 else None for x in out),
             final_battery=s.batt[k].copy(), final_intensity=s.inten[k].copy(),
@@ -618,6 +595,20 @@ def clip_columns(u: np.ndarray, limit: float) -> np.ndarray:
         u[i, 0] *= limit / norms[i]
         u[i, 1] *= limit / norms[i]
     return u
+
+
+def _extrema(a: list[float]) -> dict[str, Extremum]:
+    """The five geometric extrema of one row of ``Checks.acc``."""
+    c = cols
+    return {
+        "min_robot_distance": Extremum(a[c.A_PAIR], int(a[c.A_PAIR_T]), _pair(a, c.A_PAIR_I)),
+        "min_tree_distance": Extremum(a[c.A_TREE], int(a[c.A_TREE_T]), _one(a, c.A_TREE_I),
+                                      int(a[c.A_TREE_M]) if a[c.A_TREE_T] >= 0 else -1),
+        "min_tree_gap": Extremum(a[c.A_GAP], int(a[c.A_GAP_T]), _one(a, c.A_GAP_I),
+                                 int(a[c.A_GAP_M]) if a[c.A_GAP_T] >= 0 else -1),
+        "min_arena_margin": Extremum(a[c.A_ARENA], int(a[c.A_ARENA_T]), _one(a, c.A_ARENA_I)),
+        "min_collision_gap": Extremum(a[c.A_COLL], int(a[c.A_COLL_T]), _pair(a, c.A_COLL_I)),
+    }
 
 
 def _pair(a: list[float], col: int) -> tuple[int, ...]:
