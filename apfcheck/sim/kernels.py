@@ -383,80 +383,36 @@ def _assign_one(b, par, fires, pos, batt, inten, assign, fw, iw):
 def _nominal_one(b, tb, sv, ch, log, wk):
     """Phase A for scenario b. Returns True when nearest-energy needs a new assignment that
     the kernel does not compute itself (``kassign[b]`` false, or the compiled solve failed)."""
-    par, rep, fires, stargets = tb.par, tb.rep, tb.fires, tb.stargets
-    pos, head, batt, inten, assign, step = (sv.pos, sv.head, sv.batt, sv.inten, sv.assign,
-                                            sv.step)
-    prev_avail, prev_burn, mode_now, target_now = (sv.prev_avail, sv.prev_burn, sv.mode,
-                                                   sv.target)
-    u_out, cps_all, flags_robot = sv.u, sv.cps, ch.flags_robot
-    kassign, fw, iw = wk.kassign, wk.fw, wk.iw
+    par, stargets = tb.par, tb.stargets
+    pos, head, inten = sv.pos, sv.head, sv.inten
+    u_out, flags_robot = sv.u, ch.flags_robot
     n = pos.shape[1]
-    nf = inten.shape[1]
-    t = step[b]
+    t = sv.step[b]
     startup = t < par[b, _STARTUP]
-    low = par[b, _LOW]
-    thr = par[b, _FTHR]
-    fixed = par[b, _FIXED] > 0.5
-    if not startup and not fixed:
-        changed = False
-        for i in range(n):
-            a = 1 if (batt[b, i] >= low and batt[b, i] > 0.0) else 0
-            if a != prev_avail[b, i]:
-                changed = True
-        for f in range(nf):
-            a = 1 if inten[b, f] > thr else 0
-            if a != prev_burn[b, f]:
-                changed = True
-        if changed:
-            if kassign[b] == 0 or not _assign_one(b, par, fires, pos, batt, inten, assign, fw,
-                                                  iw):
-                return True
-            for i in range(n):
-                prev_avail[b, i] = 1 if (batt[b, i] >= low and batt[b, i] > 0.0) else 0
-            for f in range(nf):
-                prev_burn[b, f] = 1 if inten[b, f] > thr else 0
+    if not startup and par[b, _FIXED] <= 0.5 and _assignment_due(b, tb, sv, wk):
+        return True
     first = -1
-    for f in range(nf):
-        if inten[b, f] > thr:
+    for f in range(inten.shape[1]):
+        if inten[b, f] > par[b, _FTHR]:
             first = f
             break
-    cps = cps_all[b]
+    cps = sv.cps[b]
     for i in range(n):
         cx, cy = _control_point(pos, head, par, b, i)
         cps[i, 0] = cx
         cps[i, 1] = cy
-    k_att = par[b, _K_ATT]
-    krep = par[b, _K_REP]
-    repel = par[b, _REPEL] > 0.5
-    pair_off = par[b, _PAIR_OFF]
-    pair_rho0 = par[b, _PAIR_RHO0]
-    pair_reach = _rep_reach(pair_rho0, pair_off)
     vmax = par[b, _VMAX]
-    n_rep = rep.shape[1]
     for i in range(n):
         x = cps[i, 0]
         y = cps[i, 1]
         if startup:
             mode = _START
             tx, ty = stargets[b, i, 0], stargets[b, i, 1]
-        elif batt[b, i] <= 0.0:
-            mode = _DEPL
-            tx, ty = x, y
-        elif batt[b, i] < low:
-            mode = _RET
-            tx, ty = par[b, _DX], par[b, _DY]
         else:
-            f = first if fixed else assign[b, i]
-            if f < 0 or inten[b, f] <= thr:
-                mode = _IDLE
-                tx, ty = x, y
-            else:
-                tx, ty = fires[b, f, 0], fires[b, f, 1]
-                d = _norm(x - tx, y - ty)
-                mode = _EXT if d <= fires[b, f, 2] else _SEEK
-        mode_now[b, i] = mode
-        target_now[b, i, 0] = tx
-        target_now[b, i, 1] = ty
+            mode, tx, ty = _goal(b, i, x, y, first, tb, sv)
+        sv.mode[b, i] = mode
+        sv.target[b, i, 0] = tx
+        sv.target[b, i, 1] = ty
         # sim.idle: "stop" holds an idle robot still; "avoid" keeps only its repulsive force.
         # A depleted robot always holds still.
         avoid = mode == _IDLE and par[b, _IDLE_AVOID] > 0.5
@@ -465,52 +421,11 @@ def _nominal_one(b, tb, sv, ch, log, wk):
             u_out[b, i, 1] = 0.0
             continue
         if startup:
-            # The Robotarium's si_position_controller: no potential field in this phase.
-            g = par[b, _SGAIN]
-            ux = g * (tx - x)
-            uy = g * (ty - y)
-            norm = _norm(ux, uy)
-            lim = par[b, _SLIMIT]
-            if norm > lim:
-                ux *= lim / norm
-                uy *= lim / norm
-            if par[b, _FILTERED] < 0.5:
-                # Without a filter the script's 0.1 column clip follows directly; with one,
-                # the loop runs barrier, clip, barrier.
-                norm = _norm(ux, uy)
-                if norm > vmax:
-                    ux *= vmax / norm
-                    uy *= vmax / norm
+            ux, uy = _startup_input(b, x, y, tx, ty, par)
             u_out[b, i, 0] = ux
             u_out[b, i, 1] = uy
             continue
-        if avoid:
-            gx, gy = 0.0, 0.0
-        else:
-            gx, gy = _grad_att(x, y, tx, ty, k_att)
-        pole = False
-        for r in range(n_rep):
-            off, r0 = rep[b, r, 2], rep[b, r, 3]
-            hit, hx, hy = _repulsion(x, y, rep[b, r, 0], rep[b, r, 1], off, r0,
-                                     _rep_reach(r0, off), krep, tx, ty)
-            if hit == _POLE:
-                pole = True
-            elif hit == _PUSH:
-                gx += hx
-                gy += hy
-        if repel:
-            for j in range(n):
-                if j == i:
-                    continue
-                hit, hx, hy = _repulsion(x, y, cps[j, 0], cps[j, 1], pair_off, pair_rho0,
-                                         pair_reach, krep, tx, ty)
-                if hit == _POLE:
-                    pole = True
-                elif hit == _PUSH:
-                    gx += hx
-                    gy += hy
-        ux = -gx
-        uy = -gy
+        ux, uy, pole = _apf_input(b, i, x, y, tx, ty, avoid, tb.rep, par, cps)
         if pole or not (math.isfinite(ux) and math.isfinite(uy)):
             # At a pole the direction is undefined; holding still is the only honest choice,
             # and it is logged (first time per robot) so no check mistakes it for a quiet run.
@@ -526,6 +441,113 @@ def _nominal_one(b, tb, sv, ch, log, wk):
         u_out[b, i, 0] = ux
         u_out[b, i, 1] = uy
     return False
+
+
+@_jit_inline
+def _assignment_due(b, tb, sv, wk):
+    """Re-assign ``nearest-energy`` in the kernel when the available robots or the burning
+    fires changed; True when Python must do it (see :func:`_nominal_one`)."""
+    par, batt, inten = tb.par, sv.batt, sv.inten
+    prev_avail, prev_burn = sv.prev_avail, sv.prev_burn
+    n = batt.shape[1]
+    nf = inten.shape[1]
+    low = par[b, _LOW]
+    thr = par[b, _FTHR]
+    changed = False
+    for i in range(n):
+        a = 1 if (batt[b, i] >= low and batt[b, i] > 0.0) else 0
+        if a != prev_avail[b, i]:
+            changed = True
+    for f in range(nf):
+        a = 1 if inten[b, f] > thr else 0
+        if a != prev_burn[b, f]:
+            changed = True
+    if not changed:
+        return False
+    if wk.kassign[b] == 0 or not _assign_one(b, par, tb.fires, sv.pos, batt, inten, sv.assign,
+                                             wk.fw, wk.iw):
+        return True
+    for i in range(n):
+        prev_avail[b, i] = 1 if (batt[b, i] >= low and batt[b, i] > 0.0) else 0
+    for f in range(nf):
+        prev_burn[b, f] = 1 if inten[b, f] > thr else 0
+    return False
+
+
+@_jit_inline
+def _goal(b, i, x, y, first, tb, sv):
+    """Main-loop mode and target of robot i at control point (x, y); ``first`` is the first
+    fire still burning (-1: none)."""
+    par, fires, batt, inten = tb.par, tb.fires, sv.batt, sv.inten
+    thr = par[b, _FTHR]
+    if batt[b, i] <= 0.0:
+        return _DEPL, x, y
+    if batt[b, i] < par[b, _LOW]:
+        return _RET, par[b, _DX], par[b, _DY]
+    f = first if par[b, _FIXED] > 0.5 else sv.assign[b, i]
+    if f < 0 or inten[b, f] <= thr:
+        return _IDLE, x, y
+    tx, ty = fires[b, f, 0], fires[b, f, 1]
+    d = _norm(x - tx, y - ty)
+    return (_EXT if d <= fires[b, f, 2] else _SEEK), tx, ty
+
+
+@_jit_inline
+def _startup_input(b, x, y, tx, ty, par):
+    """The Robotarium's si_position_controller: no potential field in this phase."""
+    g = par[b, _SGAIN]
+    ux = g * (tx - x)
+    uy = g * (ty - y)
+    norm = _norm(ux, uy)
+    lim = par[b, _SLIMIT]
+    if norm > lim:
+        ux *= lim / norm
+        uy *= lim / norm
+    if par[b, _FILTERED] < 0.5:
+        # Without a filter the script's 0.1 column clip follows directly; with one, the loop
+        # runs barrier, clip, barrier.
+        vmax = par[b, _VMAX]
+        norm = _norm(ux, uy)
+        if norm > vmax:
+            ux *= vmax / norm
+            uy *= vmax / norm
+    return ux, uy
+
+
+@_jit_inline
+def _apf_input(b, i, x, y, tx, ty, avoid, rep, par, cps):
+    """``-grad U`` at robot i's control point (x, y) toward (tx, ty) (only the repulsion when
+    ``avoid``), unsaturated, and whether the point sits on a repeller's pole."""
+    krep = par[b, _K_REP]
+    pair_off = par[b, _PAIR_OFF]
+    pair_rho0 = par[b, _PAIR_RHO0]
+    pair_reach = _rep_reach(pair_rho0, pair_off)
+    if avoid:
+        gx, gy = 0.0, 0.0
+    else:
+        gx, gy = _grad_att(x, y, tx, ty, par[b, _K_ATT])
+    pole = False
+    for r in range(rep.shape[1]):
+        off, r0 = rep[b, r, 2], rep[b, r, 3]
+        hit, hx, hy = _repulsion(x, y, rep[b, r, 0], rep[b, r, 1], off, r0,
+                                 _rep_reach(r0, off), krep, tx, ty)
+        if hit == _POLE:
+            pole = True
+        elif hit == _PUSH:
+            gx += hx
+            gy += hy
+    if par[b, _REPEL] > 0.5:
+        for j in range(cps.shape[0]):
+            if j == i:
+                continue
+            hit, hx, hy = _repulsion(x, y, cps[j, 0], cps[j, 1], pair_off, pair_rho0,
+                                     pair_reach, krep, tx, ty)
+            if hit == _POLE:
+                pole = True
+            elif hit == _PUSH:
+                gx += hx
+                gy += hy
+    return -gx, -gy, pole
 
 
 @_jit_inline
@@ -682,129 +704,154 @@ def _apply_one(b, tb, sv, ch, log):
     update, so that step's freeze still sees the robot low; ``fire.burn = "current"`` lowers
     only the first fire still burning.
     """
-    par, fires, trees = tb.par, tb.fires, tb.trees
-    u, pos, head, batt, inten, step, done = (sv.u, sv.pos, sv.head, sv.batt, sv.inten, sv.step,
-                                             sv.done)
-    mode_now, target_now, cps_all, flags_robot = sv.mode, sv.target, sv.cps, ch.flags_robot
-    stuck_i, stuck_f, minbatt, fire_out = sv.stuck_i, sv.stuck_f, sv.minbatt, sv.fire_out
-    n = pos.shape[1]
-    nf = inten.shape[1]
-    t = step[b]
-    t1 = t + 1
+    par = tb.par
+    t1 = sv.step[b] + 1
+    startup = sv.step[b] < par[b, _STARTUP]
+    for i in range(sv.pos.shape[1]):
+        x0, y0 = _move(b, i, t1, par, sv, ch, log)
+        if not startup:
+            _drain(b, i, t1, x0, y0, tb, sv, log)
+    if not startup:
+        _burn(b, t1, par, tb.fires, sv, log)
+    _progress(b, t1, par, sv, log)
+    _finish(b, t1, par, sv)
+
+
+@_jit_inline
+def _move(b, i, t1, par, sv, ch, log):
+    """Motion of robot i (none with external motion) and, unless the zone tests are
+    pre-step, its new zone-test point; returns the centre it started from."""
+    u, pos, head = sv.u, sv.pos, sv.head
     dt = par[b, _DT]
-    startup = t < par[b, _STARTUP]
-    uni = par[b, _UNI] > 0.5
+    ux = u[b, i, 0]
+    uy = u[b, i, 1]
+    x0, y0 = pos[b, i, 0], pos[b, i, 1]
+    if par[b, _EXTERNAL] > 0.5:
+        # pos/head already hold the new state; u holds the previous centres.
+        x0, y0 = ux, uy
+    elif par[b, _UNI] > 0.5:
+        # The Robotarium's arithmetic, operation for operation (si_to_uni_dyn, the wheel
+        # round trip of its step, Euler): the closed loop amplifies last-digit differences.
+        th = head[b, i]
+        c = math.cos(th)
+        s = math.sin(th)
+        lp = par[b, _PROJ]
+        v = c * ux + s * uy
+        w = (1.0 / lp) * (-s * ux + c * uy)
+        wmax = par[b, _WMAX]
+        w = min(max(w, -wmax), wmax)
+        wr = par[b, _WR]
+        base = par[b, _BASE]
+        left = 1.0 / (2.0 * wr) * (2.0 * v - base * w)
+        right = 1.0 / (2.0 * wr) * (2.0 * v + base * w)
+        cap = par[b, _WHEEL]
+        over = abs(left) > cap or abs(right) > cap
+        flags_robot = ch.flags_robot
+        if over and flags_robot[b, i, 1] == 0:
+            _event(b, t1, _EV_WHEEL, i, -1, max(abs(left), abs(right)), log)
+        flags_robot[b, i, 1] = 1 if over else 0
+        if par[b, _ROUND_TRIP] > 0.5:
+            left = min(max(left, -cap), cap)
+            right = min(max(right, -cap), cap)
+            v = wr / 2.0 * (left + right)
+            w = wr / base * (right - left)
+        pos[b, i, 0] = x0 + dt * c * v
+        pos[b, i, 1] = y0 + dt * s * v
+        th = th + dt * w
+        head[b, i] = math.atan2(math.sin(th), math.cos(th))
+    else:
+        pos[b, i, 0] = x0 + dt * ux
+        pos[b, i, 1] = y0 + dt * uy
+    if not par[b, _ZONES_PRE] > 0.5:
+        cx, cy = _control_point(pos, head, par, b, i)
+        sv.cps[b, i, 0] = cx
+        sv.cps[b, i, 1] = cy
+    return x0, y0
+
+
+@_jit_inline
+def _drain(b, i, t1, x0, y0, tb, sv, log):
+    """Robot i's battery cost of the step (it moved from (x0, y0)), its low and depleted
+    events, and its recharge unless that comes after the fires."""
+    par, trees, pos, batt = tb.par, tb.trees, sv.pos, sv.batt
     low = par[b, _LOW]
-    decay = par[b, _DECAY]
     dcost = par[b, _DCOST]
     ocost = par[b, _OCOST]
+    cost = par[b, _DECAY]
+    if dcost != 0.0:
+        cost += dcost * _norm(pos[b, i, 0] - x0, pos[b, i, 1] - y0)
+    if ocost > 0.0:
+        for m in range(trees.shape[1]):
+            if _norm(pos[b, i, 0] - trees[b, m, 0],
+                     pos[b, i, 1] - trees[b, m, 1]) < par[b, _ORHO]:
+                cost += ocost
+                break
+    before = batt[b, i]
+    after = max(before - cost, 0.0)
+    batt[b, i] = after
+    if before >= low and after < low:
+        _event(b, t1, _EV_LOW, i, -1, after, log)
+    if before > 0.0 and after <= 0.0:
+        _event(b, t1, _EV_DEPL, i, -1, after, log)
+    if after < low and not par[b, _RECH_AFTER] > 0.5:
+        _dock(b, i, t1, par, sv, log)
+
+
+@_jit_inline
+def _burn(b, t1, par, fires, sv, log):
+    """The fires' update of the step (robots in a burning fire's zone lower it), then the
+    recharges that come after it."""
+    batt, inten, cps_all = sv.batt, sv.inten, sv.cps
+    n = batt.shape[1]
+    low = par[b, _LOW]
     fthr = par[b, _FTHR]
-    external = par[b, _EXTERNAL] > 0.5
-    pre_zones = par[b, _ZONES_PRE] > 0.5
-    recharge_after = par[b, _RECH_AFTER] > 0.5
-    for i in range(n):
-        ux = u[b, i, 0]
-        uy = u[b, i, 1]
-        x0, y0 = pos[b, i, 0], pos[b, i, 1]
-        if external:
-            # pos/head already hold the new state; u holds the previous centres.
-            x0, y0 = ux, uy
-        elif uni:
-            # The Robotarium's arithmetic, operation for operation (si_to_uni_dyn, the wheel
-            # round trip of its step, Euler): the closed loop amplifies last-digit differences.
-            th = head[b, i]
-            c = math.cos(th)
-            s = math.sin(th)
-            lp = par[b, _PROJ]
-            v = c * ux + s * uy
-            w = (1.0 / lp) * (-s * ux + c * uy)
-            wmax = par[b, _WMAX]
-            w = min(max(w, -wmax), wmax)
-            wr = par[b, _WR]
-            base = par[b, _BASE]
-            left = 1.0 / (2.0 * wr) * (2.0 * v - base * w)
-            right = 1.0 / (2.0 * wr) * (2.0 * v + base * w)
-            cap = par[b, _WHEEL]
-            over = abs(left) > cap or abs(right) > cap
-            if over and flags_robot[b, i, 1] == 0:
-                _event(b, t1, _EV_WHEEL, i, -1, max(abs(left), abs(right)), log)
-            flags_robot[b, i, 1] = 1 if over else 0
-            if par[b, _ROUND_TRIP] > 0.5:
-                left = min(max(left, -cap), cap)
-                right = min(max(right, -cap), cap)
-                v = wr / 2.0 * (left + right)
-                w = wr / base * (right - left)
-            pos[b, i, 0] = x0 + dt * c * v
-            pos[b, i, 1] = y0 + dt * s * v
-            th = th + dt * w
-            head[b, i] = math.atan2(math.sin(th), math.cos(th))
-        else:
-            pos[b, i, 0] = x0 + dt * ux
-            pos[b, i, 1] = y0 + dt * uy
-        if not pre_zones:
-            cx, cy = _control_point(pos, head, par, b, i)
-            cps_all[b, i, 0] = cx
-            cps_all[b, i, 1] = cy
-        if not startup:
-            cost = decay
-            if dcost != 0.0:
-                cost += dcost * _norm(pos[b, i, 0] - x0, pos[b, i, 1] - y0)
-            if ocost > 0.0:
-                for m in range(trees.shape[1]):
-                    if _norm(pos[b, i, 0] - trees[b, m, 0],
-                             pos[b, i, 1] - trees[b, m, 1]) < par[b, _ORHO]:
-                        cost += ocost
-                        break
-            before = batt[b, i]
-            after = max(before - cost, 0.0)
-            batt[b, i] = after
-            if before >= low and after < low:
-                _event(b, t1, _EV_LOW, i, -1, after, log)
-            if before > 0.0 and after <= 0.0:
-                _event(b, t1, _EV_DEPL, i, -1, after, log)
-            if after < low and not recharge_after:
-                _dock(b, i, t1, par, sv, log)
-    if not startup:
-        frozen = False
-        if par[b, _PAUSE] > 0.5:
+    frozen = False
+    if par[b, _PAUSE] > 0.5:
+        for i in range(n):
+            if batt[b, i] < low:
+                frozen = True
+    if not frozen:
+        ecost = par[b, _ECOST]
+        current_only = par[b, _BURN_CURRENT] > 0.5
+        for f in range(inten.shape[1]):
+            if inten[b, f] <= fthr:
+                continue
+            fx, fy, fr = fires[b, f, 0], fires[b, f, 1], fires[b, f, 2]
+            count = 0
             for i in range(n):
-                if batt[b, i] < low:
-                    frozen = True
-        if not frozen:
-            ecost = par[b, _ECOST]
-            current_only = par[b, _BURN_CURRENT] > 0.5
-            for f in range(nf):
-                if inten[b, f] <= fthr:
+                if batt[b, i] <= 0.0:
                     continue
-                fx, fy, fr = fires[b, f, 0], fires[b, f, 1], fires[b, f, 2]
-                count = 0
-                for i in range(n):
-                    if batt[b, i] <= 0.0:
-                        continue
-                    ex = cps_all[b, i, 0] - fx
-                    ey = cps_all[b, i, 1] - fy
-                    e2 = ex * ex + ey * ey
-                    if _outside(e2, fr) or _root(e2, ex, ey) > fr:
-                        continue
-                    count += 1
-                    if ecost > 0.0:
-                        batt[b, i] = max(batt[b, i] - ecost, 0.0)
-                if count > 0:
-                    inten[b, f] = max(inten[b, f] - par[b, _RED] * count, 0.0)
-                    if inten[b, f] <= fthr:
-                        fire_out[b, f] = t1
-                        _event(b, t1, _EV_OUT, f, count, inten[b, f], log)
-                if current_only:
-                    break  # the first fire still burning is the current one
-        if recharge_after:
-            for i in range(n):
-                if batt[b, i] < low:
-                    _dock(b, i, t1, par, sv, log)
-    for i in range(n):
+                ex = cps_all[b, i, 0] - fx
+                ey = cps_all[b, i, 1] - fy
+                e2 = ex * ex + ey * ey
+                if _outside(e2, fr) or _root(e2, ex, ey) > fr:
+                    continue
+                count += 1
+                if ecost > 0.0:
+                    batt[b, i] = max(batt[b, i] - ecost, 0.0)
+            if count > 0:
+                inten[b, f] = max(inten[b, f] - par[b, _RED] * count, 0.0)
+                if inten[b, f] <= fthr:
+                    sv.fire_out[b, f] = t1
+                    _event(b, t1, _EV_OUT, f, count, inten[b, f], log)
+            if current_only:
+                break  # the first fire still burning is the current one
+    if par[b, _RECH_AFTER] > 0.5:
+        for i in range(n):
+            if batt[b, i] < low:
+                _dock(b, i, t1, par, sv, log)
+
+
+@_jit_inline
+def _progress(b, t1, par, sv, log):
+    """Lowest batteries, and the stuck test of every robot seeking a goal."""
+    pos, head, batt = sv.pos, sv.head, sv.batt
+    stuck_i, stuck_f, minbatt, target_now = sv.stuck_i, sv.stuck_f, sv.minbatt, sv.target
+    for i in range(pos.shape[1]):
         if batt[b, i] < minbatt[b, i, 0]:
             minbatt[b, i, 0] = batt[b, i]
             minbatt[b, i, 1] = t1
-        mode = mode_now[b, i]
+        mode = sv.mode[b, i]
         seeking = mode == _SEEK or mode == _RET
         if not seeking:
             stuck_i[b, i] = -1
@@ -827,17 +874,22 @@ def _apply_one(b, tb, sv, ch, log):
                 _event(b, t1, _EV_STUCK, i, -1, progress, log)
             stuck_i[b, i] = t1
             stuck_f[b, i, 0] = dist
-    step[b] = t1
+
+
+@_jit_inline
+def _finish(b, t1, par, sv):
+    """Count the step; done at the step budget, or when every fire is out if asked."""
+    sv.step[b] = t1
     total = par[b, _STARTUP] + par[b, _STEPS]
     if t1 >= total:
-        done[b] = True
+        sv.done[b] = True
     elif par[b, _STOP] > 0.5 and t1 > par[b, _STARTUP]:
         out = True
-        for f in range(nf):
-            if inten[b, f] > fthr:
+        for f in range(sv.inten.shape[1]):
+            if sv.inten[b, f] > par[b, _FTHR]:
                 out = False
         if out:
-            done[b] = True
+            sv.done[b] = True
 
 
 @_jit
@@ -882,7 +934,7 @@ def _filter_one(b, par, pos, head, u, cps_all, startup, qw):
     return True
 
 
-@_jit
+@_jit_inline
 def _certify(b, tb, sv, qw):
     """:func:`_filter_one` on scenario b; on failure ``sv.u[b]`` is restored to the nominal
     input (for the caller's Clarabel path) and False returned."""
