@@ -1,4 +1,4 @@
-"""The simulation loop: allocate the batch arrays, drive the kernels, freeze the results.
+"""The simulation loop: allocate the batch records, drive the kernels, freeze the results.
 
 :func:`simulate` runs one scenario; :func:`simulate_batch` runs many structurally equal
 scenarios at once (state arrays of shape (B, N, ...)).  Without a safety filter the compiled
@@ -6,6 +6,10 @@ kernel runs whole episodes, ``nearest-energy`` re-assignments included (Python a
 for unicycles and very large teams, see :func:`_kernel_assignment`); with a filter, Python
 solves one QP per scenario and step between the kernel's two phases.  This module must not
 restate the step (see :mod:`apfcheck.sim.kernels`).
+
+The kernels work on the named records of :mod:`apfcheck.sim.state` (:func:`new_records`
+allocates them); :class:`_Run` holds one batch in flight, and one driver per route
+(compiled episodes, a filter in Python, motion from outside) calls the kernels.
 """
 
 from __future__ import annotations

@@ -279,14 +279,39 @@ class Work(NamedTuple):
     record: bool
 
 
-def _params_row(s: Scenario) -> np.ndarray:
-    pot, rob, en, fr, sim, ch = s.potential, s.robots, s.energy, s.fire, s.sim, s.checks
+def _params_row(s: Scenario, memo: dict[tuple, np.ndarray]) -> np.ndarray:
+    # Scenarios of one batch usually differ in ``sim`` only (``with_overrides``): the columns
+    # of the other tables are filled once per distinct set of objects (ids are stable while
+    # the caller holds the scenarios), those of ``sim`` per scenario.
+    key = (id(s.potential), id(s.robots), id(s.energy), id(s.fire), id(s.checks), id(s.dock),
+           id(s.arena))
+    base = memo.get(key)
+    if base is None:
+        base = memo[key] = _static_params(s)
+    row = base.copy()
+    sim = s.sim
+    row[P.DT] = sim.dt
+    row[P.FIXED_ORDER] = float(sim.allocation == "fixed-order")
+    row[P.STARTUP_STEPS], row[P.STOP_WHEN_OUT] = sim.startup_steps, float(sim.stop_when_fires_out)
+    row[P.STEPS] = sim.steps
+    row[P.FILTERED] = float(sim.filter != "none")
+    row[P.IDLE_AVOID] = float(sim.idle == "avoid")
+    row[P.NEAREST] = float(sim.allocation == "nearest")
+    # The published script's scoring rules (docs/scenario.md: fire.burn, sim.zone_test,
+    # energy.recharge_order); 0 is the default reading of each.
+    row[P.ZONES_PRE_STEP] = float(sim.zone_test == "pre-step")
+    return row
+
+
+def _static_params(s: Scenario) -> np.ndarray:
+    """The columns of ``params`` that do not come from ``s.sim``."""
+    pot, rob, en, fr, ch = s.potential, s.robots, s.energy, s.fire, s.checks
     row = np.zeros(len(P))
     row[P.K_ATT], row[P.K_REP] = pot.k_att, pot.k_rep
     row[P.PAIR_RHO0] = pot.rho0
     row[P.PAIR_OFFSET] = 2 * rob.radius if pot.distance == "surface" else 0.0
     row[P.ROBOTS_REPEL] = float(pot.robots_repel)
-    row[P.MAX_SPEED], row[P.DT] = rob.max_speed, sim.dt
+    row[P.MAX_SPEED] = rob.max_speed
     row[P.DECAY], row[P.LOW], row[P.RECHARGE_TO] = (en.decay_per_step, en.low_threshold,
                                                     en.recharge_to)
     row[P.DIST_COST], row[P.OBS_COST], row[P.EXT_COST] = (en.distance_cost, en.obstacle_cost,
@@ -305,19 +330,10 @@ def _params_row(s: Scenario) -> np.ndarray:
     row[P.DOCK_R] = s.dock.radius
     row[P.ARENA_XMIN:P.ARENA_YMAX + 1] = s.arena.bounds
     row[P.OBS_RHO0] = pot.rho0
-    row[P.FIXED_ORDER] = float(sim.allocation == "fixed-order")
-    row[P.STARTUP_STEPS], row[P.STOP_WHEN_OUT] = sim.startup_steps, float(sim.stop_when_fires_out)
-    row[P.STEPS] = sim.steps
     row[P.STARTUP_GAIN], row[P.STARTUP_LIMIT] = STARTUP_GAIN, STARTUP_SPEED_LIMIT
-    row[P.FILTERED] = float(sim.filter != "none")
     # Set by the robotarium engine, which moves the robots itself.
     row[P.EXTERNAL_MOTION] = 0.0
-    row[P.IDLE_AVOID] = float(sim.idle == "avoid")
-    row[P.NEAREST] = float(sim.allocation == "nearest")
-    # The published script's scoring rules (docs/scenario.md: fire.burn, sim.zone_test,
-    # energy.recharge_order); 0 is the default reading of each.
     row[P.BURN_CURRENT] = float(fr.burn == "current")
-    row[P.ZONES_PRE_STEP] = float(sim.zone_test == "pre-step")
     row[P.RECHARGE_AFTER_FIRES] = float(en.recharge_order == "after-fires")
     row[P.WHEEL_ROUND_TRIP] = float(rob.wheel_round_trip)
     return row
@@ -391,13 +407,14 @@ def build_batch(scenarios: Sequence[Scenario]) -> BatchState:
     # ``sim``), so each distinct set of objects is converted once; ids are stable here
     # because ``scenarios`` holds every object for the whole call.
     memo: dict[tuple, tuple] = {}
+    row_memo: dict[tuple, np.ndarray] = {}
     tables, rows = [], []
     for s in scenarios:
         key = (id(s.potential), id(s.robots), id(s.fires), id(s.trees))
         if key not in memo:
             memo[key] = _static_tables(s)
         tables.append(memo[key])
-        rows.append(_params_row(s))
+        rows.append(_params_row(s, row_memo))
     sig = _signature(scenarios[0], tables[0][0])
     for i, (s, tab) in enumerate(zip(scenarios, tables, strict=True)):
         if _signature(s, tab[0]) != sig:

@@ -117,7 +117,7 @@ def simulator_command(scenario: Scenario, *, n_robots: int | None = None) -> Sim
     finite_reach = bool(t["finite_reach"])
     statics = [(rep.label, exact(rep.center[0]), exact(rep.center[1]), rep.exact_offset,
                 exact(rep.rho0)) for rep in static_repellers(scenario)]
-    # The kernel's pair offset and radius (state._params_row): two radii in surface mode.
+    # The kernel's pair offset and radius (state._static_params): two radii in surface mode.
     pair_offset = 2 * exact(scenario.robots.radius) if pot.distance == "surface" else 0
     per_robot = []
     for i in range(n):
