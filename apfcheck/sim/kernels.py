@@ -383,8 +383,8 @@ def _assign_one(b, par, fires, pos, batt, inten, assign, fw, iw):
 def _nominal_one(b, tb, sv, ch, log, wk):
     """Phase A for scenario b. Returns True when nearest-energy needs a new assignment that
     the kernel does not compute itself (``kassign[b]`` false, or the compiled solve failed)."""
-    par, stargets = tb.par, tb.stargets
-    pos, head, inten = sv.pos, sv.head, sv.inten
+    par, stargets, fires = tb.par, tb.stargets, tb.fires
+    pos, head, batt, inten = sv.pos, sv.head, sv.batt, sv.inten
     u_out, flags_robot = sv.u, ch.flags_robot
     n = pos.shape[1]
     t = sv.step[b]
@@ -408,8 +408,21 @@ def _nominal_one(b, tb, sv, ch, log, wk):
         if startup:
             mode = _START
             tx, ty = stargets[b, i, 0], stargets[b, i, 1]
+        elif batt[b, i] <= 0.0:
+            mode = _DEPL
+            tx, ty = x, y
+        elif batt[b, i] < par[b, _LOW]:
+            mode = _RET
+            tx, ty = par[b, _DX], par[b, _DY]
         else:
-            mode, tx, ty = _goal(b, i, x, y, first, tb, sv)
+            f = first if par[b, _FIXED] > 0.5 else sv.assign[b, i]
+            if f < 0 or inten[b, f] <= par[b, _FTHR]:
+                mode = _IDLE
+                tx, ty = x, y
+            else:
+                tx, ty = fires[b, f, 0], fires[b, f, 1]
+                d = _norm(x - tx, y - ty)
+                mode = _EXT if d <= fires[b, f, 2] else _SEEK
         sv.mode[b, i] = mode
         sv.target[b, i, 0] = tx
         sv.target[b, i, 1] = ty
@@ -421,7 +434,22 @@ def _nominal_one(b, tb, sv, ch, log, wk):
             u_out[b, i, 1] = 0.0
             continue
         if startup:
-            ux, uy = _startup_input(b, x, y, tx, ty, par)
+            # The Robotarium's si_position_controller: no potential field in this phase.
+            g = par[b, _SGAIN]
+            ux = g * (tx - x)
+            uy = g * (ty - y)
+            norm = _norm(ux, uy)
+            lim = par[b, _SLIMIT]
+            if norm > lim:
+                ux *= lim / norm
+                uy *= lim / norm
+            if par[b, _FILTERED] < 0.5:
+                # Without a filter the script's 0.1 column clip follows directly; with one,
+                # the loop runs barrier, clip, barrier.
+                norm = _norm(ux, uy)
+                if norm > vmax:
+                    ux *= vmax / norm
+                    uy *= vmax / norm
             u_out[b, i, 0] = ux
             u_out[b, i, 1] = uy
             continue
@@ -443,7 +471,11 @@ def _nominal_one(b, tb, sv, ch, log, wk):
     return False
 
 
-@_jit_inline
+# _assignment_due, _apf_input, _move and _burn are pieces of the phases kept under the
+# function-size limit; they are compiled as functions of their own, not force-inlined: LLVM
+# still inlines what pays, and force-inlining them cost 1.5 s more of a cold compile
+# (20.0 s against 18.6 s CPU for the first paper run) for no measured speed.
+@_jit
 def _assignment_due(b, tb, sv, wk):
     """Re-assign ``nearest-energy`` in the kernel when the available robots or the burning
     fires changed; True when Python must do it (see :func:`_nominal_one`)."""
@@ -474,47 +506,7 @@ def _assignment_due(b, tb, sv, wk):
     return False
 
 
-@_jit_inline
-def _goal(b, i, x, y, first, tb, sv):
-    """Main-loop mode and target of robot i at control point (x, y); ``first`` is the first
-    fire still burning (-1: none)."""
-    par, fires, batt, inten = tb.par, tb.fires, sv.batt, sv.inten
-    thr = par[b, _FTHR]
-    if batt[b, i] <= 0.0:
-        return _DEPL, x, y
-    if batt[b, i] < par[b, _LOW]:
-        return _RET, par[b, _DX], par[b, _DY]
-    f = first if par[b, _FIXED] > 0.5 else sv.assign[b, i]
-    if f < 0 or inten[b, f] <= thr:
-        return _IDLE, x, y
-    tx, ty = fires[b, f, 0], fires[b, f, 1]
-    d = _norm(x - tx, y - ty)
-    return (_EXT if d <= fires[b, f, 2] else _SEEK), tx, ty
-
-
-@_jit_inline
-def _startup_input(b, x, y, tx, ty, par):
-    """The Robotarium's si_position_controller: no potential field in this phase."""
-    g = par[b, _SGAIN]
-    ux = g * (tx - x)
-    uy = g * (ty - y)
-    norm = _norm(ux, uy)
-    lim = par[b, _SLIMIT]
-    if norm > lim:
-        ux *= lim / norm
-        uy *= lim / norm
-    if par[b, _FILTERED] < 0.5:
-        # Without a filter the script's 0.1 column clip follows directly; with one, the loop
-        # runs barrier, clip, barrier.
-        vmax = par[b, _VMAX]
-        norm = _norm(ux, uy)
-        if norm > vmax:
-            ux *= vmax / norm
-            uy *= vmax / norm
-    return ux, uy
-
-
-@_jit_inline
+@_jit
 def _apf_input(b, i, x, y, tx, ty, avoid, rep, par, cps):
     """``-grad U`` at robot i's control point (x, y) toward (tx, ty) (only the repulsion when
     ``avoid``), unsaturated, and whether the point sits on a repeller's pole."""
@@ -704,20 +696,82 @@ def _apply_one(b, tb, sv, ch, log):
     update, so that step's freeze still sees the robot low; ``fire.burn = "current"`` lowers
     only the first fire still burning.
     """
-    par = tb.par
+    par, trees = tb.par, tb.trees
+    pos, head, batt = sv.pos, sv.head, sv.batt
+    stuck_i, stuck_f, minbatt, target_now = sv.stuck_i, sv.stuck_f, sv.minbatt, sv.target
     t1 = sv.step[b] + 1
     startup = sv.step[b] < par[b, _STARTUP]
-    for i in range(sv.pos.shape[1]):
+    for i in range(pos.shape[1]):
         x0, y0 = _move(b, i, t1, par, sv, ch, log)
         if not startup:
-            _drain(b, i, t1, x0, y0, tb, sv, log)
+            # The battery cost of the step (the robot moved from (x0, y0)), the low and
+            # depleted events, and the recharge unless it comes after the fires.
+            low = par[b, _LOW]
+            dcost = par[b, _DCOST]
+            ocost = par[b, _OCOST]
+            cost = par[b, _DECAY]
+            if dcost != 0.0:
+                cost += dcost * _norm(pos[b, i, 0] - x0, pos[b, i, 1] - y0)
+            if ocost > 0.0:
+                for m in range(trees.shape[1]):
+                    if _norm(pos[b, i, 0] - trees[b, m, 0],
+                             pos[b, i, 1] - trees[b, m, 1]) < par[b, _ORHO]:
+                        cost += ocost
+                        break
+            before = batt[b, i]
+            after = max(before - cost, 0.0)
+            batt[b, i] = after
+            if before >= low and after < low:
+                _event(b, t1, _EV_LOW, i, -1, after, log)
+            if before > 0.0 and after <= 0.0:
+                _event(b, t1, _EV_DEPL, i, -1, after, log)
+            if after < low and not par[b, _RECH_AFTER] > 0.5:
+                _dock(b, i, t1, par, sv, log)
     if not startup:
         _burn(b, t1, par, tb.fires, sv, log)
-    _progress(b, t1, par, sv, log)
-    _finish(b, t1, par, sv)
+    # Lowest batteries, and the stuck test of every robot seeking a goal.
+    for i in range(pos.shape[1]):
+        if batt[b, i] < minbatt[b, i, 0]:
+            minbatt[b, i, 0] = batt[b, i]
+            minbatt[b, i, 1] = t1
+        mode = sv.mode[b, i]
+        seeking = mode == _SEEK or mode == _RET
+        if not seeking:
+            stuck_i[b, i] = -1
+            continue
+        tx, ty = target_now[b, i, 0], target_now[b, i, 1]
+        same_goal = stuck_f[b, i, 1] == tx and stuck_f[b, i, 2] == ty
+        # The distance to the goal is needed only when a progress window opens or closes.
+        if stuck_i[b, i] < 0 or not same_goal:
+            # Progress is measured at the new control points, whatever zone_test says.
+            cx, cy = _control_point(pos, head, par, b, i)
+            stuck_i[b, i] = t1
+            stuck_f[b, i, 0] = _norm(cx - tx, cy - ty)
+            stuck_f[b, i, 1] = tx
+            stuck_f[b, i, 2] = ty
+        elif t1 - stuck_i[b, i] >= _WINDOW:
+            cx, cy = _control_point(pos, head, par, b, i)
+            dist = _norm(cx - tx, cy - ty)
+            progress = stuck_f[b, i, 0] - dist
+            if progress < _PROGRESS:
+                _event(b, t1, _EV_STUCK, i, -1, progress, log)
+            stuck_i[b, i] = t1
+            stuck_f[b, i, 0] = dist
+    # Count the step; done at the step budget, or when every fire is out if asked.
+    sv.step[b] = t1
+    total = par[b, _STARTUP] + par[b, _STEPS]
+    if t1 >= total:
+        sv.done[b] = True
+    elif par[b, _STOP] > 0.5 and t1 > par[b, _STARTUP]:
+        out = True
+        for f in range(sv.inten.shape[1]):
+            if sv.inten[b, f] > par[b, _FTHR]:
+                out = False
+        if out:
+            sv.done[b] = True
 
 
-@_jit_inline
+@_jit
 def _move(b, i, t1, par, sv, ch, log):
     """Motion of robot i (none with external motion) and, unless the zone tests are
     pre-step, its new zone-test point; returns the centre it started from."""
@@ -769,35 +823,7 @@ def _move(b, i, t1, par, sv, ch, log):
     return x0, y0
 
 
-@_jit_inline
-def _drain(b, i, t1, x0, y0, tb, sv, log):
-    """Robot i's battery cost of the step (it moved from (x0, y0)), its low and depleted
-    events, and its recharge unless that comes after the fires."""
-    par, trees, pos, batt = tb.par, tb.trees, sv.pos, sv.batt
-    low = par[b, _LOW]
-    dcost = par[b, _DCOST]
-    ocost = par[b, _OCOST]
-    cost = par[b, _DECAY]
-    if dcost != 0.0:
-        cost += dcost * _norm(pos[b, i, 0] - x0, pos[b, i, 1] - y0)
-    if ocost > 0.0:
-        for m in range(trees.shape[1]):
-            if _norm(pos[b, i, 0] - trees[b, m, 0],
-                     pos[b, i, 1] - trees[b, m, 1]) < par[b, _ORHO]:
-                cost += ocost
-                break
-    before = batt[b, i]
-    after = max(before - cost, 0.0)
-    batt[b, i] = after
-    if before >= low and after < low:
-        _event(b, t1, _EV_LOW, i, -1, after, log)
-    if before > 0.0 and after <= 0.0:
-        _event(b, t1, _EV_DEPL, i, -1, after, log)
-    if after < low and not par[b, _RECH_AFTER] > 0.5:
-        _dock(b, i, t1, par, sv, log)
-
-
-@_jit_inline
+@_jit
 def _burn(b, t1, par, fires, sv, log):
     """The fires' update of the step (robots in a burning fire's zone lower it), then the
     recharges that come after it."""
@@ -840,56 +866,6 @@ def _burn(b, t1, par, fires, sv, log):
         for i in range(n):
             if batt[b, i] < low:
                 _dock(b, i, t1, par, sv, log)
-
-
-@_jit_inline
-def _progress(b, t1, par, sv, log):
-    """Lowest batteries, and the stuck test of every robot seeking a goal."""
-    pos, head, batt = sv.pos, sv.head, sv.batt
-    stuck_i, stuck_f, minbatt, target_now = sv.stuck_i, sv.stuck_f, sv.minbatt, sv.target
-    for i in range(pos.shape[1]):
-        if batt[b, i] < minbatt[b, i, 0]:
-            minbatt[b, i, 0] = batt[b, i]
-            minbatt[b, i, 1] = t1
-        mode = sv.mode[b, i]
-        seeking = mode == _SEEK or mode == _RET
-        if not seeking:
-            stuck_i[b, i] = -1
-            continue
-        tx, ty = target_now[b, i, 0], target_now[b, i, 1]
-        same_goal = stuck_f[b, i, 1] == tx and stuck_f[b, i, 2] == ty
-        # The distance to the goal is needed only when a progress window opens or closes.
-        if stuck_i[b, i] < 0 or not same_goal:
-            # Progress is measured at the new control points, whatever zone_test says.
-            cx, cy = _control_point(pos, head, par, b, i)
-            stuck_i[b, i] = t1
-            stuck_f[b, i, 0] = _norm(cx - tx, cy - ty)
-            stuck_f[b, i, 1] = tx
-            stuck_f[b, i, 2] = ty
-        elif t1 - stuck_i[b, i] >= _WINDOW:
-            cx, cy = _control_point(pos, head, par, b, i)
-            dist = _norm(cx - tx, cy - ty)
-            progress = stuck_f[b, i, 0] - dist
-            if progress < _PROGRESS:
-                _event(b, t1, _EV_STUCK, i, -1, progress, log)
-            stuck_i[b, i] = t1
-            stuck_f[b, i, 0] = dist
-
-
-@_jit_inline
-def _finish(b, t1, par, sv):
-    """Count the step; done at the step budget, or when every fire is out if asked."""
-    sv.step[b] = t1
-    total = par[b, _STARTUP] + par[b, _STEPS]
-    if t1 >= total:
-        sv.done[b] = True
-    elif par[b, _STOP] > 0.5 and t1 > par[b, _STARTUP]:
-        out = True
-        for f in range(sv.inten.shape[1]):
-            if sv.inten[b, f] > par[b, _FTHR]:
-                out = False
-        if out:
-            sv.done[b] = True
 
 
 @_jit
