@@ -38,8 +38,27 @@ import numpy as np
 
 from apfcheck.cbf.compiled import robotarium_qp
 from apfcheck.numerics import norm2, norm_from_squares, register_with_numba
-from apfcheck.sim import _force_hook
+from apfcheck.sim import _force_generated
 from apfcheck.sim.state import (
+    A_ARENA,
+    A_ARENA_I,
+    A_ARENA_T,
+    A_COLL,
+    A_COLL_I,
+    A_COLL_J,
+    A_COLL_T,
+    A_GAP,
+    A_GAP_I,
+    A_GAP_M,
+    A_GAP_T,
+    A_PAIR,
+    A_PAIR_I,
+    A_PAIR_J,
+    A_PAIR_T,
+    A_TREE,
+    A_TREE_I,
+    A_TREE_M,
+    A_TREE_T,
     MAX_EVENTS,
     ROBOTARIUM_GAMMA,
     ROBOTARIUM_SAFETY_RADIUS,
@@ -50,15 +69,16 @@ from apfcheck.sim.state import (
     P,
 )
 
-__all__ = ["HAVE_NUMBA", "advance", "advance_robotarium", "apply_all", "check_state",
-           "copy_events", "nominal_all"]
+__all__ = ["HAVE_NUMBA", "advance", "apply_all", "check_state", "copy_events", "nominal_all"]
 
-# The force hook: the paper's generated force, or another family's while
-# apfcheck.sim.kernel_cache loads a copy of this module for it. numba's disk cache is keyed
-# by the file, not by the force a copy was built with, so a copy is cached only when it was
-# loaded from a file in its own cache folder; else it is compiled in memory.
-_gen = _force_hook.force_module()
-_CACHE = _force_hook.numba_may_cache()
+# The force: the paper's generated one, unless apfcheck.sim.kernel_cache.load_kernels builds
+# a copy of this module for another family, in which case it presets ``_FORCE`` (that
+# family's generated module) and ``_FORCE_ON_DISK`` in the copy's namespace before running
+# it.  numba's disk cache is keyed by the file, not by the force a copy was built with, so a
+# copy is cached only when it was loaded from a file in its own cache folder; else it is
+# compiled in memory.
+_gen = globals().get("_FORCE") or _force_generated
+_CACHE = _gen is _force_generated or bool(globals().get("_FORCE_ON_DISK"))
 
 try:  # numba is optional: it only makes the same code fast.
     import numba
@@ -123,13 +143,6 @@ _SLACK = 1.0 + 1e-9
 _QP_GAMMA = ROBOTARIUM_GAMMA
 _QP_RADIUS = ROBOTARIUM_SAFETY_RADIUS
 
-# Columns of the accumulator array acc (B, N_ACC).
-A_PAIR, A_PAIR_T, A_PAIR_I, A_PAIR_J = 0, 1, 2, 3
-A_TREE, A_TREE_T, A_TREE_I, A_TREE_M = 4, 5, 6, 7
-A_GAP, A_GAP_T, A_GAP_I, A_GAP_M = 8, 9, 10, 11
-A_ARENA, A_ARENA_T, A_ARENA_I = 12, 13, 14
-A_COLL, A_COLL_T, A_COLL_I, A_COLL_J = 15, 16, 17, 18
-N_ACC = 19
 
 (_K_ATT, _K_REP, _PAIR_RHO0, _PAIR_OFF, _REPEL, _VMAX, _DT, _DECAY, _LOW, _RECH, _DCOST,
  _OCOST, _ECOST, _RED, _FTHR, _PAUSE, _UNI, _PROJ, _WMAX, _WHEEL, _WR, _BASE, _CDIST, _COFF,
@@ -139,7 +152,8 @@ N_ACC = 19
 
 
 @_jit
-def _event(b, t, kind, a, c, val, events, ev_val, ev_count):
+def _event(b, t, kind, a, c, val, log):
+    events, ev_val, ev_count = log
     k = ev_count[b]
     # The buffer grows on demand (see _room); at MAX_EVENTS, overflow is counted, not stored.
     if k < events.shape[1]:
@@ -152,17 +166,20 @@ def _event(b, t, kind, a, c, val, events, ev_val, ev_count):
 
 
 @_jit
-def _room(b, events, ev_count, room):
+def _room(b, log, room):
     # False when one more step could log past the current capacity (at most ``room`` events)
     # and the buffer may still grow: the kernel then returns so the caller can grow it.
-    cap = events.shape[1]
-    return cap >= _MAXE or ev_count[b] + room <= cap
+    cap = log.events.shape[1]
+    return cap >= _MAXE or log.ev_count[b] + room <= cap
 
 
 @_jit
-def copy_events(events, ev_val, new_events, new_val, ev_count):
-    """Copy each scenario's logged events into a larger (zeroed) buffer: only the used rows
-    are touched, so growing costs what was logged, not the batch times the capacity."""
+def copy_events(log, new):
+    """Copy each scenario's logged events into the larger (zeroed) buffers of the
+    :class:`~apfcheck.sim.state.Log` ``new``: only the used rows are touched, so growing costs
+    what was logged, not the batch times the capacity."""
+    events, ev_val, ev_count = log
+    new_events, new_val = new.events, new.ev_val
     cap = events.shape[1]
     for b in range(events.shape[0]):
         for k in range(min(ev_count[b], cap)):
@@ -205,6 +222,29 @@ def _rep_reach(rho0, off):
     # Distance beyond which a repeller's term is exactly zero and has no pole, for the
     # prefilter; -1 (never "outside") where that shortcut does not hold.
     return rho0 + off if (rho0 >= 0.0 and off >= 0.0) else -1.0
+
+
+# What one repeller does to a robot (see _repulsion).
+_FAR, _POLE, _PUSH = 0, 1, 2
+
+
+@_jit_inline
+def _repulsion(x, y, cx, cy, off, r0, reach, krep, tx, ty):
+    """One repeller's term of ``grad U`` at (x, y): ``(_PUSH, gx, gy)``, ``(_POLE, 0, 0)`` on
+    its pole, or ``(_FAR, 0, 0)`` where the term is exactly zero (so nothing is added: adding
+    0.0 would turn a -0.0 sum into +0.0)."""
+    dx = x - cx
+    dy = y - cy
+    # Far from the repeller (rho > rho0, no pole): its term is exactly zero.
+    if _FINITE_REACH and _outside(dx * dx + dy * dy, reach):
+        return _FAR, 0.0, 0.0
+    rho = _rep_rho(x, y, cx, cy, off)
+    if rho == 0.0 or rho == -off:
+        return _POLE, 0.0, 0.0
+    if rho <= r0 or not _FINITE_REACH:
+        hx, hy = _grad_rep_inside(x, y, cx, cy, off, krep, r0, tx, ty)
+        return _PUSH, hx, hy
+    return _FAR, 0.0, 0.0
 
 
 @_jit
@@ -340,54 +380,28 @@ def _assign_one(b, par, fires, pos, batt, inten, assign, fw, iw):
 
 
 @_jit_inline
-def _nominal_one(b, par, rep, fires, stargets, pos, head, batt, inten, assign, step,
-                 prev_avail, prev_burn, mode_now, target_now, u_out, cps_all, flags_robot,
-                 events, ev_val, ev_count, kassign, fw, iw):
+def _nominal_one(b, tb, sv, ch, log, wk):
     """Phase A for scenario b. Returns True when nearest-energy needs a new assignment that
     the kernel does not compute itself (``kassign[b]`` false, or the compiled solve failed)."""
+    par, stargets, fires = tb.par, tb.stargets, tb.fires
+    pos, head, batt, inten = sv.pos, sv.head, sv.batt, sv.inten
+    u_out, flags_robot = sv.u, ch.flags_robot
     n = pos.shape[1]
-    nf = inten.shape[1]
-    t = step[b]
+    t = sv.step[b]
     startup = t < par[b, _STARTUP]
-    low = par[b, _LOW]
-    thr = par[b, _FTHR]
-    fixed = par[b, _FIXED] > 0.5
-    if not startup and not fixed:
-        changed = False
-        for i in range(n):
-            a = 1 if (batt[b, i] >= low and batt[b, i] > 0.0) else 0
-            if a != prev_avail[b, i]:
-                changed = True
-        for f in range(nf):
-            a = 1 if inten[b, f] > thr else 0
-            if a != prev_burn[b, f]:
-                changed = True
-        if changed:
-            if kassign[b] == 0 or not _assign_one(b, par, fires, pos, batt, inten, assign, fw,
-                                                  iw):
-                return True
-            for i in range(n):
-                prev_avail[b, i] = 1 if (batt[b, i] >= low and batt[b, i] > 0.0) else 0
-            for f in range(nf):
-                prev_burn[b, f] = 1 if inten[b, f] > thr else 0
+    if not startup and par[b, _FIXED] <= 0.5 and _assignment_due(b, tb, sv, wk):
+        return True
     first = -1
-    for f in range(nf):
-        if inten[b, f] > thr:
+    for f in range(inten.shape[1]):
+        if inten[b, f] > par[b, _FTHR]:
             first = f
             break
-    cps = cps_all[b]
+    cps = sv.cps[b]
     for i in range(n):
         cx, cy = _control_point(pos, head, par, b, i)
         cps[i, 0] = cx
         cps[i, 1] = cy
-    k_att = par[b, _K_ATT]
-    krep = par[b, _K_REP]
-    repel = par[b, _REPEL] > 0.5
-    pair_off = par[b, _PAIR_OFF]
-    pair_rho0 = par[b, _PAIR_RHO0]
-    pair_reach = _rep_reach(pair_rho0, pair_off)
     vmax = par[b, _VMAX]
-    n_rep = rep.shape[1]
     for i in range(n):
         x = cps[i, 0]
         y = cps[i, 1]
@@ -397,21 +411,21 @@ def _nominal_one(b, par, rep, fires, stargets, pos, head, batt, inten, assign, s
         elif batt[b, i] <= 0.0:
             mode = _DEPL
             tx, ty = x, y
-        elif batt[b, i] < low:
+        elif batt[b, i] < par[b, _LOW]:
             mode = _RET
             tx, ty = par[b, _DX], par[b, _DY]
         else:
-            f = first if fixed else assign[b, i]
-            if f < 0 or inten[b, f] <= thr:
+            f = first if par[b, _FIXED] > 0.5 else sv.assign[b, i]
+            if f < 0 or inten[b, f] <= par[b, _FTHR]:
                 mode = _IDLE
                 tx, ty = x, y
             else:
                 tx, ty = fires[b, f, 0], fires[b, f, 1]
                 d = _norm(x - tx, y - ty)
                 mode = _EXT if d <= fires[b, f, 2] else _SEEK
-        mode_now[b, i] = mode
-        target_now[b, i, 0] = tx
-        target_now[b, i, 1] = ty
+        sv.mode[b, i] = mode
+        sv.target[b, i, 0] = tx
+        sv.target[b, i, 1] = ty
         # sim.idle: "stop" holds an idle robot still; "avoid" keeps only its repulsive force.
         # A depleted robot always holds still.
         avoid = mode == _IDLE and par[b, _IDLE_AVOID] > 0.5
@@ -439,49 +453,13 @@ def _nominal_one(b, par, rep, fires, stargets, pos, head, batt, inten, assign, s
             u_out[b, i, 0] = ux
             u_out[b, i, 1] = uy
             continue
-        if avoid:
-            gx, gy = 0.0, 0.0
-        else:
-            gx, gy = _grad_att(x, y, tx, ty, k_att)
-        pole = False
-        for r in range(n_rep):
-            cx, cy, off, r0 = rep[b, r, 0], rep[b, r, 1], rep[b, r, 2], rep[b, r, 3]
-            dx = x - cx
-            dy = y - cy
-            # Far from the repeller (rho > rho0, no pole): its term is exactly zero.
-            if _FINITE_REACH and _outside(dx * dx + dy * dy, _rep_reach(r0, off)):
-                continue
-            rho = _rep_rho(x, y, cx, cy, off)
-            if rho == 0.0 or rho == -off:
-                pole = True
-            elif rho <= r0 or not _FINITE_REACH:
-                hx, hy = _grad_rep_inside(x, y, cx, cy, off, krep, r0, tx, ty)
-                gx += hx
-                gy += hy
-        if repel:
-            for j in range(n):
-                if j == i:
-                    continue
-                cx, cy = cps[j, 0], cps[j, 1]
-                dx = x - cx
-                dy = y - cy
-                if _FINITE_REACH and _outside(dx * dx + dy * dy, pair_reach):
-                    continue
-                rho = _rep_rho(x, y, cx, cy, pair_off)
-                if rho == 0.0 or rho == -pair_off:
-                    pole = True
-                elif rho <= pair_rho0 or not _FINITE_REACH:
-                    hx, hy = _grad_rep_inside(x, y, cx, cy, pair_off, krep, pair_rho0, tx, ty)
-                    gx += hx
-                    gy += hy
-        ux = -gx
-        uy = -gy
+        ux, uy, pole = _apf_input(b, i, x, y, tx, ty, avoid, tb.rep, par, cps)
         if pole or not (math.isfinite(ux) and math.isfinite(uy)):
             # At a pole the direction is undefined; holding still is the only honest choice,
             # and it is logged (first time per robot) so no check mistakes it for a quiet run.
             if flags_robot[b, i, 2] == 0:
                 flags_robot[b, i, 2] = 1
-                _event(b, t, _EV_NONFIN, i, -1, 0.0, events, ev_val, ev_count)
+                _event(b, t, _EV_NONFIN, i, -1, 0.0, log)
             ux = 0.0
             uy = 0.0
         norm = _norm(ux, uy)
@@ -493,9 +471,82 @@ def _nominal_one(b, par, rep, fires, stargets, pos, head, batt, inten, assign, s
     return False
 
 
+# _assignment_due, _apf_input, _move and _burn are pieces of the phases kept under the
+# function-size limit; they are compiled as functions of their own, not force-inlined: LLVM
+# still inlines what pays, and force-inlining them cost 1.5 s more of a cold compile
+# (20.0 s against 18.6 s CPU for the first paper run) for no measured speed.
+@_jit
+def _assignment_due(b, tb, sv, wk):
+    """Re-assign ``nearest-energy`` in the kernel when the available robots or the burning
+    fires changed; True when Python must do it (see :func:`_nominal_one`)."""
+    par, batt, inten = tb.par, sv.batt, sv.inten
+    prev_avail, prev_burn = sv.prev_avail, sv.prev_burn
+    n = batt.shape[1]
+    nf = inten.shape[1]
+    low = par[b, _LOW]
+    thr = par[b, _FTHR]
+    changed = False
+    for i in range(n):
+        a = 1 if (batt[b, i] >= low and batt[b, i] > 0.0) else 0
+        if a != prev_avail[b, i]:
+            changed = True
+    for f in range(nf):
+        a = 1 if inten[b, f] > thr else 0
+        if a != prev_burn[b, f]:
+            changed = True
+    if not changed:
+        return False
+    if wk.kassign[b] == 0 or not _assign_one(b, par, tb.fires, sv.pos, batt, inten, sv.assign,
+                                             wk.fw, wk.iw):
+        return True
+    for i in range(n):
+        prev_avail[b, i] = 1 if (batt[b, i] >= low and batt[b, i] > 0.0) else 0
+    for f in range(nf):
+        prev_burn[b, f] = 1 if inten[b, f] > thr else 0
+    return False
+
+
+@_jit
+def _apf_input(b, i, x, y, tx, ty, avoid, rep, par, cps):
+    """``-grad U`` at robot i's control point (x, y) toward (tx, ty) (only the repulsion when
+    ``avoid``), unsaturated, and whether the point sits on a repeller's pole."""
+    krep = par[b, _K_REP]
+    pair_off = par[b, _PAIR_OFF]
+    pair_rho0 = par[b, _PAIR_RHO0]
+    pair_reach = _rep_reach(pair_rho0, pair_off)
+    if avoid:
+        gx, gy = 0.0, 0.0
+    else:
+        gx, gy = _grad_att(x, y, tx, ty, par[b, _K_ATT])
+    pole = False
+    for r in range(rep.shape[1]):
+        off, r0 = rep[b, r, 2], rep[b, r, 3]
+        hit, hx, hy = _repulsion(x, y, rep[b, r, 0], rep[b, r, 1], off, r0,
+                                 _rep_reach(r0, off), krep, tx, ty)
+        if hit == _POLE:
+            pole = True
+        elif hit == _PUSH:
+            gx += hx
+            gy += hy
+    if par[b, _REPEL] > 0.5:
+        for j in range(cps.shape[0]):
+            if j == i:
+                continue
+            hit, hx, hy = _repulsion(x, y, cps[j, 0], cps[j, 1], pair_off, pair_rho0,
+                                     pair_reach, krep, tx, ty)
+            if hit == _POLE:
+                pole = True
+            elif hit == _PUSH:
+                gx += hx
+                gy += hy
+    return -gx, -gy, pole
+
+
 @_jit_inline
-def _check_one(b, t, par, trees, pos, head, flags_pair, flags_tree, flags_robot, acc,
-               events, ev_val, ev_count, min_barrier):
+def _check_one(b, t, tb, sv, ch, log):
+    """The validity checks of scenario b on its state at step t (logged at t)."""
+    par, trees, pos, head = tb.par, tb.trees, sv.pos, sv.head
+    flags_pair, flags_tree, flags_robot, acc, min_barrier = ch
     n = pos.shape[1]
     nm = trees.shape[1]
     rr = par[b, _RR]
@@ -537,7 +588,7 @@ def _check_one(b, t, par, trees, pos, head, flags_pair, flags_tree, flags_robot,
                     a_pair, a_pair_i, a_pair_j = d, i, j
                 over = d < contact
                 if over and flags_pair[b, i, j, 1] == 0:
-                    _event(b, t, _EV_OVL, i, j, d, events, ev_val, ev_count)
+                    _event(b, t, _EV_OVL, i, j, d, log)
                 flags_pair[b, i, j, 1] = 1 if over else 0
             c2 = d2
             ex, ey = dx, dy
@@ -555,7 +606,7 @@ def _check_one(b, t, par, trees, pos, head, flags_pair, flags_tree, flags_robot,
                 a_coll, a_coll_i, a_coll_j = gap, i, j
             coll = gap < 0.0
             if coll and flags_pair[b, i, j, 0] == 0:
-                _event(b, t, _EV_COLL, i, j, dc, events, ev_val, ev_count)
+                _event(b, t, _EV_COLL, i, j, dc, log)
             flags_pair[b, i, j, 0] = 1 if coll else 0
         for m in range(nm):
             ex = xi - trees[b, m, 0]
@@ -573,11 +624,11 @@ def _check_one(b, t, par, trees, pos, head, flags_pair, flags_tree, flags_robot,
                 a_gap, a_gap_i, a_gap_m = gap, i, m
             hit = gap < 0.0
             if hit and flags_tree[b, i, m] == 0:
-                _event(b, t, _EV_TREE, i, m, gap, events, ev_val, ev_count)
+                _event(b, t, _EV_TREE, i, m, gap, log)
             flags_tree[b, i, m] = 1 if hit else 0
         out = xi < cx0 or xi > cx1 or yi < cy0 or yi > cy1
         if out and flags_robot[b, i, 0] == 0:
-            _event(b, t, _EV_BOUND, i, -1, 0.0, events, ev_val, ev_count)
+            _event(b, t, _EV_BOUND, i, -1, 0.0, log)
         flags_robot[b, i, 0] = 1 if out else 0
         margin = min(xi - ax0, ax1 - xi, yi - ay0, ay1 - yi)
         if margin < a_arena:
@@ -600,8 +651,10 @@ def _check_one(b, t, par, trees, pos, head, flags_pair, flags_tree, flags_robot,
 
 
 @_jit
-def _record_one(b, t, par, pos, head, batt, inten, mode_now, target_now, tr_pos, tr_head,
-                tr_cp, tr_batt, tr_int, tr_mode, tr_tgt):
+def _record_one(b, t, tb, sv, tr):
+    par, pos, head, batt, inten, mode_now, target_now = (tb.par, sv.pos, sv.head, sv.batt,
+                                                         sv.inten, sv.mode, sv.target)
+    tr_pos, tr_head, tr_cp, tr_batt, tr_int, tr_mode, tr_tgt = tr
     n = pos.shape[1]
     for i in range(n):
         tr_pos[b, t, i, 0] = pos[b, i, 0]
@@ -619,20 +672,19 @@ def _record_one(b, t, par, pos, head, batt, inten, mode_now, target_now, tr_pos,
 
 
 @_jit
-def _dock(b, i, t1, par, batt, mode_now, cps_all, events, ev_val, ev_count):
+def _dock(b, i, t1, par, sv, log):
+    batt, mode_now, cps_all = sv.batt, sv.mode, sv.cps
     # A low robot whose zone-test point (cps_all, see _apply_one) is within the dock radius is
     # recharged; the event keeps the level it had.
     if _norm(cps_all[b, i, 0] - par[b, _DX], cps_all[b, i, 1] - par[b, _DY]) <= par[b, _DR]:
         level = batt[b, i]
         batt[b, i] = par[b, _RECH]
         mode_now[b, i] = _CHG
-        _event(b, t1, _EV_RECH, i, -1, level, events, ev_val, ev_count)
+        _event(b, t1, _EV_RECH, i, -1, level, log)
 
 
 @_jit_inline
-def _apply_one(b, u, par, fires, trees, pos, head, batt, inten, step, done, mode_now,
-               target_now, flags_robot, stuck_i, stuck_f, minbatt, fire_out, events, ev_val,
-               ev_count, cps_all):
+def _apply_one(b, tb, sv, ch, log):
     """Phase B for scenario b: move with velocities u[b], then battery, dock and fires.
 
     On entry ``cps_all[b]`` holds the control points the step starts from (the nominal phase
@@ -644,67 +696,20 @@ def _apply_one(b, u, par, fires, trees, pos, head, batt, inten, step, done, mode
     update, so that step's freeze still sees the robot low; ``fire.burn = "current"`` lowers
     only the first fire still burning.
     """
-    n = pos.shape[1]
-    nf = inten.shape[1]
-    t = step[b]
-    t1 = t + 1
-    dt = par[b, _DT]
-    startup = t < par[b, _STARTUP]
-    uni = par[b, _UNI] > 0.5
-    low = par[b, _LOW]
-    decay = par[b, _DECAY]
-    dcost = par[b, _DCOST]
-    ocost = par[b, _OCOST]
-    fthr = par[b, _FTHR]
-    external = par[b, _EXTERNAL] > 0.5
-    pre_zones = par[b, _ZONES_PRE] > 0.5
-    recharge_after = par[b, _RECH_AFTER] > 0.5
-    for i in range(n):
-        ux = u[b, i, 0]
-        uy = u[b, i, 1]
-        x0, y0 = pos[b, i, 0], pos[b, i, 1]
-        if external:
-            # pos/head already hold the new state; u holds the previous centres.
-            x0, y0 = ux, uy
-        elif uni:
-            # The Robotarium's arithmetic, operation for operation (si_to_uni_dyn, the wheel
-            # round trip of its step, Euler): the closed loop amplifies last-digit differences.
-            th = head[b, i]
-            c = math.cos(th)
-            s = math.sin(th)
-            lp = par[b, _PROJ]
-            v = c * ux + s * uy
-            w = (1.0 / lp) * (-s * ux + c * uy)
-            wmax = par[b, _WMAX]
-            w = min(max(w, -wmax), wmax)
-            wr = par[b, _WR]
-            base = par[b, _BASE]
-            left = 1.0 / (2.0 * wr) * (2.0 * v - base * w)
-            right = 1.0 / (2.0 * wr) * (2.0 * v + base * w)
-            cap = par[b, _WHEEL]
-            over = abs(left) > cap or abs(right) > cap
-            if over and flags_robot[b, i, 1] == 0:
-                _event(b, t1, _EV_WHEEL, i, -1, max(abs(left), abs(right)), events, ev_val,
-                       ev_count)
-            flags_robot[b, i, 1] = 1 if over else 0
-            if par[b, _ROUND_TRIP] > 0.5:
-                left = min(max(left, -cap), cap)
-                right = min(max(right, -cap), cap)
-                v = wr / 2.0 * (left + right)
-                w = wr / base * (right - left)
-            pos[b, i, 0] = x0 + dt * c * v
-            pos[b, i, 1] = y0 + dt * s * v
-            th = th + dt * w
-            head[b, i] = math.atan2(math.sin(th), math.cos(th))
-        else:
-            pos[b, i, 0] = x0 + dt * ux
-            pos[b, i, 1] = y0 + dt * uy
-        if not pre_zones:
-            cx, cy = _control_point(pos, head, par, b, i)
-            cps_all[b, i, 0] = cx
-            cps_all[b, i, 1] = cy
+    par, trees = tb.par, tb.trees
+    pos, head, batt = sv.pos, sv.head, sv.batt
+    stuck_i, stuck_f, minbatt, target_now = sv.stuck_i, sv.stuck_f, sv.minbatt, sv.target
+    t1 = sv.step[b] + 1
+    startup = sv.step[b] < par[b, _STARTUP]
+    for i in range(pos.shape[1]):
+        x0, y0 = _move(b, i, t1, par, sv, ch, log)
         if not startup:
-            cost = decay
+            # The battery cost of the step (the robot moved from (x0, y0)), the low and
+            # depleted events, and the recharge unless it comes after the fires.
+            low = par[b, _LOW]
+            dcost = par[b, _DCOST]
+            ocost = par[b, _OCOST]
+            cost = par[b, _DECAY]
             if dcost != 0.0:
                 cost += dcost * _norm(pos[b, i, 0] - x0, pos[b, i, 1] - y0)
             if ocost > 0.0:
@@ -717,53 +722,19 @@ def _apply_one(b, u, par, fires, trees, pos, head, batt, inten, step, done, mode
             after = max(before - cost, 0.0)
             batt[b, i] = after
             if before >= low and after < low:
-                _event(b, t1, _EV_LOW, i, -1, after, events, ev_val, ev_count)
+                _event(b, t1, _EV_LOW, i, -1, after, log)
             if before > 0.0 and after <= 0.0:
-                _event(b, t1, _EV_DEPL, i, -1, after, events, ev_val, ev_count)
-            if after < low and not recharge_after:
-                _dock(b, i, t1, par, batt, mode_now, cps_all, events, ev_val, ev_count)
+                _event(b, t1, _EV_DEPL, i, -1, after, log)
+            if after < low and not par[b, _RECH_AFTER] > 0.5:
+                _dock(b, i, t1, par, sv, log)
     if not startup:
-        frozen = False
-        if par[b, _PAUSE] > 0.5:
-            for i in range(n):
-                if batt[b, i] < low:
-                    frozen = True
-        if not frozen:
-            ecost = par[b, _ECOST]
-            current_only = par[b, _BURN_CURRENT] > 0.5
-            for f in range(nf):
-                if inten[b, f] <= fthr:
-                    continue
-                fx, fy, fr = fires[b, f, 0], fires[b, f, 1], fires[b, f, 2]
-                count = 0
-                for i in range(n):
-                    if batt[b, i] <= 0.0:
-                        continue
-                    ex = cps_all[b, i, 0] - fx
-                    ey = cps_all[b, i, 1] - fy
-                    e2 = ex * ex + ey * ey
-                    if _outside(e2, fr) or _root(e2, ex, ey) > fr:
-                        continue
-                    count += 1
-                    if ecost > 0.0:
-                        batt[b, i] = max(batt[b, i] - ecost, 0.0)
-                if count > 0:
-                    inten[b, f] = max(inten[b, f] - par[b, _RED] * count, 0.0)
-                    if inten[b, f] <= fthr:
-                        fire_out[b, f] = t1
-                        _event(b, t1, _EV_OUT, f, count, inten[b, f], events, ev_val,
-                               ev_count)
-                if current_only:
-                    break  # the first fire still burning is the current one
-        if recharge_after:
-            for i in range(n):
-                if batt[b, i] < low:
-                    _dock(b, i, t1, par, batt, mode_now, cps_all, events, ev_val, ev_count)
-    for i in range(n):
+        _burn(b, t1, par, tb.fires, sv, log)
+    # Lowest batteries, and the stuck test of every robot seeking a goal.
+    for i in range(pos.shape[1]):
         if batt[b, i] < minbatt[b, i, 0]:
             minbatt[b, i, 0] = batt[b, i]
             minbatt[b, i, 1] = t1
-        mode = mode_now[b, i]
+        mode = sv.mode[b, i]
         seeking = mode == _SEEK or mode == _RET
         if not seeking:
             stuck_i[b, i] = -1
@@ -783,93 +754,135 @@ def _apply_one(b, u, par, fires, trees, pos, head, batt, inten, step, done, mode
             dist = _norm(cx - tx, cy - ty)
             progress = stuck_f[b, i, 0] - dist
             if progress < _PROGRESS:
-                _event(b, t1, _EV_STUCK, i, -1, progress, events, ev_val, ev_count)
+                _event(b, t1, _EV_STUCK, i, -1, progress, log)
             stuck_i[b, i] = t1
             stuck_f[b, i, 0] = dist
-    step[b] = t1
+    # Count the step; done at the step budget, or when every fire is out if asked.
+    sv.step[b] = t1
     total = par[b, _STARTUP] + par[b, _STEPS]
     if t1 >= total:
-        done[b] = True
+        sv.done[b] = True
     elif par[b, _STOP] > 0.5 and t1 > par[b, _STARTUP]:
         out = True
-        for f in range(nf):
-            if inten[b, f] > fthr:
+        for f in range(sv.inten.shape[1]):
+            if sv.inten[b, f] > par[b, _FTHR]:
                 out = False
         if out:
-            done[b] = True
+            sv.done[b] = True
 
 
 @_jit
-def check_state(par, trees, pos, head, step, flags_pair, flags_tree, flags_robot, acc, events,
-                ev_val, ev_count, min_barrier):
+def _move(b, i, t1, par, sv, ch, log):
+    """Motion of robot i (none with external motion) and, unless the zone tests are
+    pre-step, its new zone-test point; returns the centre it started from."""
+    u, pos, head = sv.u, sv.pos, sv.head
+    dt = par[b, _DT]
+    ux = u[b, i, 0]
+    uy = u[b, i, 1]
+    x0, y0 = pos[b, i, 0], pos[b, i, 1]
+    if par[b, _EXTERNAL] > 0.5:
+        # pos/head already hold the new state; u holds the previous centres.
+        x0, y0 = ux, uy
+    elif par[b, _UNI] > 0.5:
+        # The Robotarium's arithmetic, operation for operation (si_to_uni_dyn, the wheel
+        # round trip of its step, Euler): the closed loop amplifies last-digit differences.
+        th = head[b, i]
+        c = math.cos(th)
+        s = math.sin(th)
+        lp = par[b, _PROJ]
+        v = c * ux + s * uy
+        w = (1.0 / lp) * (-s * ux + c * uy)
+        wmax = par[b, _WMAX]
+        w = min(max(w, -wmax), wmax)
+        wr = par[b, _WR]
+        base = par[b, _BASE]
+        left = 1.0 / (2.0 * wr) * (2.0 * v - base * w)
+        right = 1.0 / (2.0 * wr) * (2.0 * v + base * w)
+        cap = par[b, _WHEEL]
+        over = abs(left) > cap or abs(right) > cap
+        flags_robot = ch.flags_robot
+        if over and flags_robot[b, i, 1] == 0:
+            _event(b, t1, _EV_WHEEL, i, -1, max(abs(left), abs(right)), log)
+        flags_robot[b, i, 1] = 1 if over else 0
+        if par[b, _ROUND_TRIP] > 0.5:
+            left = min(max(left, -cap), cap)
+            right = min(max(right, -cap), cap)
+            v = wr / 2.0 * (left + right)
+            w = wr / base * (right - left)
+        pos[b, i, 0] = x0 + dt * c * v
+        pos[b, i, 1] = y0 + dt * s * v
+        th = th + dt * w
+        head[b, i] = math.atan2(math.sin(th), math.cos(th))
+    else:
+        pos[b, i, 0] = x0 + dt * ux
+        pos[b, i, 1] = y0 + dt * uy
+    if not par[b, _ZONES_PRE] > 0.5:
+        cx, cy = _control_point(pos, head, par, b, i)
+        sv.cps[b, i, 0] = cx
+        sv.cps[b, i, 1] = cy
+    return x0, y0
+
+
+@_jit
+def _burn(b, t1, par, fires, sv, log):
+    """The fires' update of the step (robots in a burning fire's zone lower it), then the
+    recharges that come after it."""
+    batt, inten, cps_all = sv.batt, sv.inten, sv.cps
+    n = batt.shape[1]
+    low = par[b, _LOW]
+    fthr = par[b, _FTHR]
+    frozen = False
+    if par[b, _PAUSE] > 0.5:
+        for i in range(n):
+            if batt[b, i] < low:
+                frozen = True
+    if not frozen:
+        ecost = par[b, _ECOST]
+        current_only = par[b, _BURN_CURRENT] > 0.5
+        for f in range(inten.shape[1]):
+            if inten[b, f] <= fthr:
+                continue
+            fx, fy, fr = fires[b, f, 0], fires[b, f, 1], fires[b, f, 2]
+            count = 0
+            for i in range(n):
+                if batt[b, i] <= 0.0:
+                    continue
+                ex = cps_all[b, i, 0] - fx
+                ey = cps_all[b, i, 1] - fy
+                e2 = ex * ex + ey * ey
+                if _outside(e2, fr) or _root(e2, ex, ey) > fr:
+                    continue
+                count += 1
+                if ecost > 0.0:
+                    batt[b, i] = max(batt[b, i] - ecost, 0.0)
+            if count > 0:
+                inten[b, f] = max(inten[b, f] - par[b, _RED] * count, 0.0)
+                if inten[b, f] <= fthr:
+                    sv.fire_out[b, f] = t1
+                    _event(b, t1, _EV_OUT, f, count, inten[b, f], log)
+            if current_only:
+                break  # the first fire still burning is the current one
+    if par[b, _RECH_AFTER] > 0.5:
+        for i in range(n):
+            if batt[b, i] < low:
+                _dock(b, i, t1, par, sv, log)
+
+
+@_jit
+def check_state(tb, sv, ch, log):
     """Run the validity checks on the current state of every scenario (used at t = 0)."""
-    for b in range(pos.shape[0]):
-        _check_one(b, step[b], par, trees, pos, head, flags_pair, flags_tree, flags_robot, acc,
-                   events, ev_val, ev_count, min_barrier)
+    for b in range(sv.pos.shape[0]):
+        _check_one(b, sv.step[b], tb, sv, ch, log)
 
 
 @_jit
-def nominal_all(par, rep, fires, stargets, pos, head, batt, inten, assign, step, done,
-                prev_avail, prev_burn, mode_now, target_now, u_out, need, cps_all, flags_robot,
-                events, ev_val, ev_count, kassign, fw, iw):
+def nominal_all(tb, sv, ch, log, wk):
     """Phase A for every running scenario; ``need[b]`` says nearest-energy must re-assign."""
-    for b in range(pos.shape[0]):
-        need[b] = False
-        if done[b]:
+    for b in range(sv.pos.shape[0]):
+        sv.need[b] = False
+        if sv.done[b]:
             continue
-        need[b] = _nominal_one(b, par, rep, fires, stargets, pos, head, batt, inten, assign,
-                               step, prev_avail, prev_burn, mode_now, target_now, u_out,
-                               cps_all, flags_robot, events, ev_val, ev_count, kassign, fw,
-                               iw)
-
-
-@_jit
-def apply_all(u, par, fires, trees, pos, head, batt, inten, step, done, mode_now, target_now,
-              flags_pair, flags_tree, flags_robot, stuck_i, stuck_f, acc, minbatt, fire_out,
-              events, ev_val, ev_count, min_barrier, cps_all, record, tr_pos, tr_head, tr_cp,
-              tr_batt, tr_int, tr_mode, tr_tgt):
-    """Phase B, checks and recording for every running scenario, with given velocities."""
-    for b in range(pos.shape[0]):
-        if done[b]:
-            continue
-        _apply_one(b, u, par, fires, trees, pos, head, batt, inten, step, done, mode_now,
-                   target_now, flags_robot, stuck_i, stuck_f, minbatt, fire_out, events,
-                   ev_val, ev_count, cps_all)
-        t = step[b]
-        _check_one(b, t, par, trees, pos, head, flags_pair, flags_tree, flags_robot, acc,
-                   events, ev_val, ev_count, min_barrier)
-        if record:
-            _record_one(b, t, par, pos, head, batt, inten, mode_now, target_now, tr_pos,
-                        tr_head, tr_cp, tr_batt, tr_int, tr_mode, tr_tgt)
-
-
-@_jit
-def advance(par, rep, fires, trees, stargets, pos, head, batt, inten, assign, step, done,
-            prev_avail, prev_burn, mode_now, target_now, u, need, flags_pair, flags_tree,
-            flags_robot, stuck_i, stuck_f, acc, minbatt, fire_out, events, ev_val, ev_count,
-            min_barrier, cps_all, kassign, fw, iw, room, record, tr_pos, tr_head, tr_cp, tr_batt,
-            tr_int, tr_mode, tr_tgt):
-    """Run each unfiltered scenario until it is done, needs a new assignment Python makes
-    (``need``), or its event buffer needs to grow (neither done nor need)."""
-    for b in range(pos.shape[0]):
-        need[b] = False
-        while not done[b]:
-            if not _room(b, events, ev_count, room):
-                break
-            if _nominal_one(b, par, rep, fires, stargets, pos, head, batt, inten, assign, step,
-                            prev_avail, prev_burn, mode_now, target_now, u, cps_all,
-                            flags_robot, events, ev_val, ev_count, kassign, fw, iw):
-                need[b] = True
-                break
-            _apply_one(b, u, par, fires, trees, pos, head, batt, inten, step, done, mode_now,
-                       target_now, flags_robot, stuck_i, stuck_f, minbatt, fire_out, events,
-                       ev_val, ev_count, cps_all)
-            t = step[b]
-            _check_one(b, t, par, trees, pos, head, flags_pair, flags_tree, flags_robot, acc,
-                       events, ev_val, ev_count, min_barrier)
-            if record:
-                _record_one(b, t, par, pos, head, batt, inten, mode_now, target_now, tr_pos,
-                            tr_head, tr_cp, tr_batt, tr_int, tr_mode, tr_tgt)
+        sv.need[b] = _nominal_one(b, tb, sv, ch, log, wk)
 
 
 @_jit_inline
@@ -897,44 +910,71 @@ def _filter_one(b, par, pos, head, u, cps_all, startup, qw):
     return True
 
 
+@_jit_inline
+def _certify(b, tb, sv, qw):
+    """:func:`_filter_one` on scenario b; on failure ``sv.u[b]`` is restored to the nominal
+    input (for the caller's Clarabel path) and False returned."""
+    u = sv.u
+    # Kept for the fallback: the compiled solve changes u only when it succeeds, but the
+    # start-up's second solve follows a clip.
+    for i in range(u.shape[1]):
+        qw[9][b, i, 0] = u[b, i, 0]
+        qw[9][b, i, 1] = u[b, i, 1]
+    startup = sv.step[b] < tb.par[b, _STARTUP]
+    if _filter_one(b, tb.par, sv.pos, sv.head, u, sv.cps, startup, qw):
+        return True
+    for i in range(u.shape[1]):
+        u[b, i, 0] = qw[9][b, i, 0]
+        u[b, i, 1] = qw[9][b, i, 1]
+    return False
+
+
 @_jit
-def advance_robotarium(par, rep, fires, trees, stargets, pos, head, batt, inten, assign, step,
-                       done, prev_avail, prev_burn, mode_now, target_now, u, need, fallback,
-                       flags_pair, flags_tree, flags_robot, stuck_i, stuck_f, acc, minbatt,
-                       fire_out, events, ev_val, ev_count, min_barrier, cps_all, kassign, fw, iw,
-                       room, qw, record, tr_pos, tr_head, tr_cp, tr_batt, tr_int, tr_mode, tr_tgt):
-    """:func:`advance` with the Robotarium certificate solved in the kernel.  A scenario stops
-    with ``need`` (re-assignment) or ``fallback`` (the compiled QP gave no verified answer;
-    ``u`` then holds this step's nominal input for the caller's Clarabel path), or to let the
-    caller grow the event buffer."""
-    for b in range(pos.shape[0]):
-        need[b] = False
-        fallback[b] = False
-        while not done[b]:
-            if not _room(b, events, ev_count, room):
+def _steps(b, once, tb, sv, ch, log, wk, tr, qw):
+    """The one step loop of scenario b: nominal input, certificate, motion and books, checks,
+    record.  ``once``: one step with the given ``sv.u`` (no nominal phase, no certificate).
+    Otherwise run until done, until a re-assignment Python makes is due (``need``), until the
+    event buffer must grow (neither), or, with the Robotarium certificate's work arrays ``qw``
+    (None: unfiltered), until its compiled QP gives no verified answer (``fallback``).  The
+    ``qw is None`` tests are decided when numba compiles, so the unfiltered kernels never
+    compile the QP."""
+    while not sv.done[b]:
+        if not once:
+            if not _room(b, log, wk.room):
                 break
-            if _nominal_one(b, par, rep, fires, stargets, pos, head, batt, inten, assign, step,
-                            prev_avail, prev_burn, mode_now, target_now, u, cps_all,
-                            flags_robot, events, ev_val, ev_count, kassign, fw, iw):
-                need[b] = True
+            if _nominal_one(b, tb, sv, ch, log, wk):
+                sv.need[b] = True
                 break
-            # Kept for the fallback: the compiled solve changes u only when it succeeds,
-            # but the start-up's second solve follows a clip.
-            for i in range(pos.shape[1]):
-                qw[9][b, i, 0] = u[b, i, 0]
-                qw[9][b, i, 1] = u[b, i, 1]
-            if not _filter_one(b, par, pos, head, u, cps_all, step[b] < par[b, _STARTUP], qw):
-                for i in range(pos.shape[1]):
-                    u[b, i, 0] = qw[9][b, i, 0]
-                    u[b, i, 1] = qw[9][b, i, 1]
-                fallback[b] = True
-                break
-            _apply_one(b, u, par, fires, trees, pos, head, batt, inten, step, done, mode_now,
-                       target_now, flags_robot, stuck_i, stuck_f, minbatt, fire_out, events,
-                       ev_val, ev_count, cps_all)
-            t = step[b]
-            _check_one(b, t, par, trees, pos, head, flags_pair, flags_tree, flags_robot, acc,
-                       events, ev_val, ev_count, min_barrier)
-            if record:
-                _record_one(b, t, par, pos, head, batt, inten, mode_now, target_now, tr_pos,
-                            tr_head, tr_cp, tr_batt, tr_int, tr_mode, tr_tgt)
+            if qw is not None:
+                if not _certify(b, tb, sv, qw):
+                    sv.fallback[b] = True
+                    break
+        _apply_one(b, tb, sv, ch, log)
+        t = sv.step[b]
+        _check_one(b, t, tb, sv, ch, log)
+        if wk.record:
+            _record_one(b, t, tb, sv, tr)
+        if once:
+            break
+
+
+@_jit
+def apply_all(tb, sv, ch, log, wk, tr):
+    """Phase B, checks and recording for every running scenario, with given velocities
+    ``sv.u``."""
+    for b in range(sv.pos.shape[0]):
+        _steps(b, True, tb, sv, ch, log, wk, tr, None)
+
+
+@_jit
+def advance(tb, sv, ch, log, wk, tr, qw):
+    """Run each scenario until it is done, needs a new assignment Python makes (``need``),
+    or its event buffer needs to grow (neither done nor need).  With the Robotarium
+    certificate's work arrays ``qw`` (not None) the certificate is solved in the kernel, and a
+    scenario also stops with ``fallback`` when the compiled QP gave no verified answer
+    (``u`` then holds this step's nominal input for the caller's Clarabel path)."""
+    for b in range(sv.pos.shape[0]):
+        sv.need[b] = False
+        if qw is not None:
+            sv.fallback[b] = False
+        _steps(b, False, tb, sv, ch, log, wk, tr, qw)
