@@ -194,6 +194,46 @@ def _selected_claims(claims: list[Path] | None, claims_glob: str, builtin: bool 
     return collected
 
 
+#: ``verify`` options declared apart, so its signature stays readable.
+_TimingsOption = Annotated[
+    bool,
+    typer.Option(
+        "--timings",
+        help="Record the start time and how long each claim took. Without it the reports "
+        "hold no wall-clock data and two runs with the same seed are byte-identical.",
+    ),
+]
+
+_SensitivityRunsOption = Annotated[
+    int | None,
+    typer.Option("--sensitivity-runs", metavar="N",
+                 help="Override the profile's budget of re-runs under other assumption "
+                 "readings (0 turns the sensitivity pass off)."),
+]
+
+_WorkersOption = Annotated[
+    int | None,
+    typer.Option("--workers", metavar="N",
+                 help="Worker processes for the claim runs and the sensitivity re-runs "
+                 "(default: the number of cores; 1 runs everything in this process). "
+                 "The report is the same for any N."),
+]
+
+_SchedulerOption = Annotated[
+    str | None,
+    typer.Option("--scheduler", metavar="ADDRESS",
+                 help="Run the claim runs and re-runs on the Dask cluster at ADDRESS "
+                 "(e.g. tcp://10.0.0.5:8786); its workers need apfcheck installed."),
+]
+
+_WhereOption = Annotated[
+    list[Path] | None,
+    typer.Option("--where", metavar="DIR",
+                 help="Add a \"where it holds\" section to report.md/.html from the sweep "
+                 "(sweep.json) and pavings (apfcheck region *.json) in DIR; repeat."),
+]
+
+
 @app.command()
 def verify(
     scenario: Annotated[
@@ -252,44 +292,16 @@ def verify(
     seed: Annotated[
         int | None, typer.Option("--seed", metavar="N", help="Override the profile's seed.")
     ] = None,
-    timings: Annotated[
-        bool,
-        typer.Option(
-            "--timings",
-            help="Record the start time and how long each claim took. Without it the reports "
-            "hold no wall-clock data and two runs with the same seed are byte-identical.",
-        ),
-    ] = False,
+    timings: _TimingsOption = False,
     force: Annotated[
         bool, typer.Option("--force", help="Run scenarios over the work budgets of "
                            "docs/limits.md (many trees, robots x steps), and --workers over "
                            "the cores, instead of refusing.")
     ] = False,
-    sensitivity_runs: Annotated[
-        int | None,
-        typer.Option("--sensitivity-runs", metavar="N",
-                     help="Override the profile's budget of re-runs under other assumption "
-                     "readings (0 turns the sensitivity pass off)."),
-    ] = None,
-    workers: Annotated[
-        int | None,
-        typer.Option("--workers", metavar="N",
-                     help="Worker processes for the claim runs and the sensitivity re-runs "
-                     "(default: the number of cores; 1 runs everything in this process). "
-                     "The report is the same for any N."),
-    ] = None,
-    scheduler: Annotated[
-        str | None,
-        typer.Option("--scheduler", metavar="ADDRESS",
-                     help="Run the claim runs and re-runs on the Dask cluster at ADDRESS "
-                     "(e.g. tcp://10.0.0.5:8786); its workers need apfcheck installed."),
-    ] = None,
-    where: Annotated[
-        list[Path] | None,
-        typer.Option("--where", metavar="DIR",
-                     help="Add a \"where it holds\" section to report.md/.html from the sweep "
-                     "(sweep.json) and pavings (apfcheck region *.json) in DIR; repeat."),
-    ] = None,
+    sensitivity_runs: _SensitivityRunsOption = None,
+    workers: _WorkersOption = None,
+    scheduler: _SchedulerOption = None,
+    where: _WhereOption = None,
 ) -> int:
     """Check every claim on every scenario and write the reports."""
     from apfcheck.fileio import check_out_dir
@@ -306,12 +318,7 @@ def verify(
     check_out_dir(out, subfolder=FIGURES_DIR if shows_figures else None)
     if not claims_glob:
         raise InvalidArgument("claims-glob: expected a file pattern, got ''")
-    where_items = []
-    if where:
-        from apfcheck.sweep.where import load_where
-
-        for folder in where:
-            where_items += load_where(folder)
+    where_items = _where_items(where or [])
     scenarios = _load_scenarios(scenario or [])
     from apfcheck.scenario import limits
 
@@ -329,11 +336,34 @@ def verify(
             f"scenarios {', '.join(scenarios)} (their content lacks what the claims need)"
         )
         return ExitCode.NO_CLAIMS
+    return _audit_and_report(collected, scenarios, settings, out=out, formats=format_names,
+                             timings=timings, where=where_items, force=force,
+                             workers=workers, scheduler=scheduler, fail_on=fail_on)
 
+
+def _where_items(folders: list[Path]) -> list:
+    """The sweeps and pavings of every ``--where`` folder, loaded (and checked) up front."""
+    if not folders:
+        return []
+    from apfcheck.sweep.where import load_where
+
+    items: list = []
+    for folder in folders:
+        items += load_where(folder)
+    return items
+
+
+def _audit_and_report(collected: list, scenarios: dict, settings, *, out: Path, formats,
+                      timings: bool, where: list, force: bool, workers: int | None,
+                      scheduler: str | None, fail_on: str) -> int:
+    """Run the claims, write the reports (a partial set when the run stops early), print the
+    summary and return the exit code."""
     from apfcheck.claims import run_claims
     from apfcheck.report import write_reports
     from apfcheck.report.write import OutputLock
+    from apfcheck.scenario import limits
 
+    format_names, where_items = formats, where
     lock = OutputLock(out)
     try:
         with lock:
