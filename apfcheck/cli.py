@@ -363,7 +363,6 @@ def _audit_and_report(collected: list, scenarios: dict, settings, *, out: Path, 
     from apfcheck.report.write import OutputLock
     from apfcheck.scenario import limits
 
-    format_names, where_items = formats, where
     lock = OutputLock(out)
     try:
         with lock:
@@ -375,10 +374,10 @@ def _audit_and_report(collected: list, scenarios: dict, settings, *, out: Path, 
                 partial = getattr(exc, "partial_audit", None)
                 if partial is None:
                     raise
-                return _write_partial(partial, exc, out, format_names, timings, write_reports)
+                return _write_partial(partial, exc, out, formats, timings, write_reports)
             if not timings:
                 audit = audit.without_timings()
-            paths = write_reports(audit, out, format_names, where=where_items)
+            paths = write_reports(audit, out, formats, where=where)
     except BaseException:
         # Nothing written (a crash, Ctrl-C before any claim finished, a full disk): the
         # folders this run created go too, once the lock file is gone.

@@ -59,16 +59,13 @@ def need_tokens() -> tuple[str, ...]:
     from apfcheck.scenario.io import PRESETS
     from apfcheck.scenario.model import ATTRACTIVE_FAMILIES, DYNAMICS, FILTERS, REPULSIVE_FAMILIES
 
-    dynamics, repulsive, attractive, presets = (DYNAMICS, REPULSIVE_FAMILIES,
-                                                ATTRACTIVE_FAMILIES, PRESETS)
-    filters = [f for f in FILTERS if f != "none"]
     return (
         "fires", "trees", "robots>=N", "lyapunov",
-        *(f"dynamics:{d}" for d in dynamics),
-        "filter", *(f"filter:{f}" for f in filters),
-        *(f"repulsive:{r}" for r in repulsive),
-        *(f"attractive:{a}" for a in attractive),
-        *(f"preset:{p}" for p in presets),
+        *(f"dynamics:{d}" for d in DYNAMICS),
+        "filter", *(f"filter:{f}" for f in FILTERS if f != "none"),
+        *(f"repulsive:{r}" for r in REPULSIVE_FAMILIES),
+        *(f"attractive:{a}" for a in ATTRACTIVE_FAMILIES),
+        *(f"preset:{p}" for p in PRESETS),
     )
 
 

@@ -22,9 +22,8 @@ Optional APIs used, by exact name:
 
 from __future__ import annotations
 
-import contextlib
 import importlib
-from collections.abc import Callable, Iterator, Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any
 
@@ -32,6 +31,7 @@ import numpy as np
 
 from apfcheck.claims.verdict import Status
 from apfcheck.errors import InvalidArgument, SafetyTimeLimit, safety_stop_reason
+from apfcheck.timelimit import alarm
 
 if TYPE_CHECKING:
     from apfcheck.claims import AuditResult
@@ -407,7 +407,7 @@ def _equilibrium_report(scenario: Scenario, goal: Sequence[float], *, timeout_s:
     # A figure only needs the interval certification; the 50-digit re-validation is what a
     # claim relies on, and it would double the cost of every report.
     try:
-        with _time_limit(timeout_s):
+        with alarm(timeout_s, _FigureTimeout):  # main thread only; else no limit
             return find(scenario, tuple(goal), revalidate=False)
     except _FigureTimeout:
         raise SafetyTimeLimit(
@@ -445,7 +445,7 @@ def basin_data(scenario: Scenario, goal: Sequence[float], *, n: int = 61,
     if isinstance(compute, Unavailable):
         return compute
     try:
-        with _time_limit(timeout_s):
+        with alarm(timeout_s, _FigureTimeout):
             result = compute(scenario, tuple(goal), n=n, report=report)
     except _FigureTimeout:
         raise SafetyTimeLimit(f"figure data: basins {safety_stop_reason(timeout_s)}") from None
@@ -479,7 +479,7 @@ def sim_data(scenario: Scenario, *, steps: int | None = None,
     if isinstance(simulate, Unavailable):
         return simulate
     try:
-        with _time_limit(timeout_s):
+        with alarm(timeout_s, _FigureTimeout):
             result = simulate(scenario, steps=steps, record=True)
     except _FigureTimeout:
         raise SafetyTimeLimit(f"figure data: simulate {safety_stop_reason(timeout_s)}") from None
@@ -552,19 +552,6 @@ def _replay(claim_id: str, scenario_name: str, corrected: bool,
     sim = sim_data(scenario, steps=max(step, 1))
     return Counterexample(claim_id, scenario_name, corrected, step, robots,
                           scene_layout(scenario), sim)
-
-
-@contextlib.contextmanager
-def _time_limit(seconds: float) -> Iterator[None]:
-    """Raise _FigureTimeout in the block after ``seconds`` (main thread only; else no limit).
-
-    An outer alarm (the claims runner's) is restored afterwards; none is active while reports
-    are written.
-    """
-    from apfcheck.timelimit import alarm
-
-    with alarm(seconds, _FigureTimeout):
-        yield
 
 
 def _pair(value: Any, what: str) -> tuple[float, float]:
