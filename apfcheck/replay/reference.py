@@ -524,14 +524,17 @@ def _inputs(s, rules: _Rules, cps: np.ndarray, batt: np.ndarray, burning: list[b
 
 def _filtered(s, cps: np.ndarray, u: np.ndarray, startup: bool) -> np.ndarray:
     """The scenario's safety filter applied to ``u`` (at start-up: filter, clip, filter)."""
-    passes = 2 if startup else 1
-    for k in range(passes):
-        if k == 1:  # the script's start-up loop clips to max_speed between the two filters
-            u = _clip_rows(u, s.robots.max_speed)
+
+    def once(v: np.ndarray) -> np.ndarray:
         if s.sim.filter == "robotarium":
-            u = _robotarium_filter(cps, u)
-        elif s.sim.filter == "cbf":
-            u = _cbf_filter(s, cps, u)
+            return _robotarium_filter(cps, v)
+        if s.sim.filter == "cbf":
+            return _cbf_filter(s, cps, v)
+        return v
+
+    u = once(u)
+    if startup:  # the script's start-up loop clips to max_speed between the two filters
+        u = once(_clip_rows(u, s.robots.max_speed))
     return u
 
 
