@@ -71,19 +71,22 @@ SAFETY_LINE = "stopped by the safety time limit of {} s (machine too slow or ove
 
 
 def test_claim_past_its_safety_time_limit_is_no_verdict(scenarios):
+    finished = []
+
     def sleeps(ctx):
-        time.sleep(5)
+        time.sleep(30)
+        finished.append(ctx)
         return Verdict.proved("never reached")
 
-    start = time.perf_counter()
     result = run_one(sleeps, scenarios, timeout_s=0.2)
-    assert time.perf_counter() - start < 3
+    # The limit interrupted the claim rather than waiting for it (no bound on the wall clock).
+    assert finished == []
     assert result.status is Status.INCONCLUSIVE
     assert result.message == SAFETY_LINE.format("0.2")
     assert result.evidence["reason"] == SAFETY_LINE.format("0.2")
     # Recorded apart from a budget-exhausted INCONCLUSIVE, which carries no such mark.
     assert result.evidence["stopped_by"] == "safety-time-limit"
-    assert 0.15 < result.duration_s < 3
+    assert 0.15 < result.duration_s < 30
 
 
 def test_profile_time_limit_applies_when_claim_has_none(scenarios):

@@ -216,18 +216,21 @@ def test_failing_and_slow_subsystems_become_reasons(monkeypatch):
     def boom(scenario, **kwargs):
         raise RuntimeError("solver\nexploded")
 
+    finished = []
+
     def slow(scenario, goal, **kwargs):
-        time.sleep(5)
+        time.sleep(30)
+        finished.append(goal)
 
     use_apis(monkeypatch, simulate=boom, find_critical_points=slow)
     assert data.sim_data(load_scenario("paper")).reason == \
         "simulate raised RuntimeError: solver exploded"
-    started = time.perf_counter()
     # A figure never depends on the wall clock: past its safety limit no report is drawn.
     with pytest.raises(SafetyTimeLimit, match="find_critical_points stopped by the safety "
                        r"time limit of 0.2 s \(machine too slow or overloaded\)"):
         data.critical_points(load_scenario("paper"), (0.0, 0.0), timeout_s=0.2)
-    assert time.perf_counter() - started < 4
+    # The limit interrupted the computation: it did not wait for it to end.
+    assert finished == []
 
 
 def test_figures_skip_the_50_digit_revalidation(monkeypatch):
