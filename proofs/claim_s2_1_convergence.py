@@ -12,6 +12,7 @@ from __future__ import annotations
 import math
 
 from apfcheck.claims import Corrected, RecheckResult, Verdict, Witness, claim
+from apfcheck.claims.evidence import CertifiedPoint
 from apfcheck.equilibria import find_critical_points, scenario_goals
 from apfcheck.equilibria.basins import basins
 from apfcheck.equilibria.revalidate import revalidate_point
@@ -37,15 +38,6 @@ def _analysis(scenario, settings):
     return tuple(out)
 
 
-def _cp_summary(cp) -> dict:
-    d = {"type": cp.type, "point": [round(cp.point[0], 9), round(cp.point[1], 9)],
-         "certified": cp.certified, "revalidated": cp.revalidated, "U": cp.U}
-    if cp.ring is not None:
-        d["ring_radius"] = cp.ring.radius
-        d["ring_center"] = list(cp.ring.center)
-    return d
-
-
 def _enlarged(report) -> bool:
     """Whether the enumeration's domain is more than the arena (a ring at the arena's edge)."""
     return len(report.domain) > 1
@@ -56,11 +48,11 @@ def _goal_evidence(entry) -> dict:
     out = {"goal": spec, "position": list(goal), "complete": report.complete,
            "index_sum": report.index_sum, "boundary_winding": report.boundary_winding,
            "undecided_boxes": len(report.undecided),
-           "critical_points": [_cp_summary(cp) for cp in report.critical_points],
+           "critical_points": [CertifiedPoint.of(cp) for cp in report.critical_points],
            "notes": list(report.notes), "certification_stats": dict(report.stats),
            "basins_gradient_flow": flow.summary(), "basins_discrete": disc.summary()}
     if _enlarged(report):
-        # Only where it differs from the arena, so the other goals' evidence is as before.
+        # Only where it differs from the arena (a ring reaching the arena's edge).
         out["domain"] = [list(rect) for rect in report.domain]
     return out
 
@@ -70,13 +62,7 @@ def _usable(cp) -> bool:
 
 
 def _witness(scenario, spec: str, goal, cp) -> Witness:
-    data = {"point": list(cp.point), "goal": list(goal), "type": cp.type,
-            "enclosure": [list(cp.enclosure[0]), list(cp.enclosure[1])], "goal_spec": spec,
-            "hessian_eigenvalues": list(cp.hessian_eigenvalues),
-            "on_switching_circle": cp.on_switching_circle}
-    if cp.ring is not None:
-        data["ring"] = {"center": list(cp.ring.center), "radius": cp.ring.radius,
-                        "radius_enclosure": list(cp.ring.radius_enclosure)}
+    data = CertifiedPoint.of(cp, goal=goal, goal_spec=spec).witness_data()
 
     def recheck(w: Witness) -> RecheckResult:
         # Independent of the SymPy/codac/numpy path: eq. (1)-(2) re-implemented in mpmath.
@@ -234,6 +220,18 @@ def _why(analysis, reason: str) -> str:
     return f"{reason}: {'; '.join(spent)}" if spent else reason
 
 
+def _without_witness(analysis, proved: str, evidence: dict, corrected: Corrected, *,
+                     incomplete: str = "enumeration incomplete") -> Verdict:
+    """The verdict of a claim no certified critical point refutes: PROVED with ``proved`` when
+    every goal's enumeration is complete, else INCONCLUSIVE, naming the incomplete goals."""
+    missing = _incomplete(analysis)
+    if missing:
+        return Verdict.inconclusive(f"{incomplete} for {', '.join(missing)}",
+                                    reason=_why(analysis, "undecided boxes or failed index check"),
+                                    evidence=evidence, corrected=corrected)
+    return Verdict.proved(proved, evidence=evidence, corrected=corrected)
+
+
 @claim(
     id="thm1.convergence",
     source="§2.1.1 Theorem 1",
@@ -260,15 +258,10 @@ def check_thm1_convergence(ctx):
             f"goal {spec}: U has {_describe_witness(cp, rank, frac, n_starts)}{pole}; "
             "trajectories that reach it stay there and never reach q_g",
             _witness(ctx.scenario, spec, goal, cp), evidence=evidence, corrected=corrected)
-    missing = _incomplete(analysis)
-    if missing:
-        return Verdict.inconclusive("no critical point other than the goal was certified, but "
-                                    f"the enumeration is incomplete for {', '.join(missing)}",
-                                    reason=_why(analysis, "undecided boxes or failed index check"),
-                                    evidence=evidence, corrected=corrected)
-    return Verdict.proved("for every goal the goal is the only critical point in the arena "
-                          "(certified complete enumeration)", evidence=evidence,
-                          corrected=corrected)
+    return _without_witness(analysis, "for every goal the goal is the only critical point in "
+                            "the arena (certified complete enumeration)", evidence, corrected,
+                            incomplete="no critical point other than the goal was certified, "
+                            "but the enumeration is incomplete")
 
 
 @claim(
@@ -293,11 +286,11 @@ def check_thm3_stability(ctx):
         corrected = Corrected(statement, Verdict.proved(
             f"{len(ok_minima)} minima (or rings of minima) certified by interval Hessians and "
             "re-validated in mpmath", evidence={"minima": [
-                {"goal": s, **_cp_summary(cp)} for s, cp in ok_minima]}))
+                CertifiedPoint.of(cp, goal_spec=s) for s, cp in ok_minima]}))
     else:
         corrected = Corrected(statement, Verdict.inconclusive(
             "some minimum is not certified or not re-validated", reason="certification gap",
-            evidence={"minima": [{"goal": s, **_cp_summary(cp)} for s, cp in minima]}))
+            evidence={"minima": [CertifiedPoint.of(cp, goal_spec=s) for s, cp in minima]}))
     found = _strongest(ctx.scenario, analysis)
     if found is not None:
         spec, goal, cp, rank, frac = found
@@ -314,13 +307,8 @@ def check_thm3_stability(ctx):
         return Verdict.refuted(
             f"goal {spec}: {_describe_witness(cp, rank, frac, n_starts)}: {why}",
             _witness(ctx.scenario, spec, goal, cp), evidence=evidence, corrected=corrected)
-    missing = _incomplete(analysis)
-    if missing:
-        return Verdict.inconclusive(f"enumeration incomplete for {', '.join(missing)}",
-                                    reason=_why(analysis, "undecided boxes or failed index check"),
-                                    evidence=evidence, corrected=corrected)
-    return Verdict.proved("every equilibrium is a certified strict minimum", evidence=evidence,
-                          corrected=corrected)
+    return _without_witness(analysis, "every equilibrium is a certified strict minimum",
+                            evidence, corrected)
 
 
 def _joint_evidence(scenario, settings) -> dict:
@@ -377,15 +365,8 @@ def check_lasalle(ctx):
             f"({cp.point[0]:.6f}, {cp.point[1]:.6f}), {where}: an equilibrium and hence an "
             "invariant set that is not the goal", _witness(ctx.scenario, spec, goal, cp),
             evidence=evidence, corrected=corrected)
-    if missing:
-        return Verdict.inconclusive(f"enumeration incomplete for {', '.join(missing)}",
-                                    reason=_why(analysis, "undecided boxes or failed index check"),
-                                    evidence=evidence, corrected=corrected)
-    return Verdict.proved("the goal is the only equilibrium for every goal", evidence=evidence,
-                          corrected=corrected)
-
-
-#: ``kind="finding"`` once the claim decorator knows kinds; until then the statement says so.
+    return _without_witness(analysis, "the goal is the only equilibrium for every goal",
+                            evidence, corrected)
 
 
 @claim(

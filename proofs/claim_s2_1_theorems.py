@@ -402,10 +402,6 @@ def _sampled_quotient(model, scenario, classes, ctx, *, eps) -> dict:
     return {"pairs": len(a), "max": float(np.max(q)) if len(q) else 0.0}
 
 
-#: ``kind="finding"`` once the claim decorator knows kinds (apfcheck's own findings, kept
-#: apart from what the paper states); until then the statement says so itself.
-
-
 def _one_sided_rows(model, classes) -> list[dict]:
     p = radial_profile()
     rows = []

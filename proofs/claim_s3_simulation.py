@@ -43,6 +43,7 @@ from typing import Any
 import numpy as np
 
 from apfcheck.claims import Corrected, PremiseFails, RecheckResult, Verdict, Witness, claim
+from apfcheck.claims.evidence import EpisodeBudget, TrajectoryWitness
 from apfcheck.errors import ApfcheckError
 from apfcheck.replay import REPLAY_TOLERANCE, ReferenceTrace, Replayed, reference_run
 from apfcheck.scenario import dumps_scenario, loads_scenario
@@ -97,20 +98,19 @@ def _sweep(toml: str, n: int, first_seed: int) -> tuple[tuple[str, SimResult], .
     return tuple((dumps_scenario(s), r) for s, r in zip(scenarios, results, strict=True))
 
 
-def _runs(ctx) -> tuple[list[tuple[str, SimResult]], dict]:
+def _runs(ctx) -> tuple[list[tuple[str, SimResult]], EpisodeBudget]:
     """The preset's own episode plus, when unfiltered, a seed sweep; and the search budget."""
     s = ctx.scenario
     toml = dumps_scenario(s)
     runs = [(toml, _episode(toml))]
-    budget = {"episodes": 1, "seeds": [s.sim.seed], "steps_per_episode": s.sim.steps,
-              "startup_steps": s.sim.startup_steps, "filter": s.sim.filter}
+    seeds: tuple = (s.sim.seed,)
     if s.sim.filter == "none" and s.robots.positions is None:
         n = _sweep_size(ctx.settings)
         first = ctx.settings.seed % 100_000
         runs += list(_sweep(toml, n, first))
-        budget["episodes"] = 1 + n
-        budget["seeds"] = [s.sim.seed, f"{first}..{first + n - 1}"]
-    return runs, budget
+        seeds += (f"{first}..{first + n - 1}",)
+    return runs, EpisodeBudget(len(runs), seeds, s.sim.steps, s.sim.startup_steps,
+                               s.sim.filter)
 
 
 def _worst(runs, monitor):
@@ -224,12 +224,11 @@ def _replayed_witness(toml: str, step: int, robots, measure, *, window: int, fin
     claim's message quotes.  The witness records both the finder's and the replay's value and
     step, and ``chaotic`` when they differ."""
     check = _replay_check(measure, window)
-    probe = _witness(toml, step, robots, check, finder=finder, **extra)
-    probe = Witness("trajectory", {**probe.data, "finder_step": int(step),
-                                   "finder_value": finder_value})
+    found = _trajectory(toml, step, robots, finder, extra).found(finder_value)
+    probe = Witness("trajectory", found)
     rep = measure(probe, window)
-    data = {**probe.data, "replay_value": rep.value, "replay_step": rep.step,
-            "replay_tolerance": REPLAY_TOLERANCE, "chaotic": bool(rep.ok and _chaotic(probe, rep))}
+    data = found.replayed(value=rep.value, step=rep.step, tolerance=REPLAY_TOLERANCE,
+                          chaotic=bool(rep.ok and _chaotic(probe, rep)))
     return Witness("trajectory", data, recheck=_also_on_robotarium(check)), rep
 
 
@@ -247,11 +246,18 @@ def _chaos_note(w: Witness, rep: Replayed) -> str:
     return f" [{_chaos_words(w, rep)}]" if w.data.get("chaotic") else ""
 
 
-def _witness(toml: str, step: int, robots, recheck, *, finder=None, **extra) -> Witness:
+def _trajectory(toml: str, step: int, robots, finder, extra) -> TrajectoryWitness:
+    """The trajectory witness at ``step``, with the finder's positions there when its run
+    recorded them."""
+    positions = None
     if finder is not None and finder.positions is not None and step < finder.positions.shape[0]:
-        extra["finder_positions"] = finder.positions[step].tolist()
-    return Witness("trajectory", {"scenario_toml": toml, "step": int(step),
-                                  "robots": [int(r) for r in robots], **extra},
+        positions = finder.positions[step].tolist()
+    return TrajectoryWitness(toml, int(step), tuple(int(r) for r in robots), extra=extra,
+                             finder_positions=positions)
+
+
+def _witness(toml: str, step: int, robots, recheck, *, finder=None, **extra) -> Witness:
+    return Witness("trajectory", _trajectory(toml, step, robots, finder, extra),
                    recheck=_also_on_robotarium(recheck))
 
 
@@ -1006,16 +1012,13 @@ def check_never_depleted(ctx):
     found = _measured(runs, battery_never_zero)
     _, m = found[0]
     if not m.holds:
-        bad = _violations(found)
-        window, tries = ctx.settings.replay_window, ctx.settings.witness_tries
-        hit = _first_reproduced(bad, lambda t, mm: _replayed_witness(
+        window = ctx.settings.replay_window
+        hit = _witnessed(ctx, runs, budget, found, lambda t, mm: _replayed_witness(
             t, mm.step, mm.robots, _measure_depleted, window=window, finder=_recorded(t)),
-            tries=tries)
-        if hit is None:
-            return _unreproduced(bad, runs, budget, "a battery at 0", tries=tries,
-                                 window=window)
-        ftoml, m, w, rep = hit
-        idle = _idle_reading(ftoml, _depleted_in)
+            "a battery at 0", _depleted_in)
+        if isinstance(hit, Verdict):
+            return hit
+        _, m, w, rep, idle = hit
         _, step = _quote(w, rep)
         return Verdict.refuted(
             f"robot {m.robots[0] + 1} runs flat (battery 0) at step {step} on the independent "
@@ -1175,6 +1178,21 @@ def _unreproduced(bad, runs, budget, what: str, *, tries: int, window: int,
                   "finder_margins": [float(m.margin) for _, m in bad[:tried]]}, **kwargs)
 
 
+def _witnessed(ctx, runs, budget, found, witness_of, what: str, violated, **kwargs):
+    """The first reproduced witness among the violations in ``found`` (see
+    :func:`_first_reproduced`), as ``(toml, measurement, witness, replay, idle_reading)``; or,
+    when the replay reproduces none, the INCONCLUSIVE verdict of :func:`_unreproduced`
+    (``kwargs`` go to it).  ``violated(trace, scenario)`` tells whether a replay under
+    another idle rule still shows the violation (:func:`_idle_reading`)."""
+    bad = _violations(found)
+    window, tries = ctx.settings.replay_window, ctx.settings.witness_tries
+    hit = _first_reproduced(bad, witness_of, tries=tries)
+    if hit is None:
+        return _unreproduced(bad, runs, budget, what, tries=tries, window=window, **kwargs)
+    ftoml, m, w, rep = hit
+    return ftoml, m, w, rep, _idle_reading(ftoml, violated)
+
+
 def _tree_verdict(toml: str, m, window: int, idle: dict | None = None, found=None,
                   **kwargs) -> Verdict:
     """REFUTED by a tree entry, quoting the independent replay's gap and step."""
@@ -1198,19 +1216,17 @@ def check_no_tree_collisions(ctx):
     found = _measured(runs, no_tree_entry)
     _, m = found[0]
     if not m.holds:
-        bad = _violations(found)
-        window, tries = ctx.settings.replay_window, ctx.settings.witness_tries
-        hit = _first_reproduced(bad, lambda toml, m: _tree_witness(toml, m, window),
-                                tries=tries)
-        if hit is None:
-            return _unreproduced(bad, runs, budget, "a robot body entering a tree",
-                                 tries=tries, window=window, corrected=_tree_small_dt(ctx))
-        ftoml, m, w, rep = hit
-        idle = _idle_reading(ftoml, _tree_entry_in)
+        window, corrected = ctx.settings.replay_window, _tree_small_dt(ctx)
+        hit = _witnessed(ctx, runs, budget, found,
+                         lambda toml, m: _tree_witness(toml, m, window),
+                         "a robot body entering a tree", _tree_entry_in, corrected=corrected)
+        if isinstance(hit, Verdict):
+            return hit
+        ftoml, m, w, rep, idle = hit
         return _tree_verdict(ftoml, m, window, idle, found=(w, rep),
                              evidence={"search_budget": budget, "idle_rule": idle,
-                                       "violating_episodes": len(bad)},
-                             corrected=_tree_small_dt(ctx))
+                                       "violating_episodes": len(_violations(found))},
+                             corrected=corrected)
     # A gap of exactly 0 is contact without entry: say so rather than "never touched".
     said = "no robot body touched a tree" if m.margin > 0 else (
         "no robot body entered a tree, but one touched a tree (gap 0)")
@@ -1274,26 +1290,24 @@ def check_return_to_charge(ctx):
 
     found = _measured(runs, monitor)
     _, m = found[0]
-    budget = {**budget, "within_steps": k}
+    budget = budget.deadline(k)
     lows = sum(len(r.events_of("low_battery")) for _, r in runs)
     if not m.holds:
-        window, tries = ctx.settings.replay_window, ctx.settings.witness_tries
-        bad = _violations(found)
-        hit = _first_reproduced(bad, lambda t, mm: _no_return_witness(t, mm, k, window),
-                                tries=tries)
-        if hit is None:
-            return _unreproduced(bad, runs, budget, f"a low robot not recharged within {k} "
-                                 "steps", tries=tries, window=window,
-                                 corrected=_return_small_dt(ctx))
-        ftoml, m, w, rep = hit
-        idle = _idle_reading(ftoml, _unreturned_in(k))
+        window, corrected = ctx.settings.replay_window, _return_small_dt(ctx)
+        hit = _witnessed(ctx, runs, budget, found,
+                         lambda t, mm: _no_return_witness(t, mm, k, window),
+                         f"a low robot not recharged within {k} steps", _unreturned_in(k),
+                         corrected=corrected)
+        if isinstance(hit, Verdict):
+            return hit
+        _, m, w, rep, idle = hit
         _, step = _quote(w, rep)
         return Verdict.refuted(
             f"robot {m.robots[0] + 1} went low at step {step} on the independent replay and "
             f"was not recharged within {k} steps (the time to cross the arena diagonal twice "
             f"at full speed){_chaos_note(w, rep)}{_idle_note(idle)}", w,
             evidence={"search_budget": budget, "low_battery_events": lows, "idle_rule": idle},
-            corrected=_return_small_dt(ctx))
+            corrected=corrected)
     if lows == 0:
         return Verdict.not_refuted("no robot went low in the runs, so the rule was never "
                                    "exercised", budget=budget)

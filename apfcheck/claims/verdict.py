@@ -14,6 +14,7 @@ from collections.abc import Mapping
 from dataclasses import KW_ONLY, dataclass, field
 from typing import Any
 
+from apfcheck.claims.evidence import plain
 from apfcheck.claims.witness import Witness, to_jsonable
 from apfcheck.errors import InvalidArgument
 
@@ -61,7 +62,8 @@ class Verdict:
     evidence
         JSON-able facts behind the verdict.  NOT_REFUTED needs ``evidence["search_budget"]``
         (a non-empty mapping saying how much was searched); INCONCLUSIVE needs
-        ``evidence["reason"]``.  The mapping is copied and made read-only.
+        ``evidence["reason"]``.  The mapping is copied and made read-only; the payloads of
+        :mod:`apfcheck.claims.evidence` in it are replaced by their ``to_json_dict()``.
     corrected
         The strongest corrected statement apfcheck can support, with its own verdict.
 
@@ -89,6 +91,7 @@ class Verdict:
     corrected: Corrected | None = None
 
     def __post_init__(self) -> None:
+        object.__setattr__(self, "evidence", plain(self.evidence))
         try:
             object.__setattr__(self, "status", Status(self.status))
         except ValueError:
@@ -146,7 +149,8 @@ class Verdict:
         message
             What was searched for and not found.
         budget
-            How much was searched, e.g. ``{"samples": 2000, "seed": 1}``.
+            How much was searched, e.g. ``{"samples": 2000, "seed": 1}``, or a payload such
+            as :class:`~apfcheck.claims.evidence.EpisodeBudget`.
         **kwargs
             ``evidence`` (merged with the budget), ``witness``, ``corrected``.
         """
@@ -211,7 +215,8 @@ class PremiseFails:
     reason
         Why it is false on this scenario, naming the scenario key or fact that decides it.
     evidence
-        JSON-able facts behind the decision (copied and made read-only).
+        JSON-able facts behind the decision (copied and made read-only; payloads are taken
+        as their ``to_json_dict()``, as in :class:`Verdict`).
 
     Raises
     ------
@@ -235,6 +240,7 @@ class PremiseFails:
     evidence: Mapping[str, Any] = field(default_factory=dict)
 
     def __post_init__(self) -> None:
+        object.__setattr__(self, "evidence", plain(self.evidence))
         for name in ("premise", "reason"):
             value = getattr(self, name)
             if not isinstance(value, str) or not value.strip():

@@ -19,6 +19,7 @@ from decimal import Decimal
 from pathlib import PurePath
 from typing import Any
 
+from apfcheck.claims.evidence import plain
 from apfcheck.errors import InvalidArgument, WitnessRejected
 
 __all__ = [
@@ -57,7 +58,7 @@ class RecheckResult:
     shares_code_with_finder
         Whether the re-check runs any of the code that found the witness (the dynamics, the
         monitors).  ``False`` for an independent replay; ``True`` when only the measurement
-        is independent; ``None`` when nobody said (older re-checks).
+        is independent; ``None`` when the re-check does not say.
 
     Examples
     --------
@@ -105,7 +106,10 @@ class Witness:
     data
         JSON-able fields; each kind requires the fields listed in :data:`WITNESS_KINDS` and may
         carry more.  ``kind`` itself is not allowed as a key, because report.json flattens the
-        witness to ``{"kind": ..., **data}``.  The mapping is copied and made read-only.
+        witness to ``{"kind": ..., **data}``.  The mapping is copied and made read-only.  A
+        payload of :mod:`apfcheck.claims.evidence` (a
+        :class:`~apfcheck.claims.evidence.TrajectoryWitness`) is taken as its
+        ``to_json_dict()``.
     recheck
         Independent re-check of this witness, called by the runner as ``recheck(witness)``.
         It is excluded from equality, repr and JSON.
@@ -134,6 +138,7 @@ class Witness:
     )
 
     def __post_init__(self) -> None:
+        object.__setattr__(self, "data", plain(self.data))
         if self.kind not in WITNESS_KINDS:
             raise InvalidArgument(
                 f"kind must be one of {', '.join(WITNESS_KINDS)}, got kind={self.kind!r}"
