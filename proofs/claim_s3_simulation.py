@@ -98,8 +98,9 @@ def _sweep(toml: str, n: int, first_seed: int) -> tuple[tuple[str, SimResult], .
     return tuple((dumps_scenario(s), r) for s, r in zip(scenarios, results, strict=True))
 
 
-def _runs(ctx) -> tuple[list[tuple[str, SimResult]], EpisodeBudget]:
-    """The preset's own episode plus, when unfiltered, a seed sweep; and the search budget."""
+def _runs(ctx) -> tuple[list[tuple[str, SimResult]], dict]:
+    """The preset's own episode plus, when unfiltered, a seed sweep; and the search budget
+    (an :class:`EpisodeBudget`'s JSON form)."""
     s = ctx.scenario
     toml = dumps_scenario(s)
     runs = [(toml, _episode(toml))]
@@ -110,7 +111,7 @@ def _runs(ctx) -> tuple[list[tuple[str, SimResult]], EpisodeBudget]:
         runs += list(_sweep(toml, n, first))
         seeds += (f"{first}..{first + n - 1}",)
     return runs, EpisodeBudget(len(runs), seeds, s.sim.steps, s.sim.startup_steps,
-                               s.sim.filter)
+                               s.sim.filter).to_json_dict()
 
 
 def _worst(runs, monitor):
@@ -1290,7 +1291,7 @@ def check_return_to_charge(ctx):
 
     found = _measured(runs, monitor)
     _, m = found[0]
-    budget = budget.deadline(k)
+    budget = {**budget, "within_steps": k}
     lows = sum(len(r.events_of("low_battery")) for _, r in runs)
     if not m.holds:
         window, corrected = ctx.settings.replay_window, _return_small_dt(ctx)
