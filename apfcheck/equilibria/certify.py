@@ -819,268 +819,48 @@ def _enumerate_cached(scenario, goal, parked, settings, revalidate, max_boxes, m
 @with_interval_rounding
 def _enumerate(scenario, goal, parked, settings, revalidate, max_boxes, min_width, progress
                ) -> EquilibriumReport:
-    max_undecided, arc_width = settings.max_undecided_boxes, settings.arc_width
+    """The enumeration behind :func:`find_critical_points`, in its stages: holes, rings and
+    the domain, Newton candidates, the branch and prune, then the index check."""
     t0 = time.perf_counter()
     im = interval_model(scenario, parked=parked)
     bounds = scenario.arena.bounds
-    xmin, xmax, ymin, ymax = bounds
+    limits = _Limits(max_boxes, min_width, settings.max_undecided_boxes, settings.arc_width)
     notes: list[str] = [*im.model.notes, *im.field_notes]
     if not im.c1_proved:
         notes.append("grad U is not proved continuous across the expression's switching "
                      "sets, so no critical point is certified")
-
-    # Holes around poles, proved zero-free.
-    holes: list[tuple[tuple[float, float], float]] = []
-    for k, g in enumerate(im.groups):
-        radius = prove_hole(im, k, goal)
-        if radius is None:
-            notes.append(f"no zero-free disc proved around the pole at {list(g.center)}")
-        else:
-            holes.append((g.center, radius))
+    holes = _prove_holes(im, goal, notes)
     # Whether the holes lie in the domain is decided once the rings have fixed the domain;
     # the note keeps its place in the list.
     hole_note_at = len(notes)
-    bodies = list(im.bodies)
-
-    # Rings: a pole at the goal makes U radial until the next repeller reaches in.
-    points: list[CriticalPoint] = []
-    rings: list[_RingRegion] = []
-    undecided: list[Box] = []
-    arc: _Arc | None = None
-    ring_squares: list[tuple[tuple[float, float], float, tuple[float, float, float, float]]] = []
-    for k, g in enumerate(im.groups):
-        if math.dist(g.center, goal) > 0 or g.offset > 0:
-            continue
-        hole = next((r for c, r in holes if c == g.center), None)
-        if hole is None:
-            continue
-        others = tuple((o.center, o.offset + max(o.rho0))
-                       for j, o in enumerate(im.groups) if j != k)
-        f1_, f2_ = radial_functions(im, k)
-        far = math.hypot(xmax - xmin, ymax - ymin)
-        radii = [(lo + hi) / 2 for lo, hi, _ in ring_roots(f1_, f2_, hole, far)[0]]
-        free = _free_arc_points(g.center, others, radii)
-        reach = min((math.dist(g.center, o.center) - o.offset - max(o.rho0)
-                     for j, o in enumerate(im.groups) if j != k), default=math.inf)
-        r_out = min(reach, far) * (1 - 1e-9)
-        edge_r = [r for r in radii if hole < r < r_out and r_out - r < arc_width]
-        if free is not None or edge_r:
-            edge = (np.concatenate([_circle(g.center, r) for r in edge_r]) if edge_r
-                    else np.zeros((0, 2)))
-            arc = _Arc(g.center, hole, f1_, np.zeros((0, 2)) if free is None else free,
-                       edge, 2 * np.pi * max(edge_r, default=0.0) / _ARC_SAMPLES)
-        if r_out <= hole:
-            continue
-        f1, f2 = f1_, f2_
-        roots, bad = ring_roots(f1, f2, hole, r_out)
-        rings.append(_RingRegion(g.center, hole, r_out))
-        for _, hi in bad:
-            undecided.append(_disc_box(g.center, hi))
-        for lo, hi, kind in roots:
-            r = (lo + hi) / 2
-            p = (g.center[0] + r, g.center[1])
-            d2 = f2.eval(_NATURAL, codac.IntervalVector([[lo, hi]])).mid()
-            points.append(CriticalPoint(
-                p, "degenerate", float(im.model.numpy.value(np.array(p), np.array(goal))),
-                (float(d2), 0.0), True, _disc_box(g.center, hi), index=0,
-                on_switching_circle=any(lo <= r0 <= hi for r0 in g.rho0),
-                ring=Ring(g.center, r, (lo, hi), kind)))
-            notes.append(f"U is radial around the pole at {list(g.center)} out to r = "
-                         f"{r_out:.4g}: a circle of {kind}s at r = {r:.10g}")
-        if roots:
-            outermost = max(hi for _, hi, _ in roots)
-            ring_squares.append((g.center, outermost, _ring_square(g.center, outermost, r_out)))
-
-    # The domain: the arena, joined with the square around each ring (and a margin) that
-    # reaches past the arena's edge. U is defined past the edge, and a ring cut by the
-    # boundary would put zeros of grad U on it, where no winding can be certified.
-    domain = _domain(bounds, ring_squares, notes)
-    holes_valid = len(holes) == len(im.groups) and all(
-        any(_disc_in_rect(c, r, rect) for rect in domain) for c, r in holes) and all(
-        math.dist(a[0], b[0]) > a[1] + b[1] for i, a in enumerate(holes) for b in holes[i + 1:])
+    radial = _radial_stage(im, goal, bounds, holes, limits.arc_width)
+    notes += radial.notes
+    domain = _domain(bounds, radial.squares, notes)
+    holes_valid = _holes_valid(im, holes, domain)
     if not holes_valid and im.groups:
         notes.insert(hole_note_at, "holes overlap, leave the arena or are missing: the index "
                      "check is off")
-
-    # Candidates and their Krawczyk boxes.
+    zeros = _Zeros(im, goal, radial.rings, radial.arc, tuple(im.bodies), im.model.numpy,
+                   im.newton_field, list(radial.points))
     n_grid = int(min(80, max(10, math.sqrt(settings.search_samples) / 5)))
-    f = im.model.numpy
-    newton = im.newton_field  # grad U, or the map the model certifies on
     starts = start_points(bounds, im.groups, n_grid=n_grid)
     # Only a budget for proposals: 15 damped steps of at most 0.05 reach every zero from the
-    # multistart grid's nearby starts, and the paving below finds (Krawczyk) or leaves
-    # undecided anything they miss.
-    cands = newton_candidates(newton, starts, goal, bounds, iterations=15)
-    certified_boxes: list[Box] = []
-    zero_boxes: list[Box] = []  # Krawczyk boxes, each proved to hold one zero
-    anchors: list[tuple[np.ndarray, Box, np.ndarray]] = []
-    failed_candidates = 0
-
-    def in_ring(b: Box) -> bool:
-        for ring in rings:
-            lo, hi = _box_dist_range(b, ring.center)
-            if lo >= ring.r_in and hi <= ring.r_out:
-                return True
-        return False
-
-    def add_candidate(p: np.ndarray) -> bool:
-        nonlocal failed_candidates
-        if any(_inside_box(((p[0], p[0]), (p[1], p[1])), b) for b in certified_boxes):
-            return False
-        if in_ring(((p[0], p[0]), (p[1], p[1]))):
-            return False
-        if arc is not None and arc.holds_zeros(((p[0] - 5e-4, p[0] + 5e-4),
-                                                 (p[1] - 5e-4, p[1] + 5e-4))) is not None:
-            return False  # a point of an arc of zeros: no Krawczyk test can isolate it
-        # A zero of the formula inside a body (surface distance, rho < 0) is not in the domain.
-        if any(math.dist(p, c) <= off for c, off in bodies):
-            return False
-        res = _certify_point(im, p, goal, r_max=0.05)
-        if res is None:
-            failed_candidates += 1
-            return False
-        small, big = res
-        kind, index = classify_zero(im, small, goal)
-        h = f.hessian(p, np.asarray(goal))
-        eig = np.linalg.eigvalsh(0.5 * (h + h.T))
-        points.append(CriticalPoint(
-            (float(p[0]), float(p[1])), kind, float(f.value(p, np.asarray(goal))),
-            (float(eig[0]), float(eig[1])),
-            im.c1_proved and kind in ("minimum", "saddle", "maximum"), small,
-            index=index, on_switching_circle=_on_circle(im, small)))
-        certified_boxes.append(big)
-        zero_boxes.append(small)
-        try:
-            anchors.append((p.copy(), small, np.linalg.inv(
-                h if newton is f else newton.hessian(p, np.asarray(goal)))))
-        except np.linalg.LinAlgError:
-            pass
-        return True
-
-    for p in cands:
-        add_candidate(p)
-
-    # Branch and prune over the domain.
-    stack: list[Box] = domain_cells(domain)[::-1]  # the arena is popped first
-    n_boxes = n_excluded = arc_boxes = 0
-    arc_span = (math.inf, -math.inf)
-    newton_tries = 0
-    area = sum((q[0][1] - q[0][0]) * (q[1][1] - q[1][0]) for q in stack)
-    while stack:
-        b = stack.pop()
-        n_boxes += 1
-        if progress is not None and n_boxes % 256 == 0:
-            # Every box popped is settled or split, so what is left is the stack plus b.
-            left = sum((q[0][1] - q[0][0]) * (q[1][1] - q[1][0]) for q in stack)
-            left += (b[0][1] - b[0][0]) * (b[1][1] - b[1][0])
-            progress(n_boxes, max(0.0, 1.0 - left / area))
-        if n_boxes > max_boxes:
-            undecided.append(b)
-            undecided.extend(stack)
-            notes.append(f"box budget max_boxes={max_boxes} exhausted")
-            break
-        if any(_inside_box(b, cb) for cb in certified_boxes) or in_ring(b):
-            continue
-        if holes_valid and any(_inside_disc(b, c, r) for c, r in holes):
-            continue
-        if any(_inside_disc(b, c, off) for c, off in bodies):
-            continue  # inside a body (surface distance): not part of the domain
-        # A box around a certified enclosure holds a zero, so no exclusion test can settle
-        # it: split it without trying.
-        holder = next((k for k, z in enumerate(zero_boxes) if _inside_box(z, b)), None)
-        holds_zero = holder is not None
-        if holds_zero:
-            big = certified_boxes[holder]
-            w = max(b[0][1] - b[0][0], b[1][1] - b[1][0])
-            if w <= 4 * (big[0][1] - big[0][0]):
-                # Cut along the edges of the zero's uniqueness box: the piece inside it is
-                # settled, and the others keep their distance from the zero, so the
-                # exclusion tests can reach them without halving down to its size.
-                xs = sorted({b[0][0], b[0][1], *(v for v in big[0] if b[0][0] < v < b[0][1])})
-                ys = sorted({b[1][0], b[1][1], *(v for v in big[1] if b[1][0] < v < b[1][1])})
-                if len(xs) > 2 or len(ys) > 2:
-                    stack += [((x0, x1), (y0, y1)) for x0, x1 in itertools.pairwise(xs)
-                              for y0, y1 in itertools.pairwise(ys)]
-                    continue
-        if not holds_zero and _excluded(im, b, goal):
-            n_excluded += 1
-            continue
-        w = max(b[0][1] - b[0][0], b[1][1] - b[1][0])
-        mid = ((b[0][0] + b[0][1]) / 2, (b[1][0] + b[1][1]) / 2)
-        if not holds_zero and any(math.dist(mid, a[0]) < 0.05 and w < 0.05
-                                  and _excluded_near_zero(im, b, goal, a[1], a[2])
-                                  for a in anchors):
-            n_excluded += 1
-            continue
-        if arc is not None and not holds_zero and w < arc_width:
-            span = arc.holds_zeros(b)
-            if span is not None:
-                undecided.append(b)
-                arc_boxes += 1
-                arc_span = (min(arc_span[0], span[0]), max(arc_span[1], span[1]))
-                if len(undecided) > max_undecided:
-                    notes.append(_undecided_note(max_undecided))
-                    undecided.extend(stack)
-                    break
-                continue
-        # Next to a known zero Krawczyk fails anyway (the box would hold it or nearly so).
-        if (not holds_zero and w < 0.01
-                and not any(math.dist(mid, a[0]) < 4 * w for a in anchors)):
-            # A small box the exclusion tests cannot settle: either it holds a zero the
-            # multistart missed, or Krawczyk proves it holds none.
-            newton_tries += 1
-            status, kbox = krawczyk(im, b, goal)
-            if status is Krawczyk.NONE:
-                n_excluded += 1
-                continue
-            if status is Krawczyk.UNIQUE:
-                m = np.array([(kbox[0][0] + kbox[0][1]) / 2, (kbox[1][0] + kbox[1][1]) / 2])
-                p = newton_refine(newton, m[None, :], goal, iterations=8, max_step=w)[0]
-                if add_candidate(p):
-                    stack.append(b)
-                    continue
-        if w < min_width and not holds_zero and _excluded_cartesian(im, b, goal):
-            n_excluded += 1  # the last resort, before giving the box up as undecided
-            continue
-        if w < min_width:
-            undecided.append(b)
-            if len(undecided) > max_undecided:
-                notes.append(_undecided_note(max_undecided))
-                undecided.extend(stack)
-                break
-            continue
-        if b[0][1] - b[0][0] >= b[1][1] - b[1][0]:
-            m = (b[0][0] + b[0][1]) / 2
-            stack += [((m, b[0][1]), b[1]), ((b[0][0], m), b[1])]
-        else:
-            m = (b[1][0] + b[1][1]) / 2
-            stack += [(b[0], (m, b[1][1])), (b[0], (b[1][0], m))]
-
-    if arc_boxes:
-        notes.append(
-            f"U is radial around the pole at the goal {list(arc.center)} where no other "
-            f"repeller reaches, and U'(r) may vanish there at r in [{arc_span[0]:.6g}, "
-            f"{arc_span[1]:.6g}]: an arc of degenerate critical points (a continuum), or a "
-            f"ring where it meets another repeller's reach; {arc_boxes} box(es) on it left "
-            "undecided")
+    # multistart grid's nearby starts, and the paving finds (Krawczyk) or leaves undecided
+    # anything they miss.
+    cands = newton_candidates(zeros.newton, starts, goal, bounds, iterations=15)
+    failed = sum(zeros.add(p) is _Added.FAILED for p in cands)
+    undecided = list(radial.undecided)
+    paving = _pave(zeros, domain, holes if holes_valid else (), undecided, limits, notes,
+                   progress)
+    if paving.arc_boxes:
+        notes.append(_arc_note(radial.arc, paving))
     if progress is not None:
-        progress(n_boxes, 1.0)
-    points.sort(key=lambda cp: (cp.point[0], cp.point[1]))
+        progress(paving.boxes, 1.0)
+    points = sorted(zeros.points, key=lambda cp: (cp.point[0], cp.point[1]))
     indices = [cp.index for cp in points]
     index_sum = None if any(i is None for i in indices) else int(sum(indices))
-    outer = domain_winding(im, goal, domain)
-    if outer is None:
-        crossing = [cp for cp in points if cp.ring is not None and not any(
-            _disc_in_rect(cp.ring.center, cp.ring.radius, rect) for rect in domain)]
-        where = "arena boundary" if len(domain) == 1 else "boundary of the domain"
-        notes.append(f"the winding along the {where} could not be certified"
-                     + (f": a ring of critical points crosses the {where}, so grad U "
-                        "vanishes on it" if crossing else ""))
-    boundary = (outer - hole_winding() * len(holes)) if ((outer is not None and holes_valid)
-                                                         or (outer is not None and not im.groups)
-                                                         ) else None
-    if boundary is not None and not im.groups and bodies:
-        boundary = _body_windings(im, goal, bodies, points, bounds, boundary, notes)
+    outer, boundary = _index_check(im, goal, domain, holes, holes_valid, zeros.bodies, points,
+                                   bounds, notes)
     if undecided and not im.groups and im.model.repellers and any(
             r.offset == 0 for r in im.model.repellers):
         notes.append("this potential family is enclosed by codac's natural extension, which "
@@ -1088,14 +868,15 @@ def _enumerate(scenario, goal, parked, settings, revalidate, max_boxes, min_widt
                      "of the repulsion) stay undecided")
     complete = (not undecided and index_sum is not None and boundary is not None
                 and index_sum == boundary and all(cp.certified for cp in points))
-    if failed_candidates:
-        # Only a hint: the branch and prune above is the proof, and it either certified or
-        # left undecided every box near such a candidate.
-        notes.append(f"{failed_candidates} Newton candidate(s) failed the Krawczyk test "
+    failed += paving.failed_candidates
+    if failed:
+        # Only a hint: the branch and prune is the proof, and it either certified or left
+        # undecided every box near such a candidate.
+        notes.append(f"{failed} Newton candidate(s) failed the Krawczyk test "
                      "(near-duplicates or ring points); the paving settled their boxes")
-    stats = {"boxes": n_boxes, "excluded": n_excluded, "newton_starts": len(starts),
+    stats = {"boxes": paving.boxes, "excluded": paving.excluded, "newton_starts": len(starts),
              "multistart_grid": n_grid, "candidates": len(cands),
-             "newton_in_boxes": newton_tries, "arc_boxes": arc_boxes,
+             "newton_in_boxes": paving.newton_tries, "arc_boxes": paving.arc_boxes,
              "min_width": min_width, "max_boxes": max_boxes,
              "seconds": round(time.perf_counter() - t0, 4)}
     report = EquilibriumReport(scenario.name, goal, tuple(points), index_sum, boundary,
@@ -1106,3 +887,377 @@ def _enumerate(scenario, goal, parked, settings, revalidate, max_boxes, min_widt
 
         report = revalidate_report(scenario, report, parked=parked)
     return report
+
+
+@dataclass(frozen=True)
+class _Limits:
+    """The branch and prune's budgets: boxes examined, the width below which a box is given
+    up, undecided boxes that stop it, and the width below which a box on an arc is given up."""
+
+    max_boxes: int
+    min_width: float
+    max_undecided: int
+    arc_width: float
+
+
+def _prove_holes(im: IntervalModel, goal, notes: list[str]
+                 ) -> list[tuple[tuple[float, float], float]]:
+    """A proved zero-free disc ``(centre, radius)`` around each pole, with a note for each
+    pole that has none."""
+    holes: list[tuple[tuple[float, float], float]] = []
+    for k, g in enumerate(im.groups):
+        radius = prove_hole(im, k, goal)
+        if radius is None:
+            notes.append(f"no zero-free disc proved around the pole at {list(g.center)}")
+        else:
+            holes.append((g.center, radius))
+    return holes
+
+
+def _holes_valid(im: IntervalModel, holes, domain) -> bool:
+    """Whether every pole has a hole, each lies inside a rectangle of the domain and no two
+    overlap: only then does each count once in the boundary winding."""
+    return len(holes) == len(im.groups) and all(
+        any(_disc_in_rect(c, r, rect) for rect in domain) for c, r in holes) and all(
+        math.dist(a[0], b[0]) > a[1] + b[1] for i, a in enumerate(holes) for b in holes[i + 1:])
+
+
+@dataclass(frozen=True)
+class _Radial:
+    """What the radial stage found around the poles at the goal: the rings (critical points
+    and the annuli the 1-D search settled), the intervals it left undecided (as boxes), the
+    arc of zeros if any, the squares that hold the rings, and the notes."""
+
+    points: tuple[CriticalPoint, ...] = ()
+    rings: tuple[_RingRegion, ...] = ()
+    undecided: tuple[Box, ...] = ()
+    arc: _Arc | None = None
+    squares: tuple[tuple[tuple[float, float], float, tuple[float, float, float, float]], ...] = ()
+    notes: tuple[str, ...] = ()
+
+
+def _radial_stage(im: IntervalModel, goal, bounds, holes, arc_width: float) -> _Radial:
+    """The rings around every pole at the goal: a pole there makes U radial until the next
+    repeller reaches in."""
+    parts = []
+    for k, g in enumerate(im.groups):
+        if math.dist(g.center, goal) > 0 or g.offset > 0:
+            continue
+        hole = next((r for c, r in holes if c == g.center), None)
+        if hole is not None:
+            parts.append(_radial_pole(im, k, goal, hole, bounds, arc_width))
+    arcs = [p.arc for p in parts if p.arc is not None]
+    return _Radial(tuple(cp for p in parts for cp in p.points),
+                   tuple(r for p in parts for r in p.rings),
+                   tuple(b for p in parts for b in p.undecided),
+                   arcs[-1] if arcs else None,
+                   tuple(s for p in parts for s in p.squares),
+                   tuple(n for p in parts for n in p.notes))
+
+
+def _radial_pole(im: IntervalModel, k: int, goal, hole: float, bounds, arc_width: float
+                 ) -> _Radial:
+    """Rings of critical points around group ``k``'s pole (at the goal, with proved hole
+    radius ``hole``), out to the nearest other repeller's reach, and the arc of zeros where a
+    circle ``U'(r) = 0`` is only partly free of the other repellers."""
+    xmin, xmax, ymin, ymax = bounds
+    g = im.groups[k]
+    others = tuple((o.center, o.offset + max(o.rho0)) for j, o in enumerate(im.groups) if j != k)
+    f1, f2 = radial_functions(im, k)
+    far = math.hypot(xmax - xmin, ymax - ymin)
+    radii = [(lo + hi) / 2 for lo, hi, _ in ring_roots(f1, f2, hole, far)[0]]
+    free = _free_arc_points(g.center, others, radii)
+    reach = min((math.dist(g.center, o.center) - o.offset - max(o.rho0)
+                 for j, o in enumerate(im.groups) if j != k), default=math.inf)
+    r_out = min(reach, far) * (1 - 1e-9)
+    edge_r = [r for r in radii if hole < r < r_out and r_out - r < arc_width]
+    arc = None
+    if free is not None or edge_r:
+        edge = (np.concatenate([_circle(g.center, r) for r in edge_r]) if edge_r
+                else np.zeros((0, 2)))
+        arc = _Arc(g.center, hole, f1, np.zeros((0, 2)) if free is None else free,
+                   edge, 2 * np.pi * max(edge_r, default=0.0) / _ARC_SAMPLES)
+    if r_out <= hole:
+        return _Radial(arc=arc)
+    roots, bad = ring_roots(f1, f2, hole, r_out)
+    points, notes = [], []
+    for lo, hi, kind in roots:
+        r = (lo + hi) / 2
+        p = (g.center[0] + r, g.center[1])
+        d2 = f2.eval(_NATURAL, codac.IntervalVector([[lo, hi]])).mid()
+        points.append(CriticalPoint(
+            p, "degenerate", float(im.model.numpy.value(np.array(p), np.array(goal))),
+            (float(d2), 0.0), True, _disc_box(g.center, hi), index=0,
+            on_switching_circle=any(lo <= r0 <= hi for r0 in g.rho0),
+            ring=Ring(g.center, r, (lo, hi), kind)))
+        notes.append(f"U is radial around the pole at {list(g.center)} out to r = "
+                     f"{r_out:.4g}: a circle of {kind}s at r = {r:.10g}")
+    squares = ()
+    if roots:
+        outermost = max(hi for _, hi, _ in roots)
+        squares = ((g.center, outermost, _ring_square(g.center, outermost, r_out)),)
+    return _Radial(tuple(points), (_RingRegion(g.center, hole, r_out),),
+                   tuple(_disc_box(g.center, hi) for _, hi in bad), arc, squares, tuple(notes))
+
+
+class _Added(enum.Enum):
+    """What became of a Newton candidate offered to :meth:`_Zeros.add`."""
+
+    ADDED = "added"
+    SKIPPED = "skipped"  # already certified, on a ring or an arc, or inside a body
+    FAILED = "failed"    # no box around it passed the Krawczyk test
+
+
+@dataclass(frozen=True)
+class _Zeros:
+    """The zeros of grad U certified so far, and what a new candidate must stay clear of.
+
+    ``points`` starts with the rings' points; each certified zero adds its point, its
+    uniqueness box to ``certified_boxes``, its Krawczyk box to ``zero_boxes`` and, when the
+    Newton map's Jacobian there is invertible, an anchor ``(p, Krawczyk box, inverse)`` for
+    :func:`_excluded_near_zero`.
+    """
+
+    im: IntervalModel
+    goal: tuple[float, float]
+    rings: tuple[_RingRegion, ...]
+    arc: _Arc | None
+    bodies: tuple[tuple[tuple[float, float], float], ...]
+    f: Any       # the numpy model of U: reported values and Hessians
+    newton: Any  # grad U, or the map the model certifies on
+    points: list[CriticalPoint]
+    certified_boxes: list[Box] = field(default_factory=list)
+    zero_boxes: list[Box] = field(default_factory=list)
+    anchors: list[tuple[np.ndarray, Box, np.ndarray]] = field(default_factory=list)
+
+    def in_ring(self, b: Box) -> bool:
+        """Whether the box lies in an annulus the radial stage settled."""
+        for ring in self.rings:
+            lo, hi = _box_dist_range(b, ring.center)
+            if lo >= ring.r_in and hi <= ring.r_out:
+                return True
+        return False
+
+    def add(self, p: np.ndarray) -> _Added:
+        """Certify the zero near Newton point ``p`` and record it, unless it is known or
+        cannot be isolated."""
+        at = ((p[0], p[0]), (p[1], p[1]))
+        if any(_inside_box(at, b) for b in self.certified_boxes) or self.in_ring(at):
+            return _Added.SKIPPED
+        near = ((p[0] - 5e-4, p[0] + 5e-4), (p[1] - 5e-4, p[1] + 5e-4))
+        if self.arc is not None and self.arc.holds_zeros(near) is not None:
+            return _Added.SKIPPED  # a point of an arc of zeros: no Krawczyk test can isolate it
+        # A zero of the formula inside a body (surface distance, rho < 0) is not in the domain.
+        if any(math.dist(p, c) <= off for c, off in self.bodies):
+            return _Added.SKIPPED
+        res = _certify_point(self.im, p, self.goal, r_max=0.05)
+        if res is None:
+            return _Added.FAILED
+        small, big = res
+        kind, index = classify_zero(self.im, small, self.goal)
+        goal = np.asarray(self.goal)
+        h = self.f.hessian(p, goal)
+        eig = np.linalg.eigvalsh(0.5 * (h + h.T))
+        self.points.append(CriticalPoint(
+            (float(p[0]), float(p[1])), kind, float(self.f.value(p, goal)),
+            (float(eig[0]), float(eig[1])),
+            self.im.c1_proved and kind in ("minimum", "saddle", "maximum"), small,
+            index=index, on_switching_circle=_on_circle(self.im, small)))
+        self.certified_boxes.append(big)
+        self.zero_boxes.append(small)
+        try:
+            self.anchors.append((p.copy(), small, np.linalg.inv(
+                h if self.newton is self.f else self.newton.hessian(p, goal))))
+        except np.linalg.LinAlgError:
+            pass
+        return _Added.ADDED
+
+
+class _Fate(enum.Enum):
+    """What the branch and prune does with one box."""
+
+    SETTLED = "settled"      # in a certified box, a settled annulus, a hole or a body
+    EXCLUDED = "excluded"    # proved to hold no zero
+    ON_ARC = "on arc"        # on an arc of zeros: undecided
+    UNDECIDED = "undecided"  # narrower than min_width and not settled
+    SPLIT = "split"          # replaced by ``boxes``
+    AGAIN = "again"          # a zero found in it was certified: examined again
+
+
+@dataclass(frozen=True)
+class _Step:
+    """The fate of one box, the boxes to push, the distance range to the pole for a box on
+    an arc, and whether a Krawczyk test was run in it and a candidate from it failed."""
+
+    fate: _Fate
+    boxes: tuple[Box, ...] = ()
+    span: tuple[float, float] | None = None
+    newton: bool = False
+    failed: bool = False
+
+
+@dataclass(frozen=True)
+class _Paving:
+    """Counts of the branch and prune: boxes examined and excluded, boxes left undecided on
+    an arc and their distance range to the pole, Krawczyk tests in small boxes, and Newton
+    points from them that failed."""
+
+    boxes: int
+    excluded: int
+    arc_boxes: int
+    arc_span: tuple[float, float]
+    newton_tries: int
+    failed_candidates: int
+
+
+def _area(boxes) -> float:
+    return sum((q[0][1] - q[0][0]) * (q[1][1] - q[1][0]) for q in boxes)
+
+
+def _pave(zeros: _Zeros, domain, holes, undecided: list[Box], limits: _Limits,
+          notes: list[str], progress) -> _Paving:
+    """Branch and prune over the domain's cells: every box is settled, excluded, split, or
+    added to ``undecided``, until the stack is empty or a budget (named in ``notes``) stops
+    it. ``holes`` are the proved holes, or none when they are not valid."""
+    stack: list[Box] = domain_cells(domain)[::-1]  # the arena is popped first
+    area = _area(stack)
+    n_boxes = n_excluded = arc_boxes = newton_tries = failed = 0
+    arc_span = (math.inf, -math.inf)
+    while stack:
+        b = stack.pop()
+        n_boxes += 1
+        if progress is not None and n_boxes % 256 == 0:
+            # Every box popped is settled or split, so what is left is the stack plus b.
+            progress(n_boxes, max(0.0, 1.0 - (_area(stack) + _area([b])) / area))
+        if n_boxes > limits.max_boxes:
+            undecided.append(b)
+            undecided.extend(stack)
+            notes.append(f"box budget max_boxes={limits.max_boxes} exhausted")
+            break
+        step = _examine(zeros, b, holes, limits)
+        newton_tries += step.newton
+        failed += step.failed
+        if step.fate is _Fate.EXCLUDED:
+            n_excluded += 1
+        elif step.fate in (_Fate.SPLIT, _Fate.AGAIN):
+            stack += step.boxes
+        elif step.fate in (_Fate.ON_ARC, _Fate.UNDECIDED):
+            undecided.append(b)
+            if step.fate is _Fate.ON_ARC:
+                arc_boxes += 1
+                arc_span = (min(arc_span[0], step.span[0]), max(arc_span[1], step.span[1]))
+            if len(undecided) > limits.max_undecided:
+                notes.append(_undecided_note(limits.max_undecided))
+                undecided.extend(stack)
+                break
+    return _Paving(n_boxes, n_excluded, arc_boxes, arc_span, newton_tries, failed)
+
+
+_SETTLED = _Step(_Fate.SETTLED)
+_EXCLUDED = _Step(_Fate.EXCLUDED)
+
+
+def _examine(z: _Zeros, b: Box, holes, limits: _Limits) -> _Step:
+    """One box of the paving: settled already, excluded by a test, on an arc, holding a zero
+    the multistart missed (certified, then examined again), undecided, or split."""
+    if any(_inside_box(b, cb) for cb in z.certified_boxes) or z.in_ring(b):
+        return _SETTLED
+    if any(_inside_disc(b, c, r) for c, r in holes):
+        return _SETTLED
+    if any(_inside_disc(b, c, off) for c, off in z.bodies):
+        return _SETTLED  # inside a body (surface distance): not part of the domain
+    holder = next((k for k, zb in enumerate(z.zero_boxes) if _inside_box(zb, b)), None)
+    if holder is not None:
+        return _around_zero(b, z.certified_boxes[holder], limits.min_width)
+    im, goal = z.im, z.goal
+    if _excluded(im, b, goal):
+        return _EXCLUDED
+    w = max(b[0][1] - b[0][0], b[1][1] - b[1][0])
+    mid = ((b[0][0] + b[0][1]) / 2, (b[1][0] + b[1][1]) / 2)
+    if any(math.dist(mid, a[0]) < 0.05 and w < 0.05
+           and _excluded_near_zero(im, b, goal, a[1], a[2]) for a in z.anchors):
+        return _EXCLUDED
+    if z.arc is not None and w < limits.arc_width:
+        span = z.arc.holds_zeros(b)
+        if span is not None:
+            return _Step(_Fate.ON_ARC, span=span)
+    newton = failed = False
+    # Next to a known zero Krawczyk fails anyway (the box would hold it or nearly so).
+    if w < 0.01 and not any(math.dist(mid, a[0]) < 4 * w for a in z.anchors):
+        # A small box the exclusion tests cannot settle: either it holds a zero the
+        # multistart missed, or Krawczyk proves it holds none.
+        newton = True
+        status, kbox = krawczyk(im, b, goal)
+        if status is Krawczyk.NONE:
+            return _Step(_Fate.EXCLUDED, newton=True)
+        if status is Krawczyk.UNIQUE:
+            m = np.array([(kbox[0][0] + kbox[0][1]) / 2, (kbox[1][0] + kbox[1][1]) / 2])
+            p = newton_refine(z.newton, m[None, :], goal, iterations=8, max_step=w)[0]
+            added = z.add(p)
+            if added is _Added.ADDED:
+                return _Step(_Fate.AGAIN, (b,), newton=True)
+            failed = added is _Added.FAILED
+    if w < limits.min_width:
+        # The Cartesian enclosure is the last resort before giving the box up as undecided.
+        fate = _Fate.EXCLUDED if _excluded_cartesian(im, b, goal) else _Fate.UNDECIDED
+        return _Step(fate, newton=newton, failed=failed)
+    return _Step(_Fate.SPLIT, _halves(b), newton=newton, failed=failed)
+
+
+def _around_zero(b: Box, big: Box, min_width: float) -> _Step:
+    """A box holding a certified zero's Krawczyk box, whose uniqueness box is ``big``: no
+    exclusion test can settle it, so it is split without trying.
+
+    Once it is at most four widths of ``big``, it is cut along ``big``'s edges: the piece
+    inside is settled, and the others keep their distance from the zero, so the exclusion
+    tests reach them without halving down to its size."""
+    w = max(b[0][1] - b[0][0], b[1][1] - b[1][0])
+    if w <= 4 * (big[0][1] - big[0][0]):
+        xs = sorted({b[0][0], b[0][1], *(v for v in big[0] if b[0][0] < v < b[0][1])})
+        ys = sorted({b[1][0], b[1][1], *(v for v in big[1] if b[1][0] < v < b[1][1])})
+        if len(xs) > 2 or len(ys) > 2:
+            return _Step(_Fate.SPLIT, tuple(((x0, x1), (y0, y1))
+                                            for x0, x1 in itertools.pairwise(xs)
+                                            for y0, y1 in itertools.pairwise(ys)))
+    if w < min_width:
+        return _Step(_Fate.UNDECIDED)
+    return _Step(_Fate.SPLIT, _halves(b))
+
+
+def _halves(b: Box) -> tuple[Box, Box]:
+    """The box cut across its longer side (x on a tie), the upper half first (popped last)."""
+    if b[0][1] - b[0][0] >= b[1][1] - b[1][0]:
+        m = (b[0][0] + b[0][1]) / 2
+        return ((m, b[0][1]), b[1]), ((b[0][0], m), b[1])
+    m = (b[1][0] + b[1][1]) / 2
+    return (b[0], (m, b[1][1])), (b[0], (b[1][0], m))
+
+
+def _arc_note(arc: _Arc, paving: _Paving) -> str:
+    lo, hi = paving.arc_span
+    return (f"U is radial around the pole at the goal {list(arc.center)} where no other "
+            f"repeller reaches, and U'(r) may vanish there at r in [{lo:.6g}, {hi:.6g}]: an "
+            "arc of degenerate critical points (a continuum), or a ring where it meets "
+            f"another repeller's reach; {paving.arc_boxes} box(es) on it left undecided")
+
+
+def _index_check(im: IntervalModel, goal, domain, holes, holes_valid: bool, bodies, points,
+                 bounds, notes: list[str]) -> tuple[int | None, int | None]:
+    """The winding of grad U along the domain's outline, and the boundary winding the index
+    sum must equal (minus one per proved hole and the winding around each body); None where
+    it could not be certified, with a note."""
+    outer = domain_winding(im, goal, domain)
+    if outer is None:
+        crossing = [cp for cp in points if cp.ring is not None and not any(
+            _disc_in_rect(cp.ring.center, cp.ring.radius, rect) for rect in domain)]
+        where = "arena boundary" if len(domain) == 1 else "boundary of the domain"
+        notes.append(f"the winding along the {where} could not be certified"
+                     + (f": a ring of critical points crosses the {where}, so grad U "
+                        "vanishes on it" if crossing else ""))
+        return None, None
+    if im.groups and not holes_valid:
+        return outer, None
+    boundary = outer - hole_winding() * len(holes)
+    if not im.groups and bodies:
+        boundary = _body_windings(im, goal, bodies, points, bounds, boundary, notes)
+    return outer, boundary
