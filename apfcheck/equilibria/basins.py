@@ -180,14 +180,8 @@ def basins(scenario, goal, *, n: int = 41, dt: float | None = None, discrete: bo
     from apfcheck.equilibria.certify import check_goal, find_critical_points, interval_model
 
     goal = check_goal(goal)
-    if dt is None:
-        dt = float(scenario.sim.dt)
-    if not (isinstance(dt, int | float) and dt > 0):
-        raise InvalidArgument(f"dt must be positive, got dt={dt!r}")
-    if (isinstance(saddle_check_horizon, bool) or not isinstance(saddle_check_horizon, int | float)
-            or not 0 < saddle_check_horizon < math.inf):
-        raise InvalidArgument(f"saddle_check_horizon must be a positive finite number, got "
-                              f"saddle_check_horizon={saddle_check_horizon!r}")
+    dt = _checked_dt(scenario, dt)
+    _check_horizon(saddle_check_horizon)
     if report is None:
         report = find_critical_points(scenario, goal, parked=parked, revalidate=False)
     cps = report.critical_points
@@ -200,70 +194,23 @@ def basins(scenario, goal, *, n: int = 41, dt: float | None = None, discrete: bo
     g = np.asarray(goal)
     q = grid[free].copy()
     max_speed = float(scenario.robots.max_speed)
-    if discrete:
-        steps = int(scenario.sim.steps if max_steps is None else max_steps)
-        tol = max(1e-3, 2 * max_speed * dt) if tol is None else tol
-    else:
-        steps = 4000 if max_steps is None else int(max_steps)
-        tol = 1e-3 if tol is None else tol
-    stable = np.array([_stable(cp) for cp in cps] + [False])  # [-1] = no label
-    active = np.ones(len(q), dtype=bool)
-    previous = q.copy()
-    done_at = np.full(len(q), -1)
-    with np.errstate(invalid="ignore", divide="ignore", over="ignore"):
-        for k in range(steps):
-            idx = np.nonzero(active)[0]
-            if len(idx) == 0:
-                break
-            qa = q[idx]
-            grad = f.gradient(qa, g)
-            grad = np.where(np.isfinite(grad), grad, 0.0)
-            if discrete:
-                force = -grad
-                norm = np.linalg.norm(force, axis=1)
-                scale = np.where(norm > max_speed, max_speed / np.maximum(norm, 1e-300), 1.0)
-                step = dt * force * scale[:, None]
-            else:
-                h = f.hessian(qa, g)
-                hn = np.sqrt(np.nan_to_num(np.sum(h * h, axis=(1, 2)), posinf=1e300))
-                hstep = np.minimum(0.25, 0.9 / np.maximum(hn, 1e-12))
-                step = -grad * hstep[:, None]
-                length = np.linalg.norm(step, axis=1)
-                step *= np.where(length > 0.02, 0.02 / np.maximum(length, 1e-300), 1.0)[:, None]
-            q[idx] = qa + step
-            # Arrival is checked every 20 steps: near a critical point, and (discrete update,
-            # which may chatter by one step) not drifting since the last check.  For the flow
-            # a stop near a saddle is provisional: the continuous check below decides it.
-            if k % 20 == 19:
-                lab = _label(q[idx], cps, tol)
-                drift = np.linalg.norm(q[idx] - previous[idx], axis=1)
-                arrived = (lab >= 0) & (drift < 0.5 * tol)
-                active[idx[arrived]] = False
-                done_at[idx[arrived]] = k + 1
-                previous[idx] = q[idx]
+    steps, tol = _budget(scenario, discrete, max_steps, tol, max_speed, dt)
+    update = _Update(discrete, dt, max_speed)
+    done_at = _descend(f, q, g, cps, tol, steps, update)
     labels_free = _label(q, cps, tol)
     rechecked = 0
     if not discrete:
-        near_saddle = np.flatnonzero((labels_free >= 0) & ~stable[labels_free])
-        if len(near_saddle):
-            with np.errstate(invalid="ignore", divide="ignore", over="ignore"):
-                q[near_saddle] = _continue_flow(f, q[near_saddle], g, cps, tol,
-                                                saddle_check_horizon)
-            labels_free = _label(q, cps, tol)
-            rechecked = len(near_saddle)
+        labels_free, rechecked = _continue_saddle_ends(f, q, g, cps, tol, labels_free,
+                                                       saddle_check_horizon)
     labels = np.full(len(grid), -1, dtype=int)
     labels[free] = labels_free
     final = np.full((len(grid), 2), np.nan)
     final[free] = q
     rg = goal_radius(scenario, goal)
-    n_free = int(free.sum())
-    within = np.hypot(q[:, 0] - g[0], q[:, 1] - g[1]) <= rg
     goal_labels = [i for i, cp in enumerate(cps) if is_goal_like(cp, g, rg)]
-    reach = np.isin(labels_free, goal_labels)
-    goal_fraction = float(reach.sum() / n_free) if n_free else 0.0
-    converged = float((labels_free >= 0).sum() / n_free) if n_free else 0.0
-    fractions = {i: float((labels_free == i).sum() / n_free) for i in range(len(cps))
-                 } if n_free else {}
+    n_free = int(free.sum())
+    goal_fraction, converged, fractions = _shares(labels_free, len(cps), goal_labels, n_free)
+    within = np.hypot(q[:, 0] - g[0], q[:, 1] - g[1]) <= rg
     stats = {"tol": tol, "goal_labels": goal_labels,
              "within_goal_radius_fraction": float(within.sum() / n_free) if n_free else 0.0,
              "steps_used": int(done_at.max()) if len(done_at) else 0,
@@ -273,6 +220,112 @@ def basins(scenario, goal, *, n: int = 41, dt: float | None = None, discrete: bo
     return BasinMap(goal, x, y, labels.reshape(n, n), free.reshape(n, n),
                     final.reshape(n, n, 2), cps, goal_fraction, rg, converged, fractions,
                     discrete, dt if discrete else None, steps, stats)
+
+
+def _check_horizon(saddle_check_horizon) -> None:
+    if (isinstance(saddle_check_horizon, bool) or not isinstance(saddle_check_horizon, int | float)
+            or not 0 < saddle_check_horizon < math.inf):
+        raise InvalidArgument(f"saddle_check_horizon must be a positive finite number, got "
+                              f"saddle_check_horizon={saddle_check_horizon!r}")
+
+
+def _budget(scenario, discrete: bool, max_steps, tol, max_speed: float, dt: float
+            ) -> tuple[int, float]:
+    """The step budget and the arrival distance, defaulted for the update rule."""
+    if discrete:
+        steps = int(scenario.sim.steps if max_steps is None else max_steps)
+        return steps, max(1e-3, 2 * max_speed * dt) if tol is None else tol
+    return 4000 if max_steps is None else int(max_steps), 1e-3 if tol is None else tol
+
+
+def _shares(labels: np.ndarray, n_cps: int, goal_labels, n_free: int
+            ) -> tuple[float, float, dict[int, float]]:
+    """The fractions of the ``n_free`` starts that reach a goal-like critical point, that
+    reach any, and that reach each."""
+    if not n_free:
+        return 0.0, 0.0, {}
+    return (float(np.isin(labels, goal_labels).sum() / n_free),
+            float((labels >= 0).sum() / n_free),
+            {i: float((labels == i).sum() / n_free) for i in range(n_cps)})
+
+
+def _checked_dt(scenario, dt) -> float:
+    """``dt``, or the scenario's ``sim.dt`` when None; refused unless positive."""
+    if dt is None:
+        dt = float(scenario.sim.dt)
+    if not (isinstance(dt, int | float) and dt > 0):
+        raise InvalidArgument(f"dt must be positive, got dt={dt!r}")
+    return dt
+
+
+@dataclass(frozen=True)
+class _Update:
+    """The update rule: the simulator's speed-capped step of ``dt`` (``discrete``), or an
+    Euler step of the gradient flow."""
+
+    discrete: bool
+    dt: float
+    max_speed: float
+
+    def step(self, f, qa: np.ndarray, g: np.ndarray) -> np.ndarray:
+        """The displacement of each row of ``qa`` in one step."""
+        grad = f.gradient(qa, g)
+        grad = np.where(np.isfinite(grad), grad, 0.0)
+        if self.discrete:
+            force = -grad
+            norm = np.linalg.norm(force, axis=1)
+            scale = np.where(norm > self.max_speed,
+                             self.max_speed / np.maximum(norm, 1e-300), 1.0)
+            return self.dt * force * scale[:, None]
+        # Euler step min(h0, 0.9 / |H|), stable for the local curvature, capped in length.
+        h = f.hessian(qa, g)
+        hn = np.sqrt(np.nan_to_num(np.sum(h * h, axis=(1, 2)), posinf=1e300))
+        hstep = np.minimum(0.25, 0.9 / np.maximum(hn, 1e-12))
+        step = -grad * hstep[:, None]
+        length = np.linalg.norm(step, axis=1)
+        step *= np.where(length > 0.02, 0.02 / np.maximum(length, 1e-300), 1.0)[:, None]
+        return step
+
+
+def _descend(f, q: np.ndarray, g: np.ndarray, cps, tol: float, steps: int, update: _Update
+             ) -> np.ndarray:
+    """Move every row of ``q`` (in place) by ``update`` until it arrives at a critical point
+    or ``steps`` are used; returns the step count at arrival (-1 for none) of each row.
+
+    Arrival is checked every 20 steps: near a critical point, and (discrete update, which may
+    chatter by one step) not drifting since the last check. For the flow a stop near a saddle
+    is provisional: :func:`_continue_saddle_ends` decides it."""
+    active = np.ones(len(q), dtype=bool)
+    previous = q.copy()
+    done_at = np.full(len(q), -1)
+    with np.errstate(invalid="ignore", divide="ignore", over="ignore"):
+        for k in range(steps):
+            idx = np.nonzero(active)[0]
+            if len(idx) == 0:
+                break
+            qa = q[idx]
+            q[idx] = qa + update.step(f, qa, g)
+            if k % 20 == 19:
+                lab = _label(q[idx], cps, tol)
+                drift = np.linalg.norm(q[idx] - previous[idx], axis=1)
+                arrived = (lab >= 0) & (drift < 0.5 * tol)
+                active[idx[arrived]] = False
+                done_at[idx[arrived]] = k + 1
+                previous[idx] = q[idx]
+    return done_at
+
+
+def _continue_saddle_ends(f, q: np.ndarray, g: np.ndarray, cps, tol: float,
+                          labels: np.ndarray, horizon: float) -> tuple[np.ndarray, int]:
+    """Continue (in place) the flow from every row of ``q`` labelled with a saddle or a
+    maximum over ``horizon``; returns the new labels and how many rows were continued."""
+    stable = np.array([_stable(cp) for cp in cps] + [False])  # [-1] = no label
+    near_saddle = np.flatnonzero((labels >= 0) & ~stable[labels])
+    if not len(near_saddle):
+        return labels, 0
+    with np.errstate(invalid="ignore", divide="ignore", over="ignore"):
+        q[near_saddle] = _continue_flow(f, q[near_saddle], g, cps, tol, horizon)
+    return _label(q, cps, tol), len(near_saddle)
 
 
 def _goal_meaning(scenario, g: np.ndarray, goal_cps) -> str:
