@@ -246,12 +246,22 @@ class IntervalModel:
         return {sx: x[0], sy: x[1], sgx: g[0], sgy: g[1]}
 
     @cached_property
-    def gradient_function(self) -> codac.AnalyticFunction:
-        """``(q, goal) -> grad U`` as a codac function."""
+    def _gradient_exprs(self) -> list[sp.Expr]:
+        """The SymPy components of grad U that the gradient enclosures translate."""
+        return list(self.model.gradient)
+
+    def _position_goal_function(self, exprs) -> codac.AnalyticFunction:
+        """``(q, goal) -> exprs`` as one codac function (shared subexpressions translated
+        once)."""
         x, g, _ = self._vars
         cache: dict = {}
-        comps = [sympy_to_codac(e, self._mapping, cache) for e in self.model.gradient]
+        comps = [sympy_to_codac(e, self._mapping, cache) for e in exprs]
         return codac.AnalyticFunction([x, g], codac.vec(*comps))
+
+    @cached_property
+    def gradient_function(self) -> codac.AnalyticFunction:
+        """``(q, goal) -> grad U`` as a codac function."""
+        return self._position_goal_function(self._gradient_exprs)
 
     @cached_property
     def attraction_norm_function(self) -> codac.AnalyticFunction:
@@ -281,7 +291,7 @@ class IntervalModel:
         """``(q, goal, d) -> d . grad U``; one expression, so codac keeps the correlation."""
         x, g, d = self._vars
         cache: dict = {}
-        gx, gy = (sympy_to_codac(e, self._mapping, cache) for e in self.model.gradient)
+        gx, gy = (sympy_to_codac(e, self._mapping, cache) for e in self._gradient_exprs)
         return codac.AnalyticFunction([x, g, d], d[0] * gx + d[1] * gy)
 
     @cached_property
@@ -318,10 +328,7 @@ class IntervalModel:
     @cached_property
     def hessian_function(self) -> codac.AnalyticFunction:
         """``(q, goal) -> (H_xx, H_xy, H_yx, H_yy)``, hull of both branches on the circles."""
-        x, g, _ = self._vars
-        cache: dict = {}
-        comps = [sympy_to_codac(e, self._mapping, cache) for e in self.model.hessian]
-        return codac.AnalyticFunction([x, g], codac.vec(*comps))
+        return self._position_goal_function(self.model.hessian)
 
     @property
     def bodies(self) -> tuple[tuple[tuple[float, float], float], ...]:
@@ -768,22 +775,6 @@ class CartesianIntervalModel(IntervalModel):
 
             return navigation_gradient_clipped(fam, *self.model.symbols)
         return list(self.model.gradient)
-
-    @cached_property
-    def gradient_function(self) -> codac.AnalyticFunction:
-        """``(q, goal) -> grad U`` as a codac function."""
-        x, g, _ = self._vars
-        cache: dict = {}
-        comps = [sympy_to_codac(e, self._mapping, cache) for e in self._gradient_exprs]
-        return codac.AnalyticFunction([x, g], codac.vec(*comps))
-
-    @cached_property
-    def directional_function(self) -> codac.AnalyticFunction:
-        """``(q, goal, d) -> d . grad U``."""
-        x, g, d = self._vars
-        cache: dict = {}
-        gx, gy = (sympy_to_codac(e, self._mapping, cache) for e in self._gradient_exprs)
-        return codac.AnalyticFunction([x, g, d], d[0] * gx + d[1] * gy)
 
     @cached_property
     def _smooth_functions(self):

@@ -160,10 +160,7 @@ class NavigationFieldModel(CartesianIntervalModel):
     @cached_property
     def hessian_function(self) -> codac.AnalyticFunction:
         """``(q, goal) -> DF`` (four components, row by row) as a codac function."""
-        x, g, _ = self._vars
-        cache: dict = {}
-        comps = [sympy_to_codac(e, self._mapping, cache) for e in self.field_jacobian]
-        return codac.AnalyticFunction([x, g], codac.vec(*comps))
+        return self._position_goal_function(self.field_jacobian)
 
     def _meets_spheres(self, bounds) -> bool:
         return not self._clear_of_spheres(bounds)
