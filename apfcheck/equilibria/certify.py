@@ -816,6 +816,8 @@ def _enumerate_cached(scenario, goal, parked, settings, revalidate, max_boxes, m
     return _enumerate(scenario, goal, parked, settings, revalidate, max_boxes, min_width, None)
 
 
+# --- the enumeration, stage by stage --------------------------------------------------------
+
 @with_interval_rounding
 def _enumerate(scenario, goal, parked, settings, revalidate, max_boxes, min_width, progress
                ) -> EquilibriumReport:
@@ -1008,7 +1010,7 @@ class _Added(enum.Enum):
     FAILED = "failed"    # no box around it passed the Krawczyk test
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class _Zeros:
     """The zeros of grad U certified so far, and what a new candidate must stay clear of.
 
