@@ -1,61 +1,7 @@
 """Scenarios: validated frozen dataclasses, TOML load/dump, and the shipped presets."""
 
-from apfcheck.scenario.io import (
-    PRESETS,
-    alternative_readings,
-    apply_reading,
-    apply_variant,
-    derive,
-    dumps_scenario,
-    initial_positions,
-    load_scenario,
-    loads_scenario,
-    parse,
-)
-from apfcheck.scenario.model import (
-    Arena,
-    Assumption,
-    Cbf,
-    Checks,
-    Dock,
-    Energy,
-    Fire,
-    FireRules,
-    Fixed,
-    Potential,
-    Reading,
-    Robots,
-    Scenario,
-    Sim,
-    Tree,
-    Variant,
-)
+from apfcheck.scenario import io, model
+from apfcheck.scenario.io import *  # noqa: F403
+from apfcheck.scenario.model import *  # noqa: F403
 
-__all__ = [
-    "PRESETS",
-    "Arena",
-    "Assumption",
-    "Cbf",
-    "Checks",
-    "Dock",
-    "Energy",
-    "Fire",
-    "FireRules",
-    "Fixed",
-    "Potential",
-    "Reading",
-    "Robots",
-    "Scenario",
-    "Sim",
-    "Tree",
-    "Variant",
-    "alternative_readings",
-    "apply_reading",
-    "apply_variant",
-    "derive",
-    "dumps_scenario",
-    "initial_positions",
-    "load_scenario",
-    "loads_scenario",
-    "parse",
-]
+__all__ = [*io.__all__, *model.__all__]

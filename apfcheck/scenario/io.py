@@ -29,20 +29,14 @@ from apfcheck.scenario.convert import nonempty_text as _nonempty_text
 from apfcheck.scenario.convert import show as _show
 from apfcheck.scenario.convert import text as _text
 from apfcheck.scenario.model import (
-    Arena,
+    SECTIONS,
     Assumption,
-    Cbf,
-    Checks,
-    Dock,
-    Energy,
     Fire,
-    FireRules,
     Fixed,
     Potential,
     Reading,
     Robots,
     Scenario,
-    Sim,
     Table,
     Tree,
     Variant,
@@ -228,22 +222,25 @@ def _check_census(s: Scenario) -> None:
     fixed = [(k, key, f) for k, f in enumerate(s.fixed) for key, _ in f.overrides]
     if not fixed:
         return
+
+    def fixing(key: str) -> str | None:
+        """Where the first ``[[fixed]]`` entry that fixes ``key`` is, else None."""
+        return next((f"fixed[{k}], {f.source}" for k, fkey, f in fixed if _touches(key, fkey)),
+                    None)
+
     for i, a in enumerate(s.assumptions):
         for j, r in enumerate(a.readings):
             for key, _ in r.overrides:
-                for k, fkey, f in fixed:
-                    if _touches(key, fkey):
-                        raise InvalidScenario(
-                            f"assumptions[{i}].readings[{j}].set.{key}",
-                            f"fixed by the source text (fixed[{k}], {f.source}): where the "
-                            "text is explicit there is no reading")
-        for j, key in enumerate(a.keys):
-            for k, fkey, f in fixed:
-                if _touches(key, fkey):
+                if where := fixing(key):
                     raise InvalidScenario(
-                        f"assumptions[{i}].keys[{j}]",
-                        f"{key!r} is fixed by the source text (fixed[{k}], {f.source}); "
-                        "declare a key in one place")
+                        f"assumptions[{i}].readings[{j}].set.{key}",
+                        f"fixed by the source text ({where}): where the text is explicit there "
+                        "is no reading")
+        for j, key in enumerate(a.keys):
+            if where := fixing(key):
+                raise InvalidScenario(
+                    f"assumptions[{i}].keys[{j}]",
+                    f"{key!r} is fixed by the source text ({where}); declare a key in one place")
 
 
 #: Readings per assumption, and in a whole scenario: each one is validated by building the
@@ -298,13 +295,6 @@ def _body(cls: type) -> Callable[[_Table], Any]:
     return lambda t: cls(**_declared(cls, t))
 
 
-_parse_arena = _section(Arena, "arena")
-_parse_dock = _section(Dock, "dock")
-_parse_energy = _section(Energy, "energy")
-_parse_fire_rules = _section(FireRules, "fire")
-_parse_sim = _section(Sim, "sim")
-_parse_cbf = _section(Cbf, "cbf")
-_parse_checks = _section(Checks, "checks")
 _tree = _body(Tree)
 _fire = _body(Fire)
 
@@ -338,20 +328,20 @@ def _parse_robots(raw: Any) -> Robots:
     if not t.has("battery") and count != d.count:
         raise InvalidScenario("robots.battery", f"required when robots.count={count} "
                               f"differs from the default {d.count}")
-    battery = t.get("battery", d.battery, _convert(Robots, "battery"))
-    if len(battery) != count:
-        raise InvalidScenario(
-            "robots.battery", f"expected {count} entries (robots.count), got {len(battery)}"
-        )
-    positions = t.get("positions", None, _convert(Robots, "positions"))
-    if positions is not None and len(positions) != count:
-        raise InvalidScenario(
-            "robots.positions", f"expected {count} entries (robots.count), got {len(positions)}"
-        )
-    headings = _per_robot(t.get("headings", None, _convert(Robots, "headings")), count,
-                          "robots.headings")
-    return Robots(**_declared(Robots, t, {"count": count, "battery": battery,
-                                          "positions": positions, "headings": headings}))
+    given = {"count": count}
+    for name in ("battery", "positions", "headings"):
+        value = t.get(name, getattr(d, name), _convert(Robots, name))
+        given[name] = _per_robot(value, count, f"robots.{name}")
+    return Robots(**_declared(Robots, t, given))
+
+
+#: The parser of each section table, in the order the sections are read (and their errors
+#: found): generated from the field declarations, except the two sections whose keys are
+#: read together.
+_SECTION_PARSERS: dict[str, Callable[[Any], Any]] = {
+    **{path: _section(cls, path) for path, cls in SECTIONS.items()},
+    "potential": _parse_potential, "robots": _parse_robots,
+}
 
 
 def _convert(cls: type, name: str) -> Callable[[Any, str], Any]:
@@ -406,12 +396,7 @@ def parse(doc: Mapping[str, Any], *, validate_readings: bool = True,
         bad = next(c for c in name if not c.isprintable())
         raise InvalidScenario("name", f"control character {bad!r} is not allowed in a name, "
                               f"got {_show(name)}")
-    sections: dict[str, Callable[[Any], Any]] = {
-        "arena": _parse_arena, "potential": _parse_potential, "dock": _parse_dock,
-        "robots": _parse_robots, "energy": _parse_energy, "fire": _parse_fire_rules,
-        "sim": _parse_sim, "checks": _parse_checks, "cbf": _parse_cbf,
-    }
-    parts = {key: build(doc.get(key, {})) for key, build in sections.items()}
+    parts = {key: build(doc.get(key, {})) for key, build in _SECTION_PARSERS.items()}
     scenario = Scenario(
         name=name,
         description=top.get("description", "", _text),
