@@ -150,7 +150,7 @@ def test_a_second_run_on_a_locked_folder_exits_4_naming_the_pid(claims_dir, tmp_
     assert verify(claims_dir, out, "--format", "json") == 0
 
 
-# -- issue 19, item 2: a manifest is a hint; it cannot make verify delete a stranger's file --
+# -- a manifest is a hint; it cannot make verify delete a stranger's file -----------------
 
 
 def sha256(path) -> str:
@@ -163,19 +163,24 @@ def forge_manifest(out, *paths):
     (out / ".apfcheck-manifest.json").write_text(json.dumps({"files": files}))
 
 
-def test_a_forged_manifest_deletes_no_file_outside_out_nor_a_user_file_in_it(claims_dir,
-                                                                             tmp_path):
+def figures_elsewhere(tmp_path, folder, name, text):
+    """``folder/figures`` made a symlink to a folder outside ``folder`` that holds the file
+    ``name`` (``text``); returns that file."""
     elsewhere = tmp_path / "elsewhere"
     elsewhere.mkdir()
-    precious = elsewhere / "precious.txt"
-    precious.write_text("a file outside --out")
+    (elsewhere / name).write_text(text)
+    folder.mkdir(parents=True, exist_ok=True)
+    (folder / "figures").symlink_to(elsewhere)
+    return elsewhere / name
+
+
+def test_a_forged_manifest_deletes_no_file_outside_out_nor_a_user_file_in_it(claims_dir,
+                                                                             tmp_path):
     out = tmp_path / "out"
-    out.mkdir()
-    (out / "figures").symlink_to(elsewhere)
+    precious = figures_elsewhere(tmp_path, out, "precious.txt", "a file outside --out")
     licence = out / "LICENSE"
     licence.write_text("the user's own file")
-    (out / ".apfcheck-manifest.json").write_text(json.dumps({"files": {
-        "figures/precious.txt": sha256(precious), "LICENSE": sha256(licence)}}))
+    forge_manifest(out, out / "figures" / "precious.txt", licence)
     assert verify(claims_dir, out, "--format", "json") == 0
     assert precious.read_text() == "a file outside --out"
     assert licence.read_text() == "the user's own file"
@@ -185,15 +190,9 @@ def test_a_forged_manifest_deletes_no_file_outside_out_nor_a_user_file_in_it(cla
 def test_a_generated_name_is_not_deleted_through_a_symlinked_figures_folder(claims_dir,
                                                                             tmp_path):
     # Even a name apfcheck does generate: the folder it sits in is somebody else's.
-    elsewhere = tmp_path / "elsewhere"
-    elsewhere.mkdir()
-    svg = elsewhere / "paper-contour.svg"
-    svg.write_text("<svg>someone else's figure</svg>")
     out = tmp_path / "out"
-    out.mkdir()
-    (out / "figures").symlink_to(elsewhere)
-    (out / ".apfcheck-manifest.json").write_text(json.dumps({"files": {
-        "figures/paper-contour.svg": sha256(svg)}}))
+    svg = figures_elsewhere(tmp_path, out, "paper-contour.svg", "<svg>someone else's figure</svg>")
+    forge_manifest(out, out / "figures" / svg.name)
     assert verify(claims_dir, out, "--format", "json") == 0
     assert svg.read_text() == "<svg>someone else's figure</svg>"
 
@@ -218,22 +217,17 @@ def test_only_names_apfcheck_generates_are_deleted(claims_dir, tmp_path, name):
 def test_a_forged_pending_set_moves_no_file_in_from_outside(claims_dir, tmp_path):
     # A half-finished set (".apfcheck-pending") is completed by the next run; a forged one
     # whose figures/ is a symlink must not pull files out of the folder it points to.
-    elsewhere = tmp_path / "elsewhere"
-    elsewhere.mkdir()
-    svg = elsewhere / "paper-contour.svg"
-    svg.write_text("<svg>someone else's figure</svg>")
     out = tmp_path / "out"
     pending = out / ".apfcheck-pending"
-    pending.mkdir(parents=True)
-    (pending / "figures").symlink_to(elsewhere)
-    (pending / ".apfcheck-manifest.json").write_text(json.dumps({"files": {
-        "figures/paper-contour.svg": sha256(svg)}}))
+    svg = figures_elsewhere(tmp_path, pending, "paper-contour.svg",
+                            "<svg>someone else's figure</svg>")
+    forge_manifest(pending, pending / "figures" / svg.name)
     assert verify(claims_dir, out, "--format", "json") == 0
     assert svg.read_text() == "<svg>someone else's figure</svg>"
     assert not (out / "figures").exists() and not pending.exists()
 
 
-# -- issue 19, item 9: a full disk is exit 4 naming the file, and the old set stays --------
+# -- a full disk is exit 4 naming the file, and the old set stays ------------------------
 
 
 @pytest.fixture

@@ -332,19 +332,25 @@ def test_a_scenario_named_script_does_not_run(tmp_path, chromium):
     assert seen["checks"]["scripts"] == 0
 
 
+def three_box_paving(fractions, lower_right):
+    """A paving file of k_rep x rho0 in three boxes: the left half proved, the right half
+    undecided above rho0 = 0.225 and ``lower_right`` (status, detail, witness) below."""
+    return {"kind": "apfcheck.paving", "scenario": "s", "goals": ["dock"],
+            "params": ["k_rep", "rho0"], "domain": {"k_rep": [0.1, 0.4], "rho0": [0.15, 0.3]},
+            "depth": 1, "property": "no false minimum", "base": {"k_rep": 0.3, "rho0": 0.2},
+            "fractions": fractions, "boxes": [
+                {"bounds": {"k_rep": [0.1, 0.25], "rho0": [0.15, 0.3]}, "status": "proved",
+                 "detail": "", "witness_params": None},
+                {"bounds": {"k_rep": [0.25, 0.4], "rho0": [0.15, 0.225]}, **lower_right},
+                {"bounds": {"k_rep": [0.25, 0.4], "rho0": [0.225, 0.3]},
+                 "status": "undecided", "detail": "", "witness_params": None}]}
+
+
 def test_where_it_holds_section_renders(tmp_path, chromium):
     # A paving with one box of each status, drawn by `apfcheck where` as a user runs it.
-    paving = {"kind": "apfcheck.paving", "scenario": "s", "goals": ["dock"],
-              "params": ["k_rep", "rho0"], "domain": {"k_rep": [0.1, 0.4], "rho0": [0.15, 0.3]},
-              "depth": 1, "property": "no false minimum", "base": {"k_rep": 0.3, "rho0": 0.2},
-              "fractions": {"proved": 0.5, "refuted": 0.25, "undecided": 0.25}, "boxes": [
-                  {"bounds": {"k_rep": [0.1, 0.25], "rho0": [0.15, 0.3]}, "status": "proved",
-                   "detail": "", "witness_params": None},
-                  {"bounds": {"k_rep": [0.25, 0.4], "rho0": [0.15, 0.225]},
-                   "status": "refuted", "detail": "goal dock: certified minimum at (0, 0)",
-                   "witness_params": {"k_rep": 0.325, "rho0": 0.1875}},
-                  {"bounds": {"k_rep": [0.25, 0.4], "rho0": [0.225, 0.3]},
-                   "status": "undecided", "detail": "", "witness_params": None}]}
+    paving = three_box_paving({"proved": 0.5, "refuted": 0.25, "undecided": 0.25}, {
+        "status": "refuted", "detail": "goal dock: certified minimum at (0, 0)",
+        "witness_params": {"k_rep": 0.325, "rho0": 0.1875}})
     (tmp_path / "p.json").write_text(json.dumps(paving), encoding="utf-8")
     proc = subprocess.run([sys.executable, "-m", "apfcheck.cli", "where", "--paving",
                            str(tmp_path / "p.json"), "--out", str(tmp_path / "w")],
@@ -361,16 +367,8 @@ def test_where_it_holds_section_renders(tmp_path, chromium):
 
 def test_verify_report_shows_where_it_holds(tmp_path, chromium):
     # `verify --where DIR` puts the section inside report.html, linked from the contents.
-    paving = {"kind": "apfcheck.paving", "scenario": "s", "goals": ["dock"],
-              "params": ["k_rep", "rho0"], "domain": {"k_rep": [0.1, 0.4], "rho0": [0.15, 0.3]},
-              "depth": 1, "property": "no false minimum", "base": {"k_rep": 0.3, "rho0": 0.2},
-              "fractions": {"proved": 0.75, "refuted": 0.0, "undecided": 0.25}, "boxes": [
-                  {"bounds": {"k_rep": [0.1, 0.25], "rho0": [0.15, 0.3]}, "status": "proved",
-                   "detail": "", "witness_params": None},
-                  {"bounds": {"k_rep": [0.25, 0.4], "rho0": [0.15, 0.225]},
-                   "status": "proved", "detail": "", "witness_params": None},
-                  {"bounds": {"k_rep": [0.25, 0.4], "rho0": [0.225, 0.3]},
-                   "status": "undecided", "detail": "", "witness_params": None}]}
+    paving = three_box_paving({"proved": 0.75, "refuted": 0.0, "undecided": 0.25},
+                              {"status": "proved", "detail": "", "witness_params": None})
     (tmp_path / "wd").mkdir()
     (tmp_path / "wd" / "p.json").write_text(json.dumps(paving), encoding="utf-8")
     claims = tmp_path / "claims"
