@@ -309,22 +309,29 @@ def test_screenshot_is_not_blank(report):
     assert colours > 20, colours
 
 
-def test_a_scenario_named_script_does_not_run(tmp_path, chromium):
+#: A claims file with one claim that always holds.
+OK_CLAIM = ("from apfcheck.claims import Verdict, claim\n"
+            "@claim(id='demo.ok', source='s', statement='t', scenarios='any')\n"
+            "def ok(ctx):\n    return Verdict.proved('fine')\n")
+
+
+def verify_html(scenario, claims, out, *extra):
+    """``apfcheck verify`` of ``scenario`` with ``claims`` into ``out`` as html, run as a user
+    runs it; returns ``out``."""
+    proc = subprocess.run([sys.executable, "-m", "apfcheck.cli", "verify", "--scenario",
+                           str(scenario), "--claims", str(claims), "--out", str(out),
+                           "--format", "html", *extra],
+                          capture_output=True, text=True, timeout=HANG_S)
+    assert proc.returncode == 0, proc.stderr
+    return out
+
+
+def test_a_scenario_named_script_does_not_run(tmp_path, chromium, write_claims):
     (tmp_path / "evil.toml").write_text(
         'name = "<script>alert(1)</script>"\n'
         'description = "<img src=x onerror=alert(2)>"\n', encoding="utf-8")
-    claims = tmp_path / "claims"
-    claims.mkdir()
-    (claims / "claim_ok.py").write_text(
-        "from apfcheck.claims import Verdict, claim\n"
-        "@claim(id='demo.ok', source='s', statement='t', scenarios='any')\n"
-        "def ok(ctx):\n    return Verdict.proved('fine')\n", encoding="utf-8")
-    out = tmp_path / "out"
-    proc = subprocess.run([sys.executable, "-m", "apfcheck.cli", "verify", "--scenario",
-                           str(tmp_path / "evil.toml"), "--claims", str(claims), "--out",
-                           str(out), "--format", "html"],
-                          capture_output=True, text=True, timeout=HANG_S)
-    assert proc.returncode == 0, proc.stderr
+    claims = write_claims(OK_CLAIM)
+    out = verify_html(tmp_path / "evil.toml", claims, tmp_path / "out")
     seen = browse(chromium, out / "report.html", tmp_path / "profile")
     assert problems(seen["events"]) == []
     assert "<script>alert(1)</script>" in seen["checks"]["text"]
@@ -365,25 +372,16 @@ def test_where_it_holds_section_renders(tmp_path, chromium):
     assert fig["w"] > 100 and fig["h"] > 100
 
 
-def test_verify_report_shows_where_it_holds(tmp_path, chromium):
+def test_verify_report_shows_where_it_holds(tmp_path, chromium, write_claims):
     # `verify --where DIR` puts the section inside report.html, linked from the contents.
     paving = three_box_paving({"proved": 0.75, "refuted": 0.0, "undecided": 0.25},
                               {"status": "proved", "detail": "", "witness_params": None})
     (tmp_path / "wd").mkdir()
     (tmp_path / "wd" / "p.json").write_text(json.dumps(paving), encoding="utf-8")
-    claims = tmp_path / "claims"
-    claims.mkdir()
-    (claims / "claim_ok.py").write_text(
-        "from apfcheck.claims import Verdict, claim\n"
-        "@claim(id='demo.ok', source='s', statement='t', scenarios='any')\n"
-        "def ok(ctx):\n    return Verdict.proved('fine')\n", encoding="utf-8")
+    claims = write_claims(OK_CLAIM)
     (tmp_path / "s.toml").write_text('name = "plain"\n', encoding="utf-8")
-    out = tmp_path / "out"
-    proc = subprocess.run([sys.executable, "-m", "apfcheck.cli", "verify", "--scenario",
-                           str(tmp_path / "s.toml"), "--claims", str(claims), "--out", str(out),
-                           "--format", "html", "--where", str(tmp_path / "wd")],
-                          capture_output=True, text=True, timeout=HANG_S)
-    assert proc.returncode == 0, proc.stderr
+    out = verify_html(tmp_path / "s.toml", claims, tmp_path / "out",
+                      "--where", str(tmp_path / "wd"))
     seen = browse(chromium, out / "report.html", tmp_path / "profile")
     checks = seen["checks"]
     assert problems(seen["events"]) == [] and checks["scripts"] == 0
