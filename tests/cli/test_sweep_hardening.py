@@ -12,6 +12,7 @@ import socket
 from pathlib import Path
 
 import pytest
+from suite_helpers import prefix_string
 
 from apfcheck.cli import run
 from apfcheck.sweep import mutations
@@ -113,18 +114,6 @@ def _variants():
         yield "paving", at, how
 
 
-def _apply(doc, at, how):
-    parent = doc
-    for part in at[:-1]:
-        parent = parent[part]
-    if how == "key":
-        items = [(PAYLOAD + k if k == at[-1] else k, v) for k, v in parent.items()]
-        parent.clear()
-        parent.update(items)
-    else:
-        parent[at[-1]] = PAYLOAD + parent[at[-1]]
-
-
 def _build(folder: Path, chosen) -> None:
     """A sweep folder and a paving in ``folder`` with PAYLOAD at every ``chosen`` spot."""
     man, rows = mutations.base_sweep()
@@ -133,15 +122,15 @@ def _build(folder: Path, chosen) -> None:
     chosen = sorted(chosen, key=lambda spot: (spot[2] == "key", -len(spot[1])))
     for where, at, how in chosen:
         if where == "sweep.json":
-            _apply(man, at, how)
+            prefix_string(man, at, how, PAYLOAD)
         elif where.startswith("row "):
-            _apply(rows[int(where.split()[1])], at, how)
+            prefix_string(rows[int(where.split()[1])], at, how, PAYLOAD)
         elif where == "swept key":
             man["params"][0]["path"] = PAYLOAD + "potential.k_rep"
             for r in rows:
-                _apply(r, at, "key")
+                prefix_string(r, at, "key", PAYLOAD)
         else:
-            _apply(pv, at, how)
+            prefix_string(pv, at, how, PAYLOAD)
     _write_sweep(folder, man, rows)
     (folder / "p.json").write_text(json.dumps(pv, indent=1), encoding="utf-8")
 

@@ -6,23 +6,18 @@ from __future__ import annotations
 import dataclasses
 import functools
 import importlib.util
-import os
 from pathlib import Path
 
 import pytest
+from suite_helpers import require_rps
 
 from apfcheck.scenario import dumps_scenario, load_scenario
 from apfcheck.settings import get_profile
-from apfcheck.sim.robotarium_engine import rps_available
 
 #: The re-checks carry the profile's replay window (Settings.replay_window).
 WINDOW = get_profile("quick").replay_window
 
-if not rps_available():
-    if os.environ.get("CI") == "true":
-        pytest.fail("CI=true but the Robotarium simulator (rps) is not installed: "
-                    "pip install -e '.[robotarium]'", pytrace=False)
-    pytest.skip("the Robotarium simulator (rps) is not installed", allow_module_level=True)
+require_rps()
 
 PROOF = Path(__file__).resolve().parents[2] / "proofs" / "claim_s3_simulation.py"
 

@@ -16,12 +16,12 @@ from __future__ import annotations
 
 import contextlib
 import dataclasses
-import os
 
 import numpy as np
 import pytest
 from hypothesis import assume, given, settings
 from hypothesis import strategies as st
+from suite_helpers import require_rps
 
 from apfcheck.cbf import robotarium_certificate
 from apfcheck.scenario import load_scenario
@@ -29,21 +29,16 @@ from apfcheck.sim import kernels as K
 from apfcheck.sim import simulate
 from apfcheck.sim.dynamics import control_points, si_to_unicycle
 from apfcheck.sim.loop import new_records
-from apfcheck.sim.robotarium_engine import rps_available
 from apfcheck.sim.script_start import script_start
 from apfcheck.sim.state import build_batch
 
-if not rps_available():
-    if os.environ.get("CI") == "true":
-        pytest.fail("CI=true but the Robotarium simulator (rps) is not installed: "
-                    "pip install -e '.[robotarium]'", pytrace=False)
-    pytest.skip("the Robotarium simulator (rps) is not installed", allow_module_level=True)
+require_rps()
 
-import rps.utilities.barrier_certificates as rps_barriers
-from cvxopt import solvers
-from rps.robotarium import Robotarium
-from rps.utilities.controllers import create_si_position_controller
-from rps.utilities.transformations import create_si_to_uni_mapping
+import rps.utilities.barrier_certificates as rps_barriers  # noqa: E402
+from cvxopt import solvers  # noqa: E402
+from rps.robotarium import Robotarium  # noqa: E402
+from rps.utilities.controllers import create_si_position_controller  # noqa: E402
+from rps.utilities.transformations import create_si_to_uni_mapping  # noqa: E402
 
 CODE = load_scenario("paper-code")
 TIGHT = {"reltol": 1e-11, "abstol": 1e-11, "feastol": 1e-11, "maxiters": 200}

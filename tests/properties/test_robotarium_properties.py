@@ -23,26 +23,20 @@ In CI (``CI=true``) these tests fail when rps is missing instead of skipping.
 from __future__ import annotations
 
 import json
-import os
 import tomllib
 
 import numpy as np
-import pytest
 from hypothesis import HealthCheck, given, note, settings
 from hypothesis import strategies as st
+from suite_helpers import require_rps
 
 from apfcheck.cli import run
 from apfcheck.falsify import falsify
 from apfcheck.scenario import dumps_scenario, load_scenario, loads_scenario, parse
 from apfcheck.sim import simulate
 from apfcheck.sim.monitors import battery_never_zero, fires_out_within, no_robotarium_error
-from apfcheck.sim.robotarium_engine import rps_available
 
-if not rps_available():
-    if os.environ.get("CI") == "true":
-        pytest.fail("CI=true but the Robotarium simulator (rps) is not installed: "
-                    "pip install -e '.[robotarium]'", pytrace=False)
-    pytest.skip("the Robotarium simulator (rps) is not installed", allow_module_level=True)
+require_rps()
 
 CODE = load_scenario("paper-code")
 #: Episodes per property run (each is one full rps episode of about 2-3 s).

@@ -15,6 +15,7 @@ from pathlib import Path
 
 from hypothesis import event, example, given, settings
 from hypothesis import strategies as st
+from suite_helpers import prefix_string
 
 from apfcheck.errors import InvalidArgument
 from apfcheck.report.html import html_section
@@ -39,19 +40,6 @@ MARKUP_TEXT = st.one_of(
                               "on", "mouseover", "script", "svg", "title", "\n", "\x00"])
              | st.text(max_size=3), max_size=12).map("".join),
 )
-
-
-def _apply(docs, spot, text):
-    name, at, how = spot
-    node = docs[name]
-    for part in at[:-1]:
-        node = node[part]
-    if how == "key":
-        items = [(text + k if k == at[-1] else k, v) for k, v in node.items()]
-        node.clear()
-        node.update(items)
-    else:
-        node[at[-1]] = text + node[at[-1]]
 
 
 def _render(folder: Path) -> str:
@@ -79,8 +67,8 @@ def test_markup_in_any_string_fields_is_refused_or_stays_text(text, spots):
     docs = {"man": copy.deepcopy(MAN), "paving": copy.deepcopy(PAVING),
             **{f"row{i}": copy.deepcopy(r) for i, r in enumerate(ROWS)}}
     # Values first, deeper keys before shallower ones, so every spot still leads somewhere.
-    for spot in sorted(set(spots), key=lambda s: (s[2] == "key", -len(s[1]))):
-        _apply(docs, spot, text)
+    for name, at, how in sorted(set(spots), key=lambda s: (s[2] == "key", -len(s[1]))):
+        prefix_string(docs[name], at, how, text)
     with tempfile.TemporaryDirectory() as tmp:
         folder = Path(tmp)
         table = docs["man"].get("table")
