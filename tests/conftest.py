@@ -61,6 +61,14 @@ def fresh_quick_audit(tmp_path_factory) -> Path:
     return out
 
 
+@pytest.fixture(scope="session")
+def paper():
+    """The ``paper`` preset (a frozen scenario, so one serves the whole session)."""
+    from apfcheck.scenario import load_scenario
+
+    return load_scenario("paper")
+
+
 # -- fixtures of the command-line tests -----------------------------------------------------
 @pytest.fixture
 def in_process_cluster(monkeypatch):

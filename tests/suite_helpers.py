@@ -32,3 +32,20 @@ def prefix_string(doc, at, how, text) -> None:
         parent.update(items)
     else:
         parent[at[-1]] = text + parent[at[-1]]
+
+
+def assert_force_is_minus_gradient(scenario, points, goal, *, finite_at_least: int) -> None:
+    """The simulator's force (:func:`apfcheck.sim.apf_force`, one robot at a time) is minus the
+    gradient of ``scenario``'s :class:`~apfcheck.potential.PotentialModel` to 1e-9 at every
+    point of ``points`` where that gradient is finite, which is more than ``finite_at_least``
+    of them."""
+    import numpy as np
+
+    from apfcheck.potential import PotentialModel
+    from apfcheck.sim import apf_force
+
+    ref = -PotentialModel.from_scenario(scenario).numpy.gradient(points, goal)
+    got = np.array([apf_force(scenario, p[None], goal[None])[0] for p in points])
+    ok = np.isfinite(ref).all(axis=1)
+    assert ok.sum() > finite_at_least
+    np.testing.assert_allclose(got[ok], ref[ok], rtol=1e-9, atol=1e-9)

@@ -5,8 +5,9 @@ import importlib.resources
 
 import numpy as np
 import pytest
+from suite_helpers import assert_force_is_minus_gradient
 
-from apfcheck.potential import JointPotentialModel, PotentialModel
+from apfcheck.potential import JointPotentialModel
 from apfcheck.scenario import load_scenario
 from apfcheck.sim import apf_force, simulate
 from apfcheck.sim.codegen import generate_force_source
@@ -27,11 +28,7 @@ def test_static_force_matches_numpy_gradient(name):
     pts = np.vstack([pts] + [np.asarray(t.center) + rng.uniform(-0.15, 0.15, (40, 2))
                              for t in (*s.trees, *s.fires)])
     goal = np.array([0.3, -0.2])
-    ref = -PotentialModel.from_scenario(one).numpy.gradient(pts, goal)
-    got = np.array([apf_force(one, p[None], goal[None])[0] for p in pts])
-    ok = np.isfinite(ref).all(axis=1)
-    assert ok.sum() > 500
-    np.testing.assert_allclose(got[ok], ref[ok], rtol=1e-9, atol=1e-9)
+    assert_force_is_minus_gradient(one, pts, goal, finite_at_least=500)
 
 
 def test_pair_force_matches_joint_model():

@@ -9,12 +9,13 @@ import importlib.resources
 
 import numpy as np
 import pytest
+from suite_helpers import assert_force_is_minus_gradient
 
 from apfcheck.potential import PotentialModel
 from apfcheck.potential._examples import FAMILY_KEYS_TOML, family_scenario
 from apfcheck.potential.families import Family
 from apfcheck.scenario import load_scenario
-from apfcheck.sim import apf_force, kernels, simulate
+from apfcheck.sim import kernels, simulate
 from apfcheck.sim.codegen import force_module, generate_force_source, kernels_for
 
 FAMILIES = sorted(FAMILY_KEYS_TOML)
@@ -64,9 +65,5 @@ def test_python_force_is_minus_the_models_gradient(family):
                     + [np.asarray(t.center) + rng.uniform(-0.15, 0.15, (50, 2))
                        for t in s.trees])
     goal = np.array([0.3, -0.2])
-    ref = -PotentialModel.from_scenario(s).numpy.gradient(pts, goal)
-    got = np.array([apf_force(s, p[None], goal[None])[0] for p in pts])
-    ok = np.isfinite(ref).all(axis=1)
-    assert ok.sum() > 250
-    np.testing.assert_allclose(got[ok], ref[ok], rtol=1e-9, atol=1e-9)
+    assert_force_is_minus_gradient(s, pts, goal, finite_at_least=250)
     assert force_module(s).FINITE_REACH in (True, False)

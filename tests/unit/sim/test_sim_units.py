@@ -20,11 +20,6 @@ from apfcheck.sim.monitors import (
 )
 
 
-@pytest.fixture(scope="module")
-def paper():
-    return load_scenario("paper")
-
-
 def test_bad_arguments_are_named(paper):
     with pytest.raises(InvalidArgument, match="steps"):
         simulate(paper, steps=0)

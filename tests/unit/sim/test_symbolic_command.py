@@ -10,7 +10,6 @@ import sympy as sp
 
 from apfcheck.errors import InvalidArgument
 from apfcheck.potential import JointPotentialModel
-from apfcheck.scenario import load_scenario
 from apfcheck.sim import apf_force
 from apfcheck.sim.symbolic_command import (
     SimulatorCommand,
@@ -18,11 +17,6 @@ from apfcheck.sim.symbolic_command import (
     reduces_to_zero,
     simulator_command,
 )
-
-
-@pytest.fixture(scope="module")
-def paper():
-    return load_scenario("paper")
 
 
 @pytest.fixture(scope="module")
