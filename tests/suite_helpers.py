@@ -49,3 +49,16 @@ def assert_force_is_minus_gradient(scenario, points, goal, *, finite_at_least: i
     ok = np.isfinite(ref).all(axis=1)
     assert ok.sum() > finite_at_least
     np.testing.assert_allclose(got[ok], ref[ok], rtol=1e-9, atol=1e-9)
+
+
+def idle_rule_toml(id: str = "idle-rule", text: str = "idle robots stop") -> str:
+    """An ``[[assumptions]]`` table whose two readings set ``sim.idle``: ``stop``, then
+    ``avoid``."""
+    return f'''[[assumptions]]
+id = "{id}"
+text = "{text}"
+readings = [
+    {{ name = "stop", set = {{ sim.idle = "stop" }} }},
+    {{ name = "avoid", set = {{ sim.idle = "avoid" }} }},
+]
+'''

@@ -5,6 +5,7 @@ import time
 from pathlib import Path
 
 import pytest
+from suite_helpers import idle_rule_toml
 
 from apfcheck.claims import ClaimSpec, CollectedClaim, Verdict, run_claims
 from apfcheck.claims.robustness import ReadingOutcome, judge
@@ -25,14 +26,7 @@ readings = [
     { name = "tenth", set = { sim.dt = 0.1 } },
 ]
 
-[[assumptions]]
-id = "idle"
-text = "idle robots stop"
-readings = [
-    { name = "stop", set = { sim.idle = "stop" } },
-    { name = "avoid", set = { sim.idle = "avoid" } },
-]
-
+''' + idle_rule_toml("idle") + '''
 [[assumptions]]
 id = "fixed"
 text = "no readings: nothing to vary"

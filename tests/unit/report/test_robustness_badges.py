@@ -4,6 +4,7 @@ that change a verdict, and the count of robust refutations of the paper."""
 from pathlib import Path
 
 import pytest
+from suite_helpers import idle_rule_toml
 
 from apfcheck.claims import ClaimSpec, CollectedClaim, RecheckResult, Verdict, Witness, run_claims
 from apfcheck.report.html import HtmlRenderer
@@ -11,16 +12,7 @@ from apfcheck.report.markdown import MarkdownRenderer
 from apfcheck.scenario import loads_scenario
 from apfcheck.settings import get_profile
 
-TOY = '''name = "toy"
-
-[[assumptions]]
-id = "idle-rule"
-text = "idle robots stop"
-readings = [
-    { name = "stop", set = { sim.idle = "stop" } },
-    { name = "avoid", set = { sim.idle = "avoid" } },
-]
-'''
+TOY = 'name = "toy"\n\n' + idle_rule_toml()
 
 
 def _refuted(message):

@@ -2,6 +2,7 @@
 key, dump back unchanged, and apply as validated scenario variants."""
 
 import pytest
+from suite_helpers import idle_rule_toml
 
 from apfcheck.errors import InvalidScenario
 from apfcheck.scenario import (
@@ -15,15 +16,7 @@ from apfcheck.scenario import (
 
 BASE = 'name = "a"\n'
 
-TABLES = BASE + '''
-[[assumptions]]
-id = "idle-rule"
-text = "idle robots hold still"
-readings = [
-    { name = "stop", set = { sim.idle = "stop" } },
-    { name = "avoid", set = { sim.idle = "avoid" } },
-]
-
+TABLES = BASE + "\n" + idle_rule_toml(text="idle robots hold still") + '''
 [[assumptions]]
 id = "layout"
 text = "one tree"
