@@ -62,3 +62,21 @@ readings = [
     {{ name = "avoid", set = {{ sim.idle = "avoid" }} }},
 ]
 '''
+
+
+def collected(func, id, source, statement, path, *, builtin=False, **spec):
+    """``func`` as a claim collected from the file ``path``, declared as
+    ``ClaimSpec(id, source, statement, **spec)``."""
+    from pathlib import Path
+
+    from apfcheck.claims import ClaimSpec, CollectedClaim
+
+    return CollectedClaim(ClaimSpec(id, source, statement, **spec), func, Path(path),
+                          builtin=builtin)
+
+
+def confirmed(how: str, detail: str):
+    """A witness re-check that confirms the witness, ``how`` and with ``detail``."""
+    from apfcheck.claims import RecheckResult
+
+    return lambda witness: RecheckResult(True, how, detail)

@@ -6,17 +6,9 @@ from html.parser import HTMLParser
 from pathlib import Path
 
 import pytest
+from suite_helpers import collected, confirmed
 
-from apfcheck.claims import (
-    ClaimSpec,
-    CollectedClaim,
-    Corrected,
-    RecheckResult,
-    Verdict,
-    Witness,
-    collect_claims,
-    run_claims,
-)
+from apfcheck.claims import Corrected, Verdict, Witness, collect_claims, run_claims
 from apfcheck.report import RENDERERS, HtmlRenderer, get_renderer
 from apfcheck.report.figures import FigureSet, RenderedFigure
 from apfcheck.report.html import inline_svg
@@ -32,8 +24,7 @@ SVG = ('<?xml version="1.0"?>\n<!DOCTYPE svg>\n<svg xmlns="http://www.w3.org/200
        '<path id="p1" d="M 0 0 L 5 5" clip-path="url(#c1)"/><use xlink:href="#p1"/></svg>')
 
 
-def ok(w):
-    return RecheckResult(True, "exact <re-check>", "difference is 1/3")
+ok = confirmed("exact <re-check>", "difference is 1/3")
 
 
 def refuted(ctx):
@@ -66,10 +57,10 @@ def evil_audit():
                                    description=f"desc {EVIL}",
                                    assumptions=(Assumption("evil", f"assume {EVIL}"),))
     claims = [
-        CollectedClaim(ClaimSpec("demo.refuted", f"§1 {EVIL}", f"statement {EVIL}",
-                                 scenarios="any"), refuted, Path("/p/a.py"), builtin=True),
-        CollectedClaim(ClaimSpec("demo.searched", "§2", "no collisions", scenarios="any"),
-                       searched, Path(f"/home/{EVIL}/claim_x.py")),
+        collected(refuted, "demo.refuted", f"§1 {EVIL}", f"statement {EVIL}", "/p/a.py",
+                  builtin=True, scenarios="any"),
+        collected(searched, "demo.searched", "§2", "no collisions", f"/home/{EVIL}/claim_x.py",
+                  scenarios="any"),
     ]
     return run_claims(claims, {EVIL: scenario}, get_profile("quick").replace(seed=9))
 
@@ -209,8 +200,8 @@ def test_paper_vs_code_table_and_assumptions_from_the_real_claims():
 
 
 def test_comparison_witness_is_a_table():
-    claims = [CollectedClaim(ClaimSpec("code.diff", "§3", "same", scenarios="any"), comparison,
-                             Path("/p/b.py"), builtin=True)]
+    claims = [collected(comparison, "code.diff", "§3", "same", "/p/b.py", builtin=True,
+                        scenarios="any")]
     page = render(run_claims(claims, {"paper": load_scenario("paper")}, get_profile("quick")))
     assert ("<thead><tr><th>aspect</th><th>paper</th><th>paper_code</th></tr></thead>"
             in page)
@@ -239,8 +230,8 @@ def test_inline_svg_keeps_embedded_images_and_checks_its_prefix():
 
 def test_a_claim_that_does_not_apply_shows_n_a_with_its_reason():
     scenarios = {n: load_scenario(n) for n in ("paper", "paper-code")}
-    claims = [CollectedClaim(ClaimSpec("demo.unicycle", "§3", "x", needs=("dynamics:unicycle",)),
-                             searched, Path("/p/a.py"), builtin=True)]
+    claims = [collected(searched, "demo.unicycle", "§3", "x", "/p/a.py", builtin=True,
+                        needs=("dynamics:unicycle",))]
     page = render(run_claims(claims, scenarios, get_profile("quick")))
     reason = ("needs dynamics:unicycle: the scenario&#39;s robots.dynamics is "
               "&#39;single_integrator&#39;")

@@ -3,28 +3,18 @@ or not at all."""
 
 import json
 import os
-from pathlib import Path
 
 import numpy as np
 import pytest
+from suite_helpers import collected, confirmed
 
-from apfcheck.claims import (
-    ClaimSpec,
-    CollectedClaim,
-    Corrected,
-    RecheckResult,
-    Verdict,
-    Witness,
-    run_claims,
-)
+from apfcheck.claims import Corrected, Verdict, Witness, run_claims
 from apfcheck.errors import InvalidArgument
 from apfcheck.report import RENDERERS, JsonRenderer, parse_formats, register_renderer, write_reports
 from apfcheck.scenario import load_scenario
 from apfcheck.settings import get_profile
 
-
-def ok(w):
-    return RecheckResult(True, "interval re-evaluation", "0 in grad U enclosure")
+ok = confirmed("interval re-evaluation", "0 in grad U enclosure")
 
 
 def saddle(ctx):
@@ -49,11 +39,10 @@ def proved(ctx):
 def audit():
     scenarios = {n: load_scenario(n) for n in ("paper", "paper-code")}
     claims = [
-        CollectedClaim(ClaimSpec("thm1.convergence", "§2.1.1 Theorem 1", "converges",
-                                 scenarios="any"),
-                       saddle, Path("/p/claim_s2.py"), builtin=True),
-        CollectedClaim(ClaimSpec("eq5.gradient", "§1.5 eq. 5", "grad", needs=("preset:paper",)),
-                       proved, Path("/p/claim_s1.py"), builtin=True),
+        collected(saddle, "thm1.convergence", "§2.1.1 Theorem 1", "converges",
+                  "/p/claim_s2.py", builtin=True, scenarios="any"),
+        collected(proved, "eq5.gradient", "§1.5 eq. 5", "grad", "/p/claim_s1.py",
+                  builtin=True, needs=("preset:paper",)),
     ]
     return run_claims(claims, scenarios, get_profile("ci"))
 
@@ -213,8 +202,8 @@ def timed(ctx):
 
 
 def test_every_measured_time_is_in_the_timings_block_and_nowhere_else():
-    claims = [CollectedClaim(ClaimSpec("demo.timed", "§0", "x", scenarios="any"), timed,
-                             Path("/p/c.py"), builtin=True)]
+    claims = [collected(timed, "demo.timed", "§0", "x", "/p/c.py", builtin=True,
+                        scenarios="any")]
     audit = run_claims(claims, {"paper": load_scenario("paper")}, get_profile("ci"))
     (result,) = json.loads(JsonRenderer().render(audit))["claims"][0]["results"]
     assert result["evidence"] == {"goals": [{"boxes": 12, "stats": {"depth": 4}}],

@@ -1,19 +1,11 @@
 """The Markdown report shows every verdict, witness and re-check, and escapes user strings."""
 
 import re
-from pathlib import Path
 
 import pytest
+from suite_helpers import collected, confirmed
 
-from apfcheck.claims import (
-    ClaimSpec,
-    CollectedClaim,
-    Corrected,
-    RecheckResult,
-    Verdict,
-    Witness,
-    run_claims,
-)
+from apfcheck.claims import Corrected, Verdict, Witness, run_claims
 from apfcheck.report import MarkdownRenderer
 from apfcheck.report.markdown import code_span, escape_cell
 from apfcheck.scenario import load_scenario
@@ -23,8 +15,7 @@ READING = " ".join(["eq. 25 is read charitably"] * 6)
 LONG_TOML = "\n".join(f"line_{i} = {i}" for i in range(5))
 
 
-def ok(w):
-    return RecheckResult(True, "exact re-evaluation in SymPy", "difference is 1/3")
+ok = confirmed("exact re-evaluation in SymPy", "difference is 1/3")
 
 
 def refuted_with_correction(ctx):
@@ -55,19 +46,17 @@ def searched(ctx):
     return Verdict.not_refuted("no collision found", budget={"samples": 2000})
 
 
-def spec(id, source="§1", needs=()):
-    return ClaimSpec(id, source, f"statement of {id}", needs=needs)
+def claim(func, id, path, source="§1", needs=(), builtin=True):
+    return collected(func, id, source, f"statement of {id}", path, builtin=builtin, needs=needs)
 
 
 @pytest.fixture(scope="module")
 def markdown():
     scenarios = {n: load_scenario(n) for n in ("paper", "paper-code")}
     claims = [
-        CollectedClaim(spec("eq7.form", source="§2 | eq. 7"), refuted_with_correction,
-                       Path("/p/claim_a.py"), builtin=True),
-        CollectedClaim(spec("code.diff", needs=("preset:paper",)), comparison,
-                       Path("/p/claim_b.py"), builtin=True),
-        CollectedClaim(spec("sim.safe"), searched, Path("/home/me/claim_mine.py")),
+        claim(refuted_with_correction, "eq7.form", "/p/claim_a.py", source="§2 | eq. 7"),
+        claim(comparison, "code.diff", "/p/claim_b.py", needs=("preset:paper",)),
+        claim(searched, "sim.safe", "/home/me/claim_mine.py", builtin=False),
     ]
     audit = run_claims(claims, scenarios, get_profile("quick").replace(seed=9))
     return MarkdownRenderer().render(audit)
