@@ -54,14 +54,19 @@ def show(value: Any) -> str:
     return shown if len(shown) <= 80 else shown[:77] + "..."
 
 
-def real(value: Any, key: str) -> float:
+def as_float(value: Any, key: str) -> float:
+    """A TOML number as a float, which may be inf or nan; anything else is refused."""
     # bool is an int subclass in Python; a TOML `true` is never a number here.
     if isinstance(value, bool) or not isinstance(value, int | float):
         raise InvalidScenario(key, f"expected a number, got {show(value)}")
     try:
-        out = float(value)
+        return float(value)
     except OverflowError:
         raise InvalidScenario(key, f"number out of range, got {show(value)}") from None
+
+
+def real(value: Any, key: str) -> float:
+    out = as_float(value, key)
     if not math.isfinite(out):
         raise InvalidScenario(key, f"expected a finite number, got {show(value)}")
     return out

@@ -16,6 +16,8 @@ from dataclasses import replace
 from typing import TYPE_CHECKING, Any
 
 from apfcheck.errors import InvalidScenario
+from apfcheck.scenario.convert import as_float
+from apfcheck.scenario.convert import show as _show
 
 if TYPE_CHECKING:
     import sympy as sp
@@ -44,18 +46,8 @@ LYAPUNOV_KEYS = ("id", "expression", "dynamics", "region", "goal")
 _MAX_LYAPUNOV = 32
 
 
-def _show(value: Any) -> str:
-    text = repr(value).replace("\n", " ")
-    return text if len(text) <= 80 else text[:77] + "..."
-
-
 def _positive(value: Any, key: str) -> float:
-    if isinstance(value, bool) or not isinstance(value, int | float):
-        raise InvalidScenario(key, f"expected a number, got {_show(value)}")
-    try:
-        out = float(value)
-    except OverflowError:
-        raise InvalidScenario(key, f"number out of range, got {_show(value)}") from None
+    out = as_float(value, key)
     if not math.isfinite(out) or out <= 0:
         raise InvalidScenario(key, f"expected a finite number > 0, got {_show(value)}")
     return out
@@ -132,28 +124,27 @@ def parse_family(raw: Mapping[str, Any], base: Potential) -> Potential:
     return replace(base, **families, **values)
 
 
-def _box(value: Any, key: str) -> tuple[float, float, float, float]:
-    if not isinstance(value, list) or len(value) != 4:
-        raise InvalidScenario(key, f"expected [xmin, xmax, ymin, ymax], got {_show(value)}")
+def _finite_numbers(value: Any, key: str, length: int, form: str) -> tuple[float, ...]:
+    """An array of ``length`` finite numbers, ``form`` (``"[x, y]"``) in its error message."""
+    if not isinstance(value, list) or len(value) != length:
+        raise InvalidScenario(key, f"expected {form}, got {_show(value)}")
     out = []
     for i, v in enumerate(value):
         if isinstance(v, bool) or not isinstance(v, int | float) or not math.isfinite(v):
             raise InvalidScenario(f"{key}[{i}]", f"expected a finite number, got {_show(v)}")
         out.append(float(v))
+    return tuple(out)
+
+
+def _box(value: Any, key: str) -> tuple[float, float, float, float]:
+    out = _finite_numbers(value, key, 4, "[xmin, xmax, ymin, ymax]")
     if not (out[0] < out[1] and out[2] < out[3]):
         raise InvalidScenario(key, f"expected xmin < xmax and ymin < ymax, got {_show(value)}")
-    return tuple(out)
+    return out
 
 
 def _point(value: Any, key: str) -> tuple[float, float]:
-    if not isinstance(value, list) or len(value) != 2:
-        raise InvalidScenario(key, f"expected [x, y], got {_show(value)}")
-    out = []
-    for i, v in enumerate(value):
-        if isinstance(v, bool) or not isinstance(v, int | float) or not math.isfinite(v):
-            raise InvalidScenario(f"{key}[{i}]", f"expected a finite number, got {_show(v)}")
-        out.append(float(v))
-    return tuple(out)
+    return _finite_numbers(value, key, 2, "[x, y]")
 
 
 def parse_lyapunov(raw: Any) -> tuple[Lyapunov, ...]:
