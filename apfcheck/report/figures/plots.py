@@ -12,6 +12,7 @@ from __future__ import annotations
 import contextlib
 import io
 from collections.abc import Iterator, Sequence
+from typing import Any
 
 import matplotlib
 import matplotlib.style
@@ -104,12 +105,26 @@ def svg_text(fig: Figure) -> str:
 # -- maps of U --------------------------------------------------------------------------
 
 
-def vector_field_figure(layout: SceneLayout, field: FieldData,
-                        critical: CriticalPoints | Unavailable) -> Figure:
-    """Paper Fig. 1: arrows of -grad U (direction; colour is log10 of the magnitude)."""
+@contextlib.contextmanager
+def _map_of_u(layout: SceneLayout, goal: tuple[float, float],
+              critical: CriticalPoints | Unavailable, title: str) -> Iterator[tuple[Figure, Any]]:
+    """A map over the arena: the body draws its layer on the axes given, then the scene, the
+    critical points and ``title`` go on top."""
     with fixed_style():
         fig = Figure(figsize=(5.6, 5.0))
         ax = fig.add_subplot()
+        yield fig, ax
+        _draw_scene(ax, layout, goal=goal)
+        _draw_critical(ax, critical)
+        ax.set_title(title)
+        _finish_map(ax, layout)
+
+
+def vector_field_figure(layout: SceneLayout, field: FieldData,
+                        critical: CriticalPoints | Unavailable) -> Figure:
+    """Paper Fig. 1: arrows of -grad U (direction; colour is log10 of the magnitude)."""
+    title = f"-grad U, goal = {field.goal_label}"
+    with _map_of_u(layout, field.goal, critical, title) as (fig, ax):
         step_x = max(1, field.x.size // _QUIVER_ARROWS)
         step_y = max(1, field.y.size // _QUIVER_ARROWS)
         xs, ys = np.meshgrid(field.x[::step_x], field.y[::step_y])
@@ -123,29 +138,19 @@ def vector_field_figure(layout: SceneLayout, field: FieldData,
                            angles="xy", scale_units="xy", scale=1.0 / (0.8 * _spacing(field)),
                            width=0.004, rasterized=True)
         fig.colorbar(quiver, ax=ax, label="log10 |grad U|")
-        _draw_scene(ax, layout, goal=field.goal)
-        _draw_critical(ax, critical)
-        ax.set_title(f"-grad U, goal = {field.goal_label}")
-        _finish_map(ax, layout)
     return fig
 
 
 def contour_figure(layout: SceneLayout, field: FieldData,
                    critical: CriticalPoints | Unavailable) -> Figure:
     """Paper Fig. 2: filled contours of U, clipped where the repulsive poles blow up."""
-    with fixed_style():
-        fig = Figure(figsize=(5.6, 5.0))
-        ax = fig.add_subplot()
+    with _map_of_u(layout, field.goal, critical, f"U, goal = {field.goal_label}") as (fig, ax):
         shown, cap = _clipped(field.U)
         filled = ax.contourf(field.x, field.y, shown, levels=24, cmap="magma")
         filled.set_rasterized(True)
         ax.contour(field.x, field.y, shown, levels=12, colors="white", linewidths=0.4,
                    alpha=0.6)
         fig.colorbar(filled, ax=ax, label=f"U (clipped at {cap:.3g})")
-        _draw_scene(ax, layout, goal=field.goal)
-        _draw_critical(ax, critical)
-        ax.set_title(f"U, goal = {field.goal_label}")
-        _finish_map(ax, layout)
     return fig
 
 
@@ -181,9 +186,10 @@ def surface_figure(field: FieldData, critical: CriticalPoints | Unavailable) -> 
 def basins_figure(layout: SceneLayout, basins: BasinData,
                   critical: CriticalPoints | Unavailable) -> Figure:
     """Basins of attraction: one colour per label, unlabelled starts left white."""
-    with fixed_style():
-        fig = Figure(figsize=(5.6, 5.0))
-        ax = fig.add_subplot()
+    title = "basins of attraction"
+    if basins.fraction_to_goal is not None:
+        title += f": {basins.fraction_to_goal:.1%} of starts reach the goal"
+    with _map_of_u(layout, basins.goal, critical, title) as (fig, ax):
         labels = np.ma.masked_less(basins.labels, 0)
         n_labels = int(labels.max()) + 1 if labels.count() else 1
         palette = ListedColormap([_ROBOT_COLORS[i % len(_ROBOT_COLORS)]
@@ -194,13 +200,6 @@ def basins_figure(layout: SceneLayout, basins: BasinData,
                   extent=(basins.x[0] - dx, basins.x[-1] + dx, basins.y[0] - dy,
                           basins.y[-1] + dy), interpolation="nearest", alpha=0.75,
                   rasterized=True)
-        _draw_scene(ax, layout, goal=basins.goal)
-        _draw_critical(ax, critical)
-        title = "basins of attraction"
-        if basins.fraction_to_goal is not None:
-            title += f": {basins.fraction_to_goal:.1%} of starts reach the goal"
-        ax.set_title(title)
-        _finish_map(ax, layout)
     return fig
 
 
