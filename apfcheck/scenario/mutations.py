@@ -3,11 +3,11 @@
 ``benchmarks/fuzz_scenarios.py`` writes thousands of these and loads each in process; the
 property tests (``tests/properties/test_scenario_fuzz.py``) draw the same classes through
 Hypothesis.  Each class is a function of a :class:`random.Random`, so a (seed, index) pair
-always gives the same file.  The classes follow the adversarial run of issue "Hardening":
-huge integers and floats, dotted keys and headers 10^4-10^5 deep, 10^4-10^6 robots or trees,
-a byte-order mark, control characters, NaN and inf, wrong types, duplicate keys, truncations,
-random bytes and special files (FIFO, device, folder, symlinks); and those of issue 19 for
-expressions: large literals, complex values, deep ``min``/``max`` and towers.
+always gives the same file.  The classes: huge integers and floats, dotted keys and headers
+10^4-10^5 deep, 10^4-10^6 robots or trees, a byte-order mark, control characters, NaN and inf,
+wrong types, duplicate keys, truncations, random bytes and special files (FIFO, device, folder,
+symlinks); and for expressions: large literals, complex values, deep ``min``/``max`` and
+towers.
 
 Examples
 --------
@@ -228,7 +228,7 @@ def _empty_key(rng: random.Random) -> bytes:
 
 
 # ------------------------------------------------------------------ expression classes
-# Hostile formulas for ``[potential] expression`` and ``[[lyapunov]] expression`` (issue 19):
+# Hostile formulas for ``[potential] expression`` and ``[[lyapunov]] expression``:
 # constants past the simulator's 64-bit integers, complex values, min/max with many operands
 # or much work, and towers of exp and variable powers. Some are valid on purpose, so the
 # accepted side of each bound is exercised too.

@@ -54,8 +54,8 @@ def test_valid_family_scenario_checks_ok(tmp_path):
     assert proc.returncode == 0, proc.stderr
 
 
-# Issue 19: formulas the grammar accepted but that crashed or hung a later command. Each must
-# now be refused when the file is loaded (exit 4, one line naming the key), whatever the
+# Formulas the grammar accepts but no later command could run (they would crash or hang it):
+# each is refused when the file is loaded (exit 4, one line naming the key), whatever the
 # command. (name -> (expression, a fragment of the message))
 REFUSED_AT_LOAD = {
     "literal 1e19 (int64 overflow in simulate)": ("1e19*rho", "number out of range"),
@@ -101,7 +101,7 @@ def test_costly_or_complex_expressions_are_refused_at_load(tmp_path, name):
 
 @pytest.mark.parametrize("expr", ["1e300^2*rho", "sqrt(-rho)"])
 def test_simulate_refuses_at_load_instead_of_crashing(tmp_path, expr):
-    # simulate used to exit 3 (numba int64 overflow, complex128 force).
+    # Not an internal error (exit 3) from a numba int64 overflow or a complex128 force.
     path = _expression_scenario(tmp_path, expr)
     proc = subprocess.run([sys.executable, "-m", "apfcheck.cli", "simulate", "-s", str(path),
                            "--steps", "5"], capture_output=True, text=True, timeout=HANG_S)
@@ -110,7 +110,7 @@ def test_simulate_refuses_at_load_instead_of_crashing(tmp_path, expr):
 
 
 def test_verify_refuses_a_complex_potential_at_load(tmp_path):
-    # verify used to run and report 9 ERROR verdicts.
+    # Not a run that reports ERROR verdicts.
     path = _expression_scenario(tmp_path, "sqrt(-1)*rho")
     proc = subprocess.run([sys.executable, "-m", "apfcheck.cli", "verify", "-s", str(path),
                            "--out", str(tmp_path / "out")], capture_output=True, text=True,

@@ -46,8 +46,8 @@ def test_xy_goal_and_help(capsys):
 
 
 def test_navigation_function_at_kappa_10_is_complete_and_its_etas_are_sane(tmp_path):
-    # Issue 19: `equilibria` on the example with kappa = 10 settled 0 % of the arena in 587 s
-    # and printed "ETA 137258739 s". On the scale-free map it completes (default budget).
+    # kappa = 10 flattens the enclosures of grad U; on the scale-free map the paving completes
+    # within the default budget, and the progress lines print no absurd ETA.
     import os
     import re
     from pathlib import Path

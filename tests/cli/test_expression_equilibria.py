@@ -1,9 +1,9 @@
 """The Khatib law written by hand with `max` certifies the same points as `repulsive = "khatib"`.
 
-`0.5*k_rep*max(1/rho - 1/rho0, 0)^2` is eq. (2) as a user would write it. Its Hessian used to
-be lowered with SymPy's distribution terms (`Heaviside`, `DiracDelta`), and `equilibria` exited
-3 with `NameError: DiracDelta` for every goal. `max` is now lowered to `Piecewise`, whose
-switch the C^1 proof checks, so Krawczyk certifies the points as for the built-in family.
+`0.5*k_rep*max(1/rho - 1/rho0, 0)^2` is eq. (2) as a user would write it. `max` is lowered to
+`Piecewise` (not to SymPy's distribution terms `Heaviside` and `DiracDelta`, which no compiled
+Hessian can evaluate), whose switch the C^1 proof checks, so Krawczyk certifies the points as
+for the built-in family.
 """
 
 import math

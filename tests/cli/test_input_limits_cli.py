@@ -89,7 +89,7 @@ def test_simulate_over_budget_is_refused_unless_forced(tmp_path):
 
 
 def test_verify_with_too_many_trees_is_refused_up_front_and_force_runs_it(tmp_path):
-    # Issue 13: a 30,007-tree file ran for minutes; over MAX_VERIFY_REPELLERS it is refused.
+    # A file of 30,000 trees would run for minutes; over MAX_VERIFY_REPELLERS it is refused.
     n = limits.MAX_VERIFY_REPELLERS + 1
     trees = "".join(f"[[trees]]\ncenter = [{-0.95 + 1.9 * k / n:.6f}, 0.3]\nradius = 0.001\n"
                     for k in range(n))

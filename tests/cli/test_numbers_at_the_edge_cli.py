@@ -49,8 +49,8 @@ def test_huge_attraction_gain_moves_the_robots_like_any_saturated_gain(tmp_path)
 
 
 def test_a_robotarium_filter_too_big_for_memory_is_refused_before_allocating(tmp_path):
-    # Issue 19, item 6: the memory estimate left out the compiled QP's work arrays (8 M^2
-    # bytes for M = N (N - 1) / 2 rows: 3.2 GB at 200 robots), so such a run was admitted.
+    # The memory estimate counts the compiled QP's work arrays (8 M^2 bytes for
+    # M = N (N - 1) / 2 rows: 3.2 GB at 200 robots), so such a run is refused.
     n = 200
     path = tmp_path / "qp.toml"
     path.write_text(f'name = "qp"\n[arena]\nbounds = [-4.0, 4.0, -4.0, 4.0]\n[[fires]]\n'

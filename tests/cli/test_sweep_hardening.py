@@ -1,10 +1,9 @@
-"""Issue 19: sweep and paving data cannot script a report, caches cannot lie, edges fail clearly.
+"""Sweep and paving data cannot script a report, caches cannot lie, edges fail clearly.
 
-Each case of the second adversarial campaign that reached ``apfcheck sweep``, ``region``,
-``where`` or ``verify --where``: a forged status, markup in any string field, a table outside
-the sweep folder, an edited cache entry, a huge integer range, and a scheduler that refuses,
-stays silent or has a bogus address. Every hostile input ends in a one-line error (exit 4) or
-a correct result.
+Hostile inputs to ``apfcheck sweep``, ``region``, ``where`` and ``verify --where``: a forged
+status, markup in any string field, a table outside the sweep folder, an edited cache entry, a
+huge integer range, and a scheduler that refuses, stays silent or has a bogus address. Every
+hostile input ends in a one-line error (exit 4) or a correct result.
 """
 
 import json

@@ -75,7 +75,7 @@ def test_reproduce_commands_point_at_the_users_file(forest_run):
 
 
 def test_simulate_without_fires_runs(tmp_path, capsys):
-    """Issue 11 defect 6: exit 3 on max() of an empty sequence."""
+    """No fires: the run ends normally and the fire monitor holds (no max() of nothing)."""
     s = load_scenario("paper")
     path = tmp_path / "nofire.toml"
     path.write_text(dumps_scenario(s).replace('name = "paper"', 'name = "nofire"')
@@ -96,7 +96,7 @@ def named_paper(tmp_path):
 
 
 def test_a_file_named_paper_beside_the_preset_is_exit_4(named_paper, tmp_path, capsys):
-    """Issue 11 defect 11: two scenarios called paper must not collide silently."""
+    """Two scenarios called paper do not collide silently."""
     out = tmp_path / "o"
     assert run(["verify", "--scenario", "paper", "--scenario", str(named_paper),
                 "--out", str(out)]) == 4
@@ -106,8 +106,8 @@ def test_a_file_named_paper_beside_the_preset_is_exit_4(named_paper, tmp_path, c
 
 
 def test_a_file_named_paper_is_reported_as_that_file(named_paper, tmp_path, capsys):
-    """Issue 11 defect 11: it ran the preset-only claims, and its reproduce commands pointed
-    at the real preset."""
+    """A file named paper is not the preset: no preset-only claims, and its reproduce commands
+    point at the file."""
     out = tmp_path / "o"
     assert run(["verify", "--scenario", str(named_paper), "--out", str(out), "--format",
                 "md,json", "--claims-id", "eq19.attractive-gradient",

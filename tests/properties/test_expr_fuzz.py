@@ -62,7 +62,7 @@ def test_through_the_scenario_loader(text):
         assert "\n" not in str(err)
 
 
-# ------------------------------------------------------------- issue 19: what a formula costs
+# -------------------------------------------------------------------- what a formula costs
 # Each bound of apfcheck.expr is exact: the hostile side is refused with a named one-line
 # error, the other side parses. (Whether a formula is real on the free space is the loader's
 # sampling check, exercised through loads_scenario below.)

@@ -224,9 +224,9 @@ def test_edited_preset_bytes_raise_only_invalid_scenario(data):
 
 
 # ---------------------------------------------------------------- (d) the adversarial classes
-# The mutation classes of issue "Hardening" (apfcheck.scenario.mutations): huge numbers, keys
-# and headers 10^4-10^5 deep, 10^4-10^6 robots or trees, BOM, control characters, NaN/inf,
-# wrong types, duplicate keys, truncations, random bytes and special files.  Whatever the file,
+# The mutation classes of apfcheck.scenario.mutations: huge numbers, keys and headers
+# 10^4-10^5 deep, 10^4-10^6 robots or trees, BOM, control characters, NaN/inf, wrong types,
+# duplicate keys, truncations, random bytes and special files.  Whatever the file,
 # load_scenario returns a Scenario or raises a one-line InvalidScenario that names a key or a
 # line and column.
 

@@ -54,11 +54,10 @@ def assert_one_saddle_behind_each_obstacle(rep, m):
 
 
 def test_high_kappa_sphere_world_is_complete_on_the_scale_free_map():
-    # Issue 19: at kappa = 10 the enclosures of grad U flatten with every power of kappa, and
-    # the paving settled 0 % of the arena in 73,472 boxes. On the polynomial map
+    # At kappa = 10 the enclosures of grad U flatten with every power of kappa: on grad U
+    # itself the paving settles 0 % of the arena in 73,472 boxes. On the polynomial map
     # kappa beta grad(gamma) - gamma grad(beta) (same zeros, types and windings) it needs
-    # about 1,300 boxes; 3,000 leaves room, and before the fix this budget ran out with
-    # undecided boxes.
+    # about 1,300 boxes; 3,000 leaves room.
     rep = find_critical_points(sphere_world(3, 10), GOAL, revalidate=True, max_boxes=3_000)
     assert rep.complete, rep.notes
     assert sorted(cp.type for cp in rep.critical_points) == ["minimum"] + ["saddle"] * 3

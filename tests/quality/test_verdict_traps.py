@@ -242,7 +242,7 @@ def test_robotarium_engine_closed_loop_is_within_1_percent_of_the_script():
     # coordinate by one ulp (8 runs) put fire 1 out -0.3 % to +2.3 % from the script's step
     # and fire 2 -0.2 % to +1.4 %, so a rounding-level change to the kernels' force can move
     # this run out of the 1 % band without any rule being wrong (the replay test above is the
-    # exact check).  On main (every fire burns, post-step zones) fire 2 was 2.2 % early.
+    # exact check).
     code = load_scenario("paper-code")
     # The script's logged run was made on PyPI's rps, whose step does no wheel round trip.
     pypi = dataclasses.replace(code, robots=dataclasses.replace(code.robots,

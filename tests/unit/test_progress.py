@@ -85,7 +85,7 @@ def test_equilibria_table_lists_a_bounded_number_of_points(capsys):
 
 
 def test_an_eta_beyond_a_day_is_unknown_in_plain_lines(monkeypatch):
-    # Issue 19: equilibria settled a sliver of the arena in 587 s and printed
+    # A run that settles a sliver of the arena in 587 s would extrapolate to
     # "ETA 137258739 s"; an estimate past a day says "unknown" instead.
     now = [0.0]
     monkeypatch.setattr("apfcheck.progress.time.monotonic", lambda: now[0])

@@ -91,7 +91,7 @@ def test_variables_lists_the_names_used():
     assert parse("x + 1").variables == frozenset({"x"})
 
 
-# ---------------------------------------------------------------- issue 19: kinks and cost
+# ---------------------------------------------------------------------- kinks and cost
 
 def test_piecewise_form_keeps_values_and_drops_distributions():
     from apfcheck.expr import piecewise_form

@@ -189,7 +189,7 @@ def test_an_incomplete_run_says_so_in_every_format(audits, tmp_path):
         False, "interrupted after 1 of 2 claim runs")
 
 
-# -- issue 19: only generated names are deleted, never through a symlink; a full disk -------
+# -- only generated names are deleted, never through a symlink; a full disk ----------------
 
 
 def test_a_legacy_folder_deletes_only_generated_svg_names(audits, tmp_path):

@@ -216,7 +216,7 @@ def test_initial_positions_reports_an_arena_too_small_to_sample():
 
 
 def test_robot_count_the_arena_cannot_hold_is_rejected_at_check():
-    # Issue 13 item 2: found by `scenario check`, not at simulate time.
+    # Found by `scenario check`, not at simulate time.
     with pytest.raises(InvalidScenario) as info:
         parse({"name": "crowded", "arena": {"bounds": [-0.2, 0.2, -0.2, 0.2]},
                "dock": {"center": [0.0, 0.0]},
