@@ -311,105 +311,166 @@ def run_sweep(base_doc: Mapping[str, Any], ranges: Sequence[ParamRange],
         Rows in point order. On KeyboardInterrupt the pending tasks are cancelled, the table
         of the points done so far is written, and the interrupt propagates.
     """
-    from apfcheck.scenario import dumps_scenario
-    from apfcheck.sweep.evaluate import evaluate_point
-
     out = Path(out)
     cache = out / "cache"
     cache.mkdir(parents=True, exist_ok=True)
-    path = table_path(out)
     items = tuple(items)
-    profile = settings.profile
-
+    table = _Table(table_path(out))
     manifest = sweep_manifest(base_doc, ranges, items, n_points=len(points), sample=sample,
-                              seed=seed, profile=profile, base_name=base_name, table=path.name)
-    write_atomic(out / "sweep.json",
-                        (json.dumps(manifest, indent=2) + "\n").encode("utf-8"))
+                              seed=seed, profile=settings.profile, base_name=base_name,
+                              table=table.path.name)
+    write_atomic(out / "sweep.json", (json.dumps(manifest, indent=2) + "\n").encode("utf-8"))
+    plan = _plan_points(base_doc, points, items, cache, settings.profile, resume=resume)
+    table.rows.update(plan.rows)
+    table.flush()
+    total = len(points)
+    if progress is not None:
+        progress(len(table.rows), total)
+    computed = 0
+    if plan.pending:
+        computed = _compute(plan.pending, points, items, cache, table, client=client,
+                            settings=settings, progress=progress)
+    return SweepResult(table.ordered(), table.path, total, computed, plan.cached, plan.invalid,
+                       manifest=manifest,
+                       refused={r: plan.refused[r] for r in REFUSALS if plan.refused[r]})
 
-    rows: dict[int, dict[str, Any]] = {}
-    pending: dict[int, tuple[str, str, dict[str, dict], tuple[str, ...]]] = {}
-    invalid = cached_points = 0
-    refused: Counter[str] = Counter()
+
+@dataclass
+class _Table:
+    """The rows done so far, by point index, and the table file they are written to.
+
+    ``columns`` grows in the order columns first appear, so a rewrite keeps earlier columns
+    where they were.
+    """
+
+    path: Path
+    rows: dict[int, dict[str, Any]] = field(default_factory=dict)
+    columns: list[str] = field(default_factory=list)
+
+    def ordered(self) -> tuple[dict[str, Any], ...]:
+        return tuple(self.rows[k] for k in sorted(self.rows))
+
+    def flush(self) -> None:
+        ordered = self.ordered()
+        for r in ordered:
+            for c in r:
+                if c not in self.columns:
+                    self.columns.append(c)
+        _write_table(self.path, ordered, self.columns)
+
+
+@dataclass(frozen=True)
+class _Pending:
+    """A point with items left to compute: its scenario TOML and hash, what the cache had."""
+
+    text: str
+    digest: str
+    have: dict[str, dict]
+    missing: tuple[str, ...]
+
+
+@dataclass
+class _Plan:
+    """The points sorted before any task runs: rows already final (invalid or fully cached),
+    the points that need work, and the counts."""
+
+    rows: dict[int, dict[str, Any]] = field(default_factory=dict)
+    pending: dict[int, _Pending] = field(default_factory=dict)
+    invalid: int = 0
+    cached: int = 0
+    refused: Counter[str] = field(default_factory=Counter)
+
+
+def _cached_records(text: str, items: Sequence[str], cache: Path, profile: str,
+                    refused: Counter[str]) -> dict[str, dict]:
+    """The items of one point that ``cache`` holds sound entries for; refusals are counted
+    in ``refused`` (and recomputed, like a missing entry)."""
+    have: dict[str, dict] = {}
+    for item in items:
+        key = cache_key(text, item, profile)
+        record, why = open_cache_entry(cache / f"{key}.json", key, item)
+        if record is not None:
+            have[item] = record
+        elif why is not None:
+            refused[why] += 1
+    return have
+
+
+def _plan_points(base_doc: Mapping[str, Any], points: Sequence[Mapping[str, Any]],
+                 items: tuple[str, ...], cache: Path, profile: str, *, resume: bool) -> _Plan:
+    """Each point's scenario and, with ``resume``, its cached items."""
+    from apfcheck.scenario import dumps_scenario
+
+    plan = _Plan()
     for i, values in enumerate(points):
         try:
             scenario = point_scenario(base_doc, values)
         except InvalidScenario as exc:
-            rows[i] = table_row(i, values, items, {}, None, str(exc))
-            invalid += 1
+            plan.rows[i] = table_row(i, values, items, {}, None, str(exc))
+            plan.invalid += 1
             continue
         text = dumps_scenario(scenario)
         digest = hashlib.sha256(text.encode("utf-8")).hexdigest()
-        have: dict[str, dict] = {}
-        if resume:
-            for item in items:
-                key = cache_key(text, item, profile)
-                record, why = open_cache_entry(cache / f"{key}.json", key, item)
-                if record is not None:
-                    have[item] = record
-                elif why is not None:
-                    refused[why] += 1  # recomputed below, like a missing entry
+        have = _cached_records(text, items, cache, profile, plan.refused) if resume else {}
         missing = tuple(item for item in items if item not in have)
         if missing:
-            pending[i] = (text, digest, have, missing)
+            plan.pending[i] = _Pending(text, digest, have, missing)
         else:
-            rows[i] = table_row(i, values, items, have, digest, None)
-            cached_points += 1
+            plan.rows[i] = table_row(i, values, items, have, digest, None)
+            plan.cached += 1
+    return plan
 
-    columns: list[str] = []
 
-    def flush() -> None:
-        ordered = [rows[k] for k in sorted(rows)]
-        for r in ordered:
-            for c in r:
-                if c not in columns:
-                    columns.append(c)
-        _write_table(path, ordered, columns)
+def _task_results(fut, job: _Pending, cache: Path, profile: str) -> dict[str, dict]:
+    """The point's records: the cached ones and what the task returned, which is cached
+    when a later ``--resume`` would accept it (never an ERROR)."""
+    results = dict(job.have)
+    try:
+        got = fut.result()
+    except Exception as exc:  # a lost worker or a crash outside the item guard
+        got = {item: {"status": "ERROR", "message": f"{type(exc).__name__}: {exc}"}
+               for item in job.missing}
+    for item, rec in got.items():
+        results[item] = rec
+        if rec.get("status") != "ERROR" and check_record(item, rec) is None:
+            key = cache_key(job.text, item, profile)
+            write_atomic(cache / f"{key}.json", seal_cache_entry(key, item, rec))
+    return results
 
-    flush()
-    total = len(points)
-    if progress is not None:
-        progress(len(rows), total)
+
+def _compute(pending: Mapping[int, _Pending], points: Sequence[Mapping[str, Any]],
+             items: tuple[str, ...], cache: Path, table: _Table, *, client, settings,
+             progress: Progress | None) -> int:
+    """Submit one task per pending point, fill ``table`` as they finish (rewriting the file
+    at most once a second, and once at the end); return how many points were computed.
+
+    On KeyboardInterrupt the pending tasks are cancelled, the table is written and the
+    interrupt propagates.
+    """
+    from distributed import as_completed
+
+    from apfcheck.sweep.evaluate import evaluate_point
+
+    futures = {client.submit(evaluate_point, job.text, job.missing, settings, pure=False): i
+               for i, job in pending.items()}
     computed = 0
-    interrupted = False
-    if pending:
-        from distributed import as_completed
-
-        futures = {}
-        for i, (text, _, _, missing) in pending.items():
-            fut = client.submit(evaluate_point, text, missing, settings, pure=False)
-            futures[fut] = i
-        last_flush = time.monotonic()
-        try:
-            for fut in as_completed(list(futures)):
-                i = futures[fut]
-                text, digest, have, missing = pending[i]
-                results = dict(have)
-                try:
-                    got = fut.result()
-                except Exception as exc:  # a lost worker or a crash outside the item guard
-                    got = {item: {"status": "ERROR", "message": f"{type(exc).__name__}: {exc}"}
-                           for item in missing}
-                for item, rec in got.items():
-                    results[item] = rec
-                    # Only what a later --resume would accept is cached (never an ERROR).
-                    if rec.get("status") != "ERROR" and check_record(item, rec) is None:
-                        key = cache_key(text, item, profile)
-                        write_atomic(cache / f"{key}.json",
-                                            seal_cache_entry(key, item, rec))
-                rows[i] = table_row(i, points[i], items, results, digest, None)
-                computed += 1
-                if time.monotonic() - last_flush > 1.0:
-                    flush()
-                    last_flush = time.monotonic()
-                if progress is not None:
-                    progress(len(rows), total)
-        except KeyboardInterrupt:
-            interrupted = True
-            for fut in futures:
-                fut.cancel()
-            raise
-        finally:
-            flush()
-    return SweepResult(tuple(rows[k] for k in sorted(rows)), path, total, computed,
-                       cached_points, invalid, interrupted, manifest,
-                       {r: refused[r] for r in REFUSALS if refused[r]})
+    total = len(points)
+    last_flush = time.monotonic()
+    try:
+        for fut in as_completed(list(futures)):
+            i = futures[fut]
+            results = _task_results(fut, pending[i], cache, settings.profile)
+            table.rows[i] = table_row(i, points[i], items, results, pending[i].digest, None)
+            computed += 1
+            if time.monotonic() - last_flush > 1.0:
+                table.flush()
+                last_flush = time.monotonic()
+            if progress is not None:
+                progress(len(table.rows), total)
+    except KeyboardInterrupt:
+        for fut in futures:
+            fut.cancel()
+        raise
+    finally:
+        table.flush()
+    return computed
