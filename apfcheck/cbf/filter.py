@@ -306,11 +306,31 @@ def safety_filter(
     form = checked_choice("form", form, FORMS)
     variant = checked_choice("variant", variant, VARIANTS)
     solver = checked_choice("solver", solver, SOLVERS)
+    p, u_nom = _checked_points(positions, u_nominal)
+    d_min, alpha, max_speed = _checked_gains(form, d_min, alpha, max_speed)
+    obs, bnd = _checked_geometry(obstacles, bounds)
+    if not isinstance(prune, bool):
+        raise InvalidArgument(f"prune must be a bool, got prune={prune!r}")
+    if form == "robotarium":
+        u_nom = clip_norm(u_nom, ROBOTARIUM_MAGNITUDE_LIMIT)
+    rows, rhs = _posed_rows(p, d_min=d_min, alpha=alpha, obstacles=obs, bounds=bnd, form=form,
+                            variant=variant)
+    return _solved(rows, rhs, u_nom, solver=solver, max_speed=max_speed, prune=prune)
+
+
+def _checked_points(positions: object, u_nominal: object) -> tuple[np.ndarray, np.ndarray]:
+    """Positions ``(N, 2)``, at least one robot, and nominal inputs of the same shape."""
     p = checked_array("positions", positions, (None, 2))
     n = p.shape[0]
     if n < 1:
         raise InvalidArgument(f"positions must hold at least one robot, got shape {p.shape}")
-    u_nom = checked_array("u_nominal", u_nominal, (n, 2))
+    return p, checked_array("u_nominal", u_nominal, (n, 2))
+
+
+def _checked_gains(form: str, d_min: object, alpha: object, max_speed: object
+                   ) -> tuple[float, float, float | None]:
+    """``d_min``, ``alpha`` and ``max_speed`` checked, with the Robotarium's defaults for
+    ``form="robotarium"``."""
     if form == "robotarium":
         d_min = ROBOTARIUM_SAFETY_RADIUS if d_min is None else d_min
         alpha = ROBOTARIUM_GAMMA if alpha is None else alpha
@@ -318,6 +338,13 @@ def safety_filter(
     alpha = checked_positive("alpha", alpha)
     if max_speed is not None:
         max_speed = checked_positive("max_speed", max_speed)
+    return d_min, alpha, max_speed
+
+
+def _checked_geometry(obstacles: object, bounds: object
+                      ) -> tuple[np.ndarray | None, np.ndarray | None]:
+    """The obstacles ``(M, 3)`` with positive radii and the bounds ``(4,)`` with
+    ``xmin < xmax``, ``ymin < ymax`` (each None when not given)."""
     obs = None
     if obstacles is not None:
         obs = checked_array("obstacles", obstacles, (None, 3))
@@ -330,16 +357,28 @@ def safety_filter(
         if not (bnd[0] < bnd[1] and bnd[2] < bnd[3]):
             raise InvalidArgument(f"bounds must be xmin < xmax, ymin < ymax, got "
                                   f"bounds={bnd.tolist()!r}")
-    if not isinstance(prune, bool):
-        raise InvalidArgument(f"prune must be a bool, got prune={prune!r}")
+    return obs, bnd
 
-    if form == "robotarium":
-        u_nom = clip_norm(u_nom, ROBOTARIUM_MAGNITUDE_LIMIT)
-    rows = build_rows(p, d_min=d_min, obstacles=obs, bounds=bnd)
-    rhs = class_k(rows.h, form=form, gain=alpha)
-    if variant != "centralised":
-        rows, scale = split_pairs(rows, share=0.5 if variant == "decentralised" else 1.0)
-        rhs = class_k(rows.h, form=form, gain=alpha) * scale
+
+def _posed_rows(positions: np.ndarray, *, d_min: float, alpha: float,
+                obstacles: np.ndarray | None, bounds: np.ndarray | None, form: str,
+                variant: str) -> tuple[BarrierRows, np.ndarray]:
+    """The rows of the QP ``variant`` poses and their right-hand sides ``kappa(h)``.
+
+    The decentralised and per-robot variants give each robot of a pair a row of its own
+    (:func:`~apfcheck.cbf.barriers.split_pairs`: half the pair's ``kappa(h)``, or all of it).
+    """
+    rows = build_rows(positions, d_min=d_min, obstacles=obstacles, bounds=bounds)
+    if variant == "centralised":
+        return rows, class_k(rows.h, form=form, gain=alpha)
+    rows, scale = split_pairs(rows, share=0.5 if variant == "decentralised" else 1.0)
+    return rows, class_k(rows.h, form=form, gain=alpha) * scale
+
+
+def _solved(rows: BarrierRows, rhs: np.ndarray, u_nom: np.ndarray, *, solver: str,
+            max_speed: float | None, prune: bool) -> SafetyFilterResult:
+    """Solve the QP with ``solver`` and judge the answer (:func:`_finish`); positions where a
+    barrier is already negative are reported as an ``unsafe_state`` event."""
     h_min = float(np.min(rows.h, initial=np.inf))
     events: list[FilterEvent] = []
     if h_min < 0:
