@@ -19,6 +19,7 @@ Everything runs on caller-provided work arrays (the kernels never allocate).
 from __future__ import annotations
 
 import math
+from typing import NamedTuple
 
 import numpy as np
 
@@ -42,8 +43,8 @@ except ImportError:  # pragma: no cover - exercised only where numba is absent
     def _jit(fn):
         return fn
 
-__all__ = ["QP_FAILED", "QP_INFEASIBLE_START", "QP_OPTIMAL", "QP_TRIVIAL", "qp_work",
-           "robotarium_qp", "solve_robotarium"]
+__all__ = ["QP_FAILED", "QP_INFEASIBLE_START", "QP_OPTIMAL", "QP_TRIVIAL", "QPWork", "qp_slot",
+           "qp_work", "robotarium_qp", "solve_robotarium"]
 
 QP_OPTIMAL = 0          #: solved, KKT verified
 QP_TRIVIAL = 1          #: the clipped nominal input already satisfies every row
@@ -56,17 +57,44 @@ DUAL_TOL = 1e-12
 MAGNITUDE_LIMIT = 0.2
 
 
-def qp_work(n: int) -> tuple[np.ndarray, ...]:
+class QPWork(NamedTuple):
+    """Work arrays of one problem with ``n`` robots, ``m = n (n - 1) / 2`` rows and
+    ``2n`` variables (a batch of problems holds each with one more leading axis).
+
+    The kernels take this record (numba accepts named tuples of arrays) rather than nine
+    array parameters.
+    """
+
+    A: np.ndarray     #: (m, 2n) row matrix
+    bb: np.ndarray    #: (m,) right-hand sides ``gamma h^3``
+    work: np.ndarray  #: (m,) int64 row indices: the violated rows, then the working set
+    G: np.ndarray     #: (m, m) Gram matrix of the working rows, factorised in place
+    mu: np.ndarray    #: (m,) multipliers of the working rows
+    x0: np.ndarray    #: (2n,) the clipped nominal input
+    x: np.ndarray     #: (2n,) the active-set iterate
+    xs: np.ndarray    #: (2n,) the equality subproblem's solution
+    rhs: np.ndarray   #: (m,) the subproblem's right-hand side
+
+
+def qp_work(n: int) -> QPWork:
     """Work arrays for :func:`robotarium_qp` with ``n`` robots."""
     m = n * (n - 1) // 2
-    return (np.zeros((m, 2 * n)), np.zeros(m), np.zeros(m, np.int64), np.zeros((m, m)),
-            np.zeros(m), np.zeros(2 * n), np.zeros(2 * n), np.zeros(2 * n), np.zeros(m))
+    return QPWork(np.zeros((m, 2 * n)), np.zeros(m), np.zeros(m, np.int64), np.zeros((m, m)),
+                  np.zeros(m), np.zeros(2 * n), np.zeros(2 * n), np.zeros(2 * n), np.zeros(m))
 
 
 @_jit
-def _eqp(A, bb, work, k, G, mu, x0, xs, rhs, nv):
+def qp_slot(w, b):
+    """The work arrays of problem ``b`` of a batch ``w`` (views, no copy)."""
+    return QPWork(w.A[b], w.bb[b], w.work[b], w.G[b], w.mu[b], w.x0[b], w.x[b], w.xs[b],
+                  w.rhs[b])
+
+
+@_jit
+def _eqp(w, k, nv):
     """Equality subproblem on the rows work[:k]: xs = x0 - A_W^T mu / 2 with
     (A_W A_W^T / 2) mu = A_W x0 - b_W, by Cholesky.  False when G is not positive definite."""
+    A, bb, work, G, mu, x0, xs, rhs = w.A, w.bb, w.work, w.G, w.mu, w.x0, w.xs, w.rhs
     for a in range(k):
         ra = work[a]
         s = 0.0
@@ -111,13 +139,34 @@ def _eqp(A, bb, work, k, G, mu, x0, xs, rhs, nv):
 
 
 @_jit
-def robotarium_qp(pts, u, gamma, radius, A, bb, work, G, mu, x0, x, xs, rhs):
+def robotarium_qp(pts, u, gamma, radius, w):
     """Filter ``u`` (N, 2) in place at control points ``pts`` (N, 2); return a status code.
 
-    On QP_OPTIMAL and QP_TRIVIAL ``u`` holds the answer; otherwise ``u`` is unchanged.
+    ``w`` is a :class:`QPWork` for N robots.  On QP_OPTIMAL and QP_TRIVIAL ``u`` holds the
+    answer; otherwise ``u`` is unchanged.
     """
     n = pts.shape[0]
     nv = 2 * n
+    _clip_nominal(u, w.x0, n)
+    nviol, neg = _rows_and_test(pts, gamma, radius, w)
+    if nviol == 0:
+        _set_input(u, w.x0, n)
+        return QP_TRIVIAL
+    m = _dense_rows(pts, w.A)
+    if _guess_holds(w, nviol, m, nv):
+        _set_input(u, w.xs, n)
+        return QP_OPTIMAL
+    if neg:
+        return QP_INFEASIBLE_START
+    status = _active_set(w, m, nv)
+    if status == QP_OPTIMAL:
+        _set_input(u, w.x, n)
+    return status
+
+
+@_jit
+def _clip_nominal(u, x0, n):
+    """x0 = the n rows of u, each clipped to norm MAGNITUDE_LIMIT, as one vector."""
     for i in range(n):
         ux, uy = u[i, 0], u[i, 1]
         norm = norm2(ux, uy)  # sqrt(ux*ux + uy*uy) bit for bit unless the squares overflow
@@ -126,11 +175,28 @@ def robotarium_qp(pts, u, gamma, radius, A, bb, work, G, mu, x0, x, xs, rhs):
             uy *= MAGNITUDE_LIMIT / norm
         x0[2 * i] = ux
         x0[2 * i + 1] = uy
-    # Rows and the test of the clipped nominal input in one pass; the dense row matrix is
-    # only written when some row binds (the sum is the dense product's, term for term).
+
+
+@_jit
+def _set_input(u, v, n):
+    """The n rows of u = the vector v (2n,)."""
+    for i in range(n):
+        u[i, 0] = v[2 * i]
+        u[i, 1] = v[2 * i + 1]
+
+
+@_jit
+def _rows_and_test(pts, gamma, radius, w):
+    """Every row's right-hand side into ``w.bb`` and the rows the clipped nominal input
+    violates into ``w.work``; returns their count and whether some ``h < 0``.
+
+    The dense row matrix is not needed for the test (the sum is the dense product's, term
+    for term), so :func:`_dense_rows` writes it only when some row binds.
+    """
+    x0, bb, work = w.x0, w.bb, w.work
+    n = pts.shape[0]
     m = 0
     neg = False
-    feasible = True
     nviol = 0
     for i in range(n - 1):
         for j in range(i + 1, n):
@@ -145,13 +211,15 @@ def robotarium_qp(pts, u, gamma, radius, A, bb, work, G, mu, x0, x, xs, rhs):
             if s > bb[m]:
                 work[nviol] = m
                 nviol += 1
-                feasible = False
             m += 1
-    if feasible:
-        for i in range(n):
-            u[i, 0] = x0[2 * i]
-            u[i, 1] = x0[2 * i + 1]
-        return QP_TRIVIAL
+    return nviol, neg
+
+
+@_jit
+def _dense_rows(pts, A):
+    """The row matrix, one row ``[-2 d^T at i, 2 d^T at j]`` per pair; returns the count."""
+    n = pts.shape[0]
+    nv = 2 * n
     m = 0
     for i in range(n - 1):
         for j in range(i + 1, n):
@@ -164,33 +232,43 @@ def robotarium_qp(pts, u, gamma, radius, A, bb, work, G, mu, x0, x, xs, rhs):
             A[m, 2 * j] = 2.0 * dx
             A[m, 2 * j + 1] = 2.0 * dy
             m += 1
-    # Guess: the rows the nominal input violates are the active set.  Accepted only when the
-    # KKT conditions hold (then it is the optimum: the problem is strictly convex).
-    if _eqp(A, bb, work, nviol, G, mu, x0, xs, rhs, nv):
-        ok = True
-        for a in range(nviol):
-            if mu[a] < -DUAL_TOL:
-                ok = False
-        if ok:
-            for r in range(m):
-                s = 0.0
-                for c in range(nv):
-                    s += A[r, c] * xs[c]
-                if s - bb[r] > FEAS_TOL * (1.0 + abs(bb[r])):
-                    ok = False
-                    break
-        if ok:
-            for i in range(n):
-                u[i, 0] = xs[2 * i]
-                u[i, 1] = xs[2 * i + 1]
-            return QP_OPTIMAL
-    if neg:
-        return QP_INFEASIBLE_START
+    return m
+
+
+@_jit
+def _rows_hold(A, bb, x, m, nv):
+    """Whether x satisfies every row to FEAS_TOL relative to (1 + |b|)."""
+    for r in range(m):
+        s = 0.0
+        for c in range(nv):
+            s += A[r, c] * x[c]
+        if s - bb[r] > FEAS_TOL * (1.0 + abs(bb[r])):
+            return False
+    return True
+
+
+@_jit
+def _guess_holds(w, nviol, m, nv):
+    """Solve with the violated rows as the active set; True (the answer in ``w.xs``) when the
+    KKT conditions hold, which makes it the optimum: the problem is strictly convex."""
+    if not _eqp(w, nviol, nv):
+        return False
+    for a in range(nviol):
+        if w.mu[a] < -DUAL_TOL:
+            return False
+    return _rows_hold(w.A, w.bb, w.xs, m, nv)
+
+
+@_jit
+def _active_set(w, m, nv):
+    """The primal active-set method from ``x = 0`` (feasible when every ``h >= 0``); the
+    answer in ``w.x`` on QP_OPTIMAL, else QP_FAILED."""
+    x, xs, mu, work = w.x, w.xs, w.mu, w.work
     for c in range(nv):
         x[c] = 0.0
     k = 0  # working set size; rows in work[:k]
     for _ in range(MAX_ITER):
-        if not _eqp(A, bb, work, k, G, mu, x0, xs, rhs, nv):
+        if not _eqp(w, k, nv):
             return QP_FAILED
         moving = False
         for c in range(nv):
@@ -204,38 +282,12 @@ def robotarium_qp(pts, u, gamma, radius, A, bb, work, G, mu, x0, x, xs, rhs):
                     worst, wa = mu[a], a
             if wa < 0:
                 # KKT check: every row holds (to rounding), multipliers non-negative.
-                for r in range(m):
-                    s = 0.0
-                    for c in range(nv):
-                        s += A[r, c] * x[c]
-                    if s - bb[r] > FEAS_TOL * (1.0 + abs(bb[r])):
-                        return QP_FAILED
-                for i in range(n):
-                    u[i, 0] = x[2 * i]
-                    u[i, 1] = x[2 * i + 1]
-                return QP_OPTIMAL
+                return QP_OPTIMAL if _rows_hold(w.A, w.bb, x, m, nv) else QP_FAILED
             for a in range(wa, k - 1):
                 work[a] = work[a + 1]
             k -= 1
             continue
-        alpha, block = 1.0, -1
-        for r in range(m):
-            inw = False
-            for a in range(k):
-                if work[a] == r:
-                    inw = True
-                    break
-            if inw:
-                continue
-            ap = 0.0
-            ax = 0.0
-            for c in range(nv):
-                ap += A[r, c] * (xs[c] - x[c])
-                ax += A[r, c] * x[c]
-            if ap > 0.0:
-                step = (bb[r] - ax) / ap
-                if step < alpha:
-                    alpha, block = max(step, 0.0), r
+        alpha, block = _ratio_test(w, k, m, nv)
         if block < 0:
             for c in range(nv):
                 x[c] = xs[c]
@@ -245,6 +297,32 @@ def robotarium_qp(pts, u, gamma, radius, A, bb, work, G, mu, x0, x, xs, rhs):
             work[k] = block
             k += 1
     return QP_FAILED
+
+
+@_jit
+def _ratio_test(w, k, m, nv):
+    """The longest step from ``w.x`` toward ``w.xs`` (at most 1) that keeps every row outside
+    the working set ``w.work[:k]``, and the row that blocks it (-1: none)."""
+    A, bb, work, x, xs = w.A, w.bb, w.work, w.x, w.xs
+    alpha, block = 1.0, -1
+    for r in range(m):
+        inw = False
+        for a in range(k):
+            if work[a] == r:
+                inw = True
+                break
+        if inw:
+            continue
+        ap = 0.0
+        ax = 0.0
+        for c in range(nv):
+            ap += A[r, c] * (xs[c] - x[c])
+            ax += A[r, c] * x[c]
+        if ap > 0.0:
+            step = (bb[r] - ax) / ap
+            if step < alpha:
+                alpha, block = max(step, 0.0), r
+    return alpha, block
 
 
 def solve_robotarium(points, u_nominal, *, gamma: float = 100.0, radius: float = 0.17
@@ -261,5 +339,5 @@ def solve_robotarium(points, u_nominal, *, gamma: float = 100.0, radius: float =
     """
     pts = np.array(points, dtype=float)
     u = np.array(u_nominal, dtype=float)
-    status = robotarium_qp(pts, u, float(gamma), float(radius), *qp_work(pts.shape[0]))
+    status = robotarium_qp(pts, u, float(gamma), float(radius), qp_work(pts.shape[0]))
     return u, int(status)

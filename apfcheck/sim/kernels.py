@@ -36,7 +36,7 @@ import math
 
 import numpy as np
 
-from apfcheck.cbf.compiled import robotarium_qp
+from apfcheck.cbf.compiled import qp_slot, robotarium_qp
 from apfcheck.numerics import norm2, norm_from_squares, register_with_numba
 from apfcheck.sim import _force_generated
 from apfcheck.sim.state import (
@@ -44,21 +44,9 @@ from apfcheck.sim.state import (
     A_ARENA_I,
     A_ARENA_T,
     A_COLL,
-    A_COLL_I,
-    A_COLL_J,
-    A_COLL_T,
     A_GAP,
-    A_GAP_I,
-    A_GAP_M,
-    A_GAP_T,
     A_PAIR,
-    A_PAIR_I,
-    A_PAIR_J,
-    A_PAIR_T,
     A_TREE,
-    A_TREE_I,
-    A_TREE_M,
-    A_TREE_T,
     MAX_EVENTS,
     ROBOTARIUM_GAMMA,
     ROBOTARIUM_SAFETY_RADIUS,
@@ -633,21 +621,22 @@ def _check_one(b, t, tb, sv, ch, log):
         margin = min(xi - ax0, ax1 - xi, yi - ay0, ay1 - yi)
         if margin < a_arena:
             a_arena, a_arena_i = margin, i
-    if a_pair_i >= 0:
-        acc[b, A_PAIR], acc[b, A_PAIR_T], acc[b, A_PAIR_I], acc[b, A_PAIR_J] = (
-            a_pair, t, a_pair_i, a_pair_j)
-    if a_coll_i >= 0:
-        acc[b, A_COLL], acc[b, A_COLL_T], acc[b, A_COLL_I], acc[b, A_COLL_J] = (
-            a_coll, t, a_coll_i, a_coll_j)
-    if a_tree_i >= 0:
-        acc[b, A_TREE], acc[b, A_TREE_T], acc[b, A_TREE_I], acc[b, A_TREE_M] = (
-            a_tree, t, a_tree_i, a_tree_m)
-    if a_gap_i >= 0:
-        acc[b, A_GAP], acc[b, A_GAP_T], acc[b, A_GAP_I], acc[b, A_GAP_M] = (
-            a_gap, t, a_gap_i, a_gap_m)
+    _new_minimum(acc, b, A_PAIR, a_pair, t, a_pair_i, a_pair_j)
+    _new_minimum(acc, b, A_COLL, a_coll, t, a_coll_i, a_coll_j)
+    _new_minimum(acc, b, A_TREE, a_tree, t, a_tree_i, a_tree_m)
+    _new_minimum(acc, b, A_GAP, a_gap, t, a_gap_i, a_gap_m)
     if a_arena_i >= 0:
         acc[b, A_ARENA], acc[b, A_ARENA_T], acc[b, A_ARENA_I] = a_arena, t, a_arena_i
     min_barrier[b, t] = hmin
+
+
+@_jit_inline
+def _new_minimum(acc, b, col, value, t, i, other):
+    """Write a running minimum this step found (``i >= 0``) into ``acc[b, col:col + 4]``:
+    value, step, robot, other robot or tree (the ``A_*`` column layout of
+    :mod:`apfcheck.sim.state`)."""
+    if i >= 0:
+        acc[b, col], acc[b, col + 1], acc[b, col + 2], acc[b, col + 3] = value, t, i, other
 
 
 @_jit
@@ -886,14 +875,15 @@ def nominal_all(tb, sv, ch, log, wk):
 
 
 @_jit_inline
-def _filter_one(b, par, pos, head, u, cps_all, startup, qw):
+def _filter_one(b, par, pos, u, cps_all, startup, qp):
     """The Robotarium certificate on u[b] with the compiled exact QP (start-up: barrier, clip,
-    barrier).  Returns False when the compiled solve cannot answer (the caller falls back)."""
+    barrier), ``qp`` the batch's :class:`~apfcheck.cbf.compiled.QPWork`.  Returns False when
+    the compiled solve cannot answer (the caller falls back)."""
     n = pos.shape[1]
     pts = cps_all[b]  # the control points _nominal_one just wrote
     ub = u[b]
-    st = robotarium_qp(pts, ub, _QP_GAMMA, _QP_RADIUS, qw[0][b], qw[1][b], qw[2][b], qw[3][b],
-                       qw[4][b], qw[5][b], qw[6][b], qw[7][b], qw[8][b])
+    w = qp_slot(qp, b)
+    st = robotarium_qp(pts, ub, _QP_GAMMA, _QP_RADIUS, w)
     if st < 0:
         return False
     if startup:
@@ -903,8 +893,7 @@ def _filter_one(b, par, pos, head, u, cps_all, startup, qw):
             if norm > vmax:
                 ub[i, 0] *= vmax / norm
                 ub[i, 1] *= vmax / norm
-        st = robotarium_qp(pts, ub, _QP_GAMMA, _QP_RADIUS, qw[0][b], qw[1][b], qw[2][b],
-                           qw[3][b], qw[4][b], qw[5][b], qw[6][b], qw[7][b], qw[8][b])
+        st = robotarium_qp(pts, ub, _QP_GAMMA, _QP_RADIUS, w)
         if st < 0:
             return False
     return True
@@ -913,19 +902,21 @@ def _filter_one(b, par, pos, head, u, cps_all, startup, qw):
 @_jit_inline
 def _certify(b, tb, sv, qw):
     """:func:`_filter_one` on scenario b; on failure ``sv.u[b]`` is restored to the nominal
-    input (for the caller's Clarabel path) and False returned."""
+    input (for the caller's Clarabel path) and False returned.  ``qw`` is the batch's QP work
+    arrays and a (B, N, 2) array that keeps the nominal input."""
     u = sv.u
+    qp, saved = qw
     # Kept for the fallback: the compiled solve changes u only when it succeeds, but the
     # start-up's second solve follows a clip.
     for i in range(u.shape[1]):
-        qw[9][b, i, 0] = u[b, i, 0]
-        qw[9][b, i, 1] = u[b, i, 1]
+        saved[b, i, 0] = u[b, i, 0]
+        saved[b, i, 1] = u[b, i, 1]
     startup = sv.step[b] < tb.par[b, _STARTUP]
-    if _filter_one(b, tb.par, sv.pos, sv.head, u, sv.cps, startup, qw):
+    if _filter_one(b, tb.par, sv.pos, u, sv.cps, startup, qp):
         return True
     for i in range(u.shape[1]):
-        u[b, i, 0] = qw[9][b, i, 0]
-        u[b, i, 1] = qw[9][b, i, 1]
+        u[b, i, 0] = saved[b, i, 0]
+        u[b, i, 1] = saved[b, i, 1]
     return False
 
 
