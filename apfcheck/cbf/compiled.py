@@ -76,11 +76,22 @@ class QPWork(NamedTuple):
     rhs: np.ndarray   #: (m,) the subproblem's right-hand side
 
 
-def qp_work(n: int) -> QPWork:
-    """Work arrays for :func:`robotarium_qp` with ``n`` robots."""
+def qp_work(n: int, batch: int | None = None) -> QPWork:
+    """Work arrays for :func:`robotarium_qp` with ``n`` robots; with ``batch``, for that many
+    problems (each array with a leading axis of that length, see :func:`qp_slot`).
+
+    Examples
+    --------
+    >>> w = qp_work(3, batch=4)
+    >>> w.A.shape, w.work.dtype.name, qp_work(3).A.shape
+    ((4, 3, 6), 'int64', (3, 6))
+    """
     m = n * (n - 1) // 2
-    return QPWork(np.zeros((m, 2 * n)), np.zeros(m), np.zeros(m, np.int64), np.zeros((m, m)),
-                  np.zeros(m), np.zeros(2 * n), np.zeros(2 * n), np.zeros(2 * n), np.zeros(m))
+    lead = () if batch is None else (batch,)
+    return QPWork(*(np.zeros(lead + shape, dtype) for shape, dtype in (
+        ((m, 2 * n), np.float64), ((m,), np.float64), ((m,), np.int64), ((m, m), np.float64),
+        ((m,), np.float64), ((2 * n,), np.float64), ((2 * n,), np.float64),
+        ((2 * n,), np.float64), ((m,), np.float64))))
 
 
 @_jit

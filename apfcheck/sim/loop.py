@@ -482,10 +482,10 @@ def _drive_compiled(run: _Run, progress, *, certified: bool) -> None:
     s = run.s
     qw = None
     if certified:
-        from apfcheck.cbf.compiled import QPWork, qp_work
+        from apfcheck.cbf.compiled import qp_work
 
         b, n = s.batt.shape
-        qw = (QPWork(*(np.stack([a] * b) for a in qp_work(n))), np.zeros((b, n, 2)))
+        qw = (qp_work(n, b), np.zeros((b, n, 2)))
     while not s.done.all():
         run.grow()
         run.K.advance(run.tb, s, run.ch, run.log, run.wk, run.tr, qw)
