@@ -184,6 +184,16 @@ def _norm(dx, dy):
 
 
 @_jit
+def _capped(ux, uy, lim):
+    """(ux, uy) scaled down to norm ``lim`` when it is longer."""
+    norm = _norm(ux, uy)
+    if norm > lim:
+        ux *= lim / norm
+        uy *= lim / norm
+    return ux, uy
+
+
+@_jit
 def _root(d2, dx, dy):
     # sqrt(d2) of a d2 = dx*dx + dy*dy the caller already has, overflow-safe as _norm.
     return norm_from_squares(d2, dx, dy)
@@ -426,18 +436,11 @@ def _nominal_one(b, tb, sv, ch, log, wk):
             g = par[b, _SGAIN]
             ux = g * (tx - x)
             uy = g * (ty - y)
-            norm = _norm(ux, uy)
-            lim = par[b, _SLIMIT]
-            if norm > lim:
-                ux *= lim / norm
-                uy *= lim / norm
+            ux, uy = _capped(ux, uy, par[b, _SLIMIT])
             if par[b, _FILTERED] < 0.5:
                 # Without a filter the script's 0.1 column clip follows directly; with one,
                 # the loop runs barrier, clip, barrier.
-                norm = _norm(ux, uy)
-                if norm > vmax:
-                    ux *= vmax / norm
-                    uy *= vmax / norm
+                ux, uy = _capped(ux, uy, vmax)
             u_out[b, i, 0] = ux
             u_out[b, i, 1] = uy
             continue
@@ -450,10 +453,7 @@ def _nominal_one(b, tb, sv, ch, log, wk):
                 _event(b, t, _EV_NONFIN, i, -1, 0.0, log)
             ux = 0.0
             uy = 0.0
-        norm = _norm(ux, uy)
-        if norm > vmax:
-            ux *= vmax / norm
-            uy *= vmax / norm
+        ux, uy = _capped(ux, uy, vmax)
         u_out[b, i, 0] = ux
         u_out[b, i, 1] = uy
     return False
@@ -889,10 +889,7 @@ def _filter_one(b, par, pos, u, cps_all, startup, qp):
     if startup:
         vmax = par[b, _VMAX]
         for i in range(n):
-            norm = _norm(ub[i, 0], ub[i, 1])
-            if norm > vmax:
-                ub[i, 0] *= vmax / norm
-                ub[i, 1] *= vmax / norm
+            ub[i, 0], ub[i, 1] = _capped(ub[i, 0], ub[i, 1], vmax)
         st = robotarium_qp(pts, ub, _QP_GAMMA, _QP_RADIUS, w)
         if st < 0:
             return False
