@@ -34,11 +34,15 @@ try:  # numba is optional (as for the simulator's kernels): it only makes the sa
         from numba.core.options import DefaultOptions
 
         _NRT = {"_nrt": False} if hasattr(DefaultOptions, "_nrt") else {}
+        # The stages are inlined into robotarium_qp and it into the simulator's step (LLVM
+        # does not always choose to): one solve is one body of loops, with no calls that
+        # pass the nine work arrays.
+        _INLINE = {"forceinline": True} if hasattr(DefaultOptions, "forceinline") else {}
     except ImportError:  # pragma: no cover - depends on numba's internals
-        _NRT = {}
+        _NRT = _INLINE = {}
 
     def _jit(fn):
-        return numba.njit(cache=True, nogil=True, error_model="numpy", **_NRT)(fn)
+        return numba.njit(cache=True, nogil=True, error_model="numpy", **_NRT, **_INLINE)(fn)
 except ImportError:  # pragma: no cover - exercised only where numba is absent
     def _jit(fn):
         return fn

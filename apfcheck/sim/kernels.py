@@ -183,7 +183,7 @@ def _norm(dx, dy):
     return norm2(dx, dy)
 
 
-@_jit
+@_jit_inline
 def _capped(ux, uy, lim):
     """(ux, uy) scaled down to norm ``lim`` when it is longer."""
     norm = _norm(ux, uy)
