@@ -67,6 +67,30 @@ def _table(report) -> None:
         console.print(f"note: {note}")
 
 
+def _scenario_beside(certificate: Path) -> Path:
+    return certificate.with_name(f"{certificate.stem}.scenario.toml")
+
+
+def _write_certificate(path: Path, scenario, goal: str, point, report) -> None:
+    from apfcheck.certificates import critical_points_certificate
+
+    # The certificate names the goal as the user did; a point is its two decimals.
+    named = goal.strip() if goal.strip() == "dock" or goal.strip().startswith("fire:") \
+        else (float(point[0]), float(point[1]))
+    cert = critical_points_certificate(scenario, named, report)
+    if not cert.written:
+        print(f"certificate: none, {cert.reason}")
+        return
+    beside = _scenario_beside(path)
+    _atomic_write(beside, cert.scenario_toml)
+    _atomic_write(path, json.dumps(cert.document, separators=(",", ":")) + "\n")
+    leaves = ", ".join(f"{n} {k}" for k, n in cert.leaves.items())
+    from apfcheck import checker
+
+    print(f"certificate: {path} ({leaves} leaves); check it with: "
+          f"python {checker.__file__} {path} {beside}")
+
+
 def register(app: typer.Typer) -> None:
     """Add the ``equilibria`` command to ``app``."""
 
@@ -79,6 +103,10 @@ def register(app: typer.Typer) -> None:
                              ] = None,
         profile: Annotated[str, typer.Option("--profile", help="quick, ci or deep.")
                            ] = "quick",
+        certificate: Annotated[Path | None, typer.Option(
+            "--certificate", help="Write a certificate of the listing here (and the scenario "
+                                  "it names beside it, as <stem>.scenario.toml), for "
+                                  "apfcheck/checker.py.")] = None,
     ) -> None:
         """Certified critical points of one robot's potential for GOAL, with the scenario's
         static repellers; a completeness proof by interval branch and prune."""
@@ -89,6 +117,9 @@ def register(app: typer.Typer) -> None:
         target = _check_json_target(json_path) if json_path is not None else None
         if target is not None:
             check_out_file(target, option="json")
+        if certificate is not None:
+            check_out_file(certificate, option="certificate")
+            check_out_file(_scenario_beside(certificate), option="certificate")
         settings = get_profile(profile)
 
         from apfcheck.equilibria.certify import find_critical_points
@@ -108,3 +139,5 @@ def register(app: typer.Typer) -> None:
         _table(report)
         if target is not None:
             _atomic_write(target, json.dumps(report.to_json_dict(), indent=2) + "\n")
+        if certificate is not None:
+            _write_certificate(certificate, s, goal, g, report)

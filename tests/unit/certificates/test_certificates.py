@@ -1,0 +1,170 @@
+"""Certificates of critical-point listings: the stand-alone checker accepts the true ones and
+rejects planted falsehoods and mutants."""
+
+import copy
+import json
+import math
+import random
+import subprocess
+import sys
+from fractions import Fraction
+from pathlib import Path
+
+import pytest
+
+from apfcheck import checker
+from apfcheck.certificates import critical_points_certificate
+from apfcheck.equilibria import find_critical_points, resolve_goal
+from apfcheck.scenario import load_scenario
+
+CHECKER = Path(checker.__file__)
+
+
+@pytest.fixture(scope="module")
+def paper_dock():
+    s = load_scenario("paper")
+    report = find_critical_points(s, resolve_goal(s, "dock"), revalidate=False)
+    cert = critical_points_certificate(s, "dock", report)
+    assert cert.written, cert.reason
+    return report, cert
+
+
+def test_a_bare_interpreter_accepts_the_paper_dock_certificate(paper_dock, tmp_path):
+    report, cert = paper_dock
+    doc, toml = tmp_path / "c.json", tmp_path / "c.scenario.toml"
+    doc.write_text(json.dumps(cert.document), encoding="utf-8")
+    toml.write_text(cert.scenario_toml, encoding="utf-8")
+    # -I -S: no site-packages, no user paths; the checker must stand on the stdlib alone.
+    proc = subprocess.run([sys.executable, "-I", "-S", str(CHECKER), str(doc), str(toml)],
+                          capture_output=True, text=True, timeout=600)
+    assert proc.returncode == 0, proc.stdout + proc.stderr
+    kinds = sorted(cp.type for cp in report.critical_points)
+    assert proc.stdout.startswith(f"valid: {len(kinds)} critical points")
+    # The checker finds, by its own arithmetic, the points the engine certified.
+    assert sorted(p["type"] for p in cert.document["points"]) == kinds
+    for p, cp in zip(cert.document["points"], _by_box(report, cert), strict=True):
+        (x0, x1), (y0, y1) = ((float(Fraction(a)), float(Fraction(b)))
+                              for a, b in p["box"])
+        assert x0 < cp.point[0] < x1 and y0 < cp.point[1] < y1
+
+
+def _by_box(report, cert):
+    out = []
+    for p in cert.document["points"]:
+        (x0, x1), (y0, y1) = ((float(Fraction(a)), float(Fraction(b)))
+                              for a, b in p["box"])
+        out.append(next(cp for cp in report.critical_points
+                        if x0 < cp.point[0] < x1 and y0 < cp.point[1] < y1))
+    return out
+
+
+def test_a_false_certificate_hiding_a_true_saddle_is_rejected(paper_dock):
+    _, cert = paper_dock
+    forged = copy.deepcopy(cert.document)
+    saddle = next(k for k, p in enumerate(forged["points"]) if p["type"] == "saddle")
+    leaf = next(n for n in _nodes(forged["tree"]) if n.get("point") == saddle)
+    # Claim the saddle's box holds no critical point, and drop it from the listing.
+    leaf.pop("point")
+    leaf["leaf"] = "excluded"
+    del forged["points"][saddle]
+    for n in _nodes(forged["tree"]):
+        if n.get("leaf") == "krawczyk" and n["point"] > saddle:
+            n["point"] -= 1
+    with pytest.raises(checker.Invalid, match=r"the gradient enclosure .* contains 0"):
+        checker.check(forged, cert.scenario_toml.encode())
+
+
+def _nodes(tree):
+    stack = [tree]
+    while stack:
+        node = stack.pop()
+        yield node
+        if "leaf" not in node:
+            stack += [node["lo"], node["hi"]]
+
+
+def _ulp_shift(text):
+    value = float(Fraction(text))
+    return repr(math.nextafter(value, math.inf if random.random() < 0.5 else -math.inf))
+
+
+def _mutate(doc, rng):
+    """One change that makes the certificate false, in place: ``(kind, undo)``."""
+    nodes = list(_nodes(doc["tree"]))
+    leaves = [n for n in nodes if "leaf" in n]
+    splits = [n for n in nodes if "leaf" not in n]
+    kind = rng.choice(["drop", "edge", "type", "witness", "reason", "axis", "index", "hash"])
+    if kind == "drop":
+        where, key = rng.choice(splits), rng.choice(["lo", "hi"])
+    elif kind in ("edge", "witness"):
+        holder = rng.choice(leaves if kind == "edge" else doc["points"])
+        where, key = holder["box"][rng.randrange(2)], rng.randrange(2)
+    elif kind == "type":
+        where, key = rng.choice(doc["points"]), "type"
+    elif kind == "reason":
+        where, key = rng.choice([n for n in leaves if n["leaf"] in ("krawczyk", "pole")]), "leaf"
+    elif kind == "axis":
+        where, key = rng.choice(splits), "split"
+    elif kind == "index":
+        where, key = rng.choice([n for n in leaves if n["leaf"] == "krawczyk"]), "point"
+    else:
+        where, key = doc["scenario"], "sha256"
+    old = where[key]
+    new = {"drop": None, "edge": _ulp_shift(old) if kind == "edge" else None,
+           "type": "maximum" if old != "maximum" else "minimum", "reason": "excluded",
+           "axis": 1 - old if kind == "axis" else None,
+           "index": (old + 1) % len(doc["points"]) if kind == "index" else None,
+           "hash": ("0" if old[0] != "0" else "1") + old[1:] if kind == "hash" else None}.get(
+               kind, _ulp_shift(old) if kind == "witness" else None)
+    where[key] = new
+
+    def undo():
+        where[key] = old
+    return kind, undo
+
+
+def test_a_thousand_mutants_are_all_rejected(paper_dock):
+    _, cert = paper_dock
+    doc = copy.deepcopy(cert.document)
+    rng = random.Random(20261222)
+    random.seed(20261222)
+    scenario = cert.scenario_toml.encode()
+    accepted, kinds = [], {}
+    for _ in range(1000):
+        kind, undo = _mutate(doc, rng)
+        kinds[kind] = kinds.get(kind, 0) + 1
+        try:
+            checker.check(doc, scenario)
+            accepted.append(kind)
+        except (checker.Invalid, KeyError, TypeError, ValueError):
+            pass
+        undo()
+    assert accepted == []
+    assert len(kinds) == 8 and min(kinds.values()) > 80
+    # Undone, the certificate is whole again: the mutants were the only falsehoods.
+    assert checker.check(doc, scenario).startswith("valid:")
+
+
+def test_the_checker_cli_says_valid_or_names_the_failing_leaf(paper_dock, tmp_path):
+    _, cert = paper_dock
+    toml = tmp_path / "s.toml"
+    toml.write_text(cert.scenario_toml, encoding="utf-8")
+    bad = copy.deepcopy(cert.document)
+    bad["points"][0]["type"] = "maximum"
+    (tmp_path / "bad.json").write_text(json.dumps(bad), encoding="utf-8")
+    proc = subprocess.run([sys.executable, "-I", "-S", str(CHECKER), str(tmp_path / "bad.json"),
+                           str(toml)], capture_output=True, text=True, timeout=600)
+    assert proc.returncode == 1
+    assert proc.stdout.startswith("invalid: the krawczyk leaf at depth ")
+    assert "is listed as 'maximum'; the interval Hessian says" in proc.stdout
+    missing = subprocess.run([sys.executable, "-I", "-S", str(CHECKER), "nope.json", str(toml)],
+                             capture_output=True, text=True, timeout=60)
+    assert missing.returncode == 2 and missing.stderr.startswith("cannot read:")
+
+
+def test_no_certificate_for_a_ring_and_the_reason_says_so():
+    s = load_scenario("paper-code")
+    report = find_critical_points(s, resolve_goal(s, "fire:1"), revalidate=False)
+    assert any(cp.ring is not None for cp in report.critical_points)
+    cert = critical_points_certificate(s, "fire:1", report)
+    assert not cert.written and "ring of critical points" in cert.reason
