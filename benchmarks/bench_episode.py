@@ -21,10 +21,9 @@ from __future__ import annotations
 
 import dataclasses
 import json
-import statistics
-import time
 
 import numpy as np
+from timing import medians
 
 from apfcheck.scenario import load_scenario
 from apfcheck.sim import simulate, simulate_batch
@@ -32,19 +31,6 @@ from apfcheck.sim.robotarium_engine import rps_available
 
 B = 256
 REPEATS = 7
-
-
-def _median(fn, repeats):
-    """Median CPU time of ``fn`` (this process, one thread: time on one core, which a busy
-    shared machine does not inflate) and its median wall time, and the last output."""
-    cpu, wall, out = [], [], None
-    for _ in range(repeats):
-        t, c = time.perf_counter(), time.process_time()
-        out = fn()
-        cpu.append(time.process_time() - c)
-        wall.append(time.perf_counter() - t)
-    _median.wall = statistics.median(wall)
-    return statistics.median(cpu), out
 
 
 def _jittered(s, k):
@@ -57,28 +43,29 @@ def _jittered(s, k):
 def main() -> None:
     code = load_scenario("paper-code")
     simulate(code, steps=5, record=False)  # compile (cached on disk afterwards)
-    t_ep, ep = _median(lambda: simulate(code, record=False), REPEATS)
-    w_ep = _median.wall
+    timed = medians(lambda: simulate(code, record=False), REPEATS)
+    t_ep, ep, w_ep = timed.cpu, timed.out, timed.wall
     print(f"apfcheck engine: paper-code episode with the robotarium filter {t_ep * 1e3:.1f} ms "
           f"CPU, {w_ep * 1e3:.1f} ms wall ({ep.steps_run} steps, fires out at "
           f"{list(ep.fires_out_step)})")
     speedup = None
     t_rps = None
     if rps_available():
-        t_rps, rp = _median(lambda: simulate(code, record=False, engine="robotarium"), 2)
+        rps = medians(lambda: simulate(code, record=False, engine="robotarium"), 2)
+        t_rps, rp = rps.cpu, rps.out
         speedup = t_rps / t_ep
-        print(f"robotarium engine (rps + cvxopt): {t_rps:.2f} s CPU, {_median.wall:.2f} s wall "
+        print(f"robotarium engine (rps + cvxopt): {t_rps:.2f} s CPU, {rps.wall:.2f} s wall "
               f"({rp.steps_run} steps, fires out at {list(rp.fires_out_step)})")
         print(f"  speedup {speedup:.1f}x (target >= 40x: {'met' if speedup >= 40 else 'MISSED'})")
     else:
         print("robotarium engine: rps not installed (pip install -e '.[robotarium]'); no ratio")
     batch = [_jittered(code, k) for k in range(B)]
     simulate_batch(batch[:2], steps=5)
-    t_b, rs = _median(lambda: simulate_batch(batch, record=False), 1)
-    w_b = _median.wall
+    timed = medians(lambda: simulate_batch(batch, record=False), 1)
+    t_b, rs, w_b = timed.cpu, timed.out, timed.wall
     robot_steps = sum(r.steps_run for r in rs) * code.robots.count
     rate = robot_steps / t_b
-    print(f"B={B} filtered paper-code episodes: {t_b:.2f} s CPU ({_median.wall:.2f} s wall), "
+    print(f"B={B} filtered paper-code episodes: {t_b:.2f} s CPU ({w_b:.2f} s wall), "
           f"{robot_steps} robot-steps, "
           f"{rate / 1e6:.2f} M robot-steps/s (target >= 1 M: "
           f"{'met' if rate >= 1e6 else 'MISSED'})")

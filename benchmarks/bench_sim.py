@@ -17,12 +17,11 @@ from __future__ import annotations
 import dataclasses
 import json
 import math
-import statistics
 import subprocess
 import sys
-import time
 
 import numpy as np
+from timing import medians
 
 from apfcheck.potential import JointPotentialModel
 from apfcheck.scenario import initial_positions, load_scenario
@@ -33,20 +32,6 @@ B, N = 1000, 5
 BATCH_STEPS = 1000
 NUMPY_STEPS = 100
 REPEATS = 3
-
-
-def _median_time(fn, repeats=REPEATS):
-    # Median wall time; the median CPU time of this (single-threaded) process is kept in
-    # _median_time.cpu, which a loaded shared machine does not inflate.
-    times, cpu = [], []
-    out = None
-    for _ in range(repeats):
-        t, c = time.perf_counter(), time.process_time()
-        out = fn()
-        times.append(time.perf_counter() - t)
-        cpu.append(time.process_time() - c)
-    _median_time.cpu = statistics.median(cpu)
-    return statistics.median(times), out
 
 
 def _numpy_run(scenarios, steps, force):
@@ -214,16 +199,17 @@ def main() -> None:
     batch = [with_overrides(paper, seed=k) for k in range(B)]
     simulate_batch(batch[:2], steps=5)  # compile outside the timings
 
-    t_fast, results = _median_time(lambda: simulate_batch(batch, steps=BATCH_STEPS))
-    robot_steps = sum(r.steps_run for r in results) * N
+    fast = medians(lambda: simulate_batch(batch, steps=BATCH_STEPS), REPEATS)
+    t_fast = fast.wall
+    robot_steps = sum(r.steps_run for r in fast.out) * N
     fast_rate = robot_steps / t_fast
-    cpu_rate = robot_steps / _median_time.cpu
+    cpu_rate = robot_steps / fast.cpu
     # Steady state: the cost of the extra steps alone, without per-scenario setup.
-    t_short, _ = _median_time(lambda: simulate_batch(batch, steps=BATCH_STEPS // 10))
+    t_short = medians(lambda: simulate_batch(batch, steps=BATCH_STEPS // 10), REPEATS).wall
     steady_rate = B * N * (BATCH_STEPS - BATCH_STEPS // 10) / max(t_fast - t_short, 1e-9)
-    t_hand, _ = _median_time(lambda: numpy_step_baseline(batch, NUMPY_STEPS))
+    t_hand = medians(lambda: numpy_step_baseline(batch, NUMPY_STEPS), REPEATS).wall
     hand_rate = B * N * NUMPY_STEPS / t_hand
-    t_np, _ = _median_time(lambda: numpy_baseline(batch, NUMPY_STEPS))
+    t_np = medians(lambda: numpy_baseline(batch, NUMPY_STEPS), REPEATS).wall
     np_rate = B * N * NUMPY_STEPS / t_np
     print(f"throughput B={B} N={N} single integrator, no filter ({BATCH_STEPS} steps, "
           f"end to end incl. setup):")
@@ -244,8 +230,10 @@ def main() -> None:
     code = load_scenario("paper-code")
     code_nf = dataclasses.replace(code, sim=dataclasses.replace(code.sim, filter="none"))
     simulate(code_nf, steps=5)
-    t_ep, ep = _median_time(lambda: simulate(code_nf, record=False), repeats=5)
-    t_loop, (loop_steps, loop_out, *_) = _median_time(lambda: loop_episode(code_nf), repeats=1)
+    timed = medians(lambda: simulate(code_nf, record=False), 5)
+    t_ep, ep = timed.wall, timed.out
+    timed = medians(lambda: loop_episode(code_nf), 1)
+    t_loop, (loop_steps, loop_out, *_) = timed.wall, timed.out
     speedup = (t_loop / loop_steps) / (t_ep / ep.steps_run)
     print(f"paper-code episode, no filter ({ep.steps_run} steps):")
     print(f"  apfcheck.sim      median {t_ep * 1e3:9.2f} ms   fires out {list(ep.fires_out_step)}")
@@ -253,7 +241,8 @@ def main() -> None:
           f"({loop_steps} steps)")
     print(f"  speedup per step {speedup:.1f}x  (target >= 30x: "
           f"{'met' if speedup >= 30 else 'MISSED'})")
-    t_filt, ep_f = _median_time(lambda: simulate(code, record=False), repeats=1)
+    timed = medians(lambda: simulate(code, record=False), 1)
+    t_filt, ep_f = timed.wall, timed.out
     print(f"paper-code episode with the robotarium filter: {t_filt:.2f} s "
           f"({ep_f.steps_run} steps, one QP per step)")
 

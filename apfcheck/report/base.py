@@ -15,11 +15,14 @@ from apfcheck.errors import InvalidArgument
 
 if TYPE_CHECKING:
     from apfcheck.claims import AuditResult
+    from apfcheck.report.figures import FigureSet
+    from apfcheck.sweep.where import PhaseData
 
 __all__ = [
     "PLANNED_FORMATS",
     "RENDERERS",
     "REPORT_FILENAME",
+    "FigureRenderer",
     "Renderer",
     "get_renderer",
     "parse_formats",
@@ -53,6 +56,38 @@ class Renderer(Protocol):
     def render(self, audit: AuditResult, *, figures_dir: str = "figures") -> str:
         """Return the report text; ``figures_dir`` is where figures are, relative to it."""
         ...
+
+
+class FigureRenderer:
+    """A renderer that shows the figures :func:`~apfcheck.report.write_reports` drew and the
+    "where it holds" section; a subclass writes :meth:`page`."""
+
+    #: Tells :func:`~apfcheck.report.write_reports` to pass ``figures=`` and ``where=``.
+    uses_figures = True
+
+    def render(self, audit: AuditResult, *, figures_dir: str = "figures",
+               figures: FigureSet | None = None, where: Sequence[PhaseData] = ()) -> str:
+        """Return the report text of ``audit``.
+
+        Parameters
+        ----------
+        audit
+            The run to report.
+        figures_dir
+            Folder of figure files, relative to the report.
+        figures
+            The figures drawn for this audit, or None: the report then says that figures
+            were not drawn.
+        where
+            Diagrams of the "where it holds" section (:mod:`apfcheck.sweep.where`), shown
+            after "Paper vs code"; none: no section.
+        """
+        return self.page(audit, figures_dir, figures, where)
+
+    def page(self, audit: AuditResult, figures_dir: str, figures: FigureSet | None,
+             where: Sequence[PhaseData]) -> str:
+        """The report text; :meth:`render` documents the arguments."""
+        raise NotImplementedError
 
 
 #: Registered renderers by format name, in registration order.

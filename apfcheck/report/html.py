@@ -20,25 +20,8 @@ import jinja2
 from markupsafe import Markup
 
 from apfcheck.claims.witness import to_jsonable
-from apfcheck.report.common import (
-    REPRODUCIBLE_NOTE,
-    anchor_id,
-    compact,
-    flatten,
-    is_long,
-    is_row_list,
-    paper_vs_code_rows,
-    pretty,
-    reproduce_command,
-)
-from apfcheck.report.robustness import (
-    ROBUSTNESS_LEGEND,
-    assumption_view,
-    census_line,
-    kind_groups,
-    paper_refutations_line,
-    robustness_view,
-)
+from apfcheck.report import common, robustness
+from apfcheck.report.base import FigureRenderer
 
 if TYPE_CHECKING:
     from apfcheck.claims import AuditResult, ClaimOutcome, Witness
@@ -131,7 +114,7 @@ def where_page(items: Sequence[PhaseData]) -> str:
             "</title></head><body>" + html_section(items) + "</body></html>\n")
 
 
-class HtmlRenderer:
+class HtmlRenderer(FigureRenderer):
     """Renders the audit as ``report.html``.
 
     :func:`~apfcheck.report.write_reports` passes the figures it drew; rendered on its own,
@@ -148,26 +131,11 @@ class HtmlRenderer:
 
     name = "html"
     filename = "report.html"
-    #: Tells :func:`~apfcheck.report.write_reports` to pass ``figures=``.
-    uses_figures = True
 
-    def render(self, audit: AuditResult, *, figures_dir: str = "figures",
-               figures: FigureSet | None = None, where: Sequence[PhaseData] = ()) -> str:
-        """Return the HTML text of ``audit``.
-
-        Parameters
-        ----------
-        audit
-            The run to report.
-        figures_dir
-            Folder of figure files; only named for ``evidence["figures"]`` entries that are
-            not among ``figures`` (every drawn figure is inlined).
-        figures
-            The figures drawn for this audit, or None.
-        where
-            Diagrams of the "where it holds" section (:mod:`apfcheck.sweep.where`), inlined
-            after "Paper vs code"; none: no section.
-        """
+    def page(self, audit: AuditResult, figures_dir: str, figures: FigureSet | None,
+             where: Sequence[PhaseData]) -> str:
+        """The HTML page: every drawn figure and the "where" diagrams are inlined;
+        ``figures_dir`` only names ``evidence["figures"]`` files that were not drawn."""
         where_html = None
         if where:
             # html_section escapes every text it shows and its SVG holds no script or link.
@@ -221,15 +189,15 @@ def _context(audit: AuditResult, figures: FigureSet | None, figures_dir: str) ->
         views_by_id[outcome.spec.id] = summary_rows[-1]
     summary_groups = [{"kind": kind, "heading": heading, "meaning": meaning,
                        "rows": [views_by_id[o.spec.id] for o in outcomes]}
-                      for kind, heading, meaning, outcomes in kind_groups(audit)]
+                      for kind, heading, meaning, outcomes in robustness.kind_groups(audit)]
     return {
         "scenario_names": ", ".join(audit.scenarios) or "none",
         "scenarios": scenarios,
         "counts": ", ".join(f"{n} {s}" for s, n in audit.summary().items() if n) or "none",
         "summary_rows": summary_rows,
         "summary_groups": summary_groups,
-        "paper_refutations": paper_refutations_line(audit),
-        "robustness_legend": ROBUSTNESS_LEGEND,
+        "paper_refutations": robustness.paper_refutations_line(audit),
+        "robustness_legend": robustness.ROBUSTNESS_LEGEND,
         "legend": _LEGEND,
         "claims": claims,
         "paper_vs_code": _paper_vs_code(audit),
@@ -242,7 +210,7 @@ def _context(audit: AuditResult, figures: FigureSet | None, figures_dir: str) ->
             ("seed", str(audit.seed)),
             ("started (UTC)", audit.started_at or "not recorded (run with --timings)"),
             ("scenarios", ", ".join(audit.scenarios)),
-            ("reproducible", REPRODUCIBLE_NOTE),
+            ("reproducible", common.REPRODUCIBLE_NOTE),
         ],
         "versions": list(audit.versions.items()) or [("libraries", "not recorded")],
         "version": audit.apfcheck_version,
@@ -256,18 +224,18 @@ def _context(audit: AuditResult, figures: FigureSet | None, figures_dir: str) ->
 
 def _claim_view(audit: AuditResult, outcome: ClaimOutcome, figures: FigureSet | None,
                 figure_views: Mapping[str, dict[str, Any]], figures_dir: str) -> dict[str, Any]:
-    anchor = anchor_id("claim", outcome.spec.id)
+    anchor = common.anchor_id("claim", outcome.spec.id)
     results = []
     for result in outcome.results:
         view = _outcome_view(result, figure_views, figures_dir)
         view.update({
             "scenario": result.scenario,
-            "anchor": anchor_id(anchor, result.scenario),
+            "anchor": common.anchor_id(anchor, result.scenario),
             "duration": None if result.duration_s is None else f"{result.duration_s:.2f}",
-            "reproduce": reproduce_command(audit, outcome, result),
+            "reproduce": common.reproduce_command(audit, outcome, result),
             "corrected": None,
             "counterexamples": [],
-            "robustness": robustness_view(result),
+            "robustness": robustness.robustness_view(result),
         })
         if result.corrected is not None:
             view["corrected"] = {"statement": result.corrected.statement,
@@ -300,20 +268,20 @@ def _witness_view(witness: Witness) -> dict[str, Any]:
     data = dict(witness.data)
     table = None
     rows = data.get("rows")
-    if witness.kind == "comparison" and is_row_list(rows):
+    if witness.kind == "comparison" and common.is_row_list(rows):
         data.pop("rows")
         columns = list(dict.fromkeys(k for row in rows for k in row))
         table = {"columns": columns,
-                 "rows": [[compact(row.get(c, "")) for c in columns] for row in rows]}
+                 "rows": [[common.compact(row.get(c, "")) for c in columns] for row in rows]}
     return {"kind": witness.kind, "table": table, "fields": _fields(data)}
 
 
 def _fields(data: Mapping[str, Any]) -> list[dict[str, Any]]:
     out = []
-    for key, value in flatten(data):
-        text = compact(value)
-        if is_long(text):
-            text = pretty(value)
+    for key, value in common.flatten(data):
+        text = common.compact(value)
+        if common.is_long(text):
+            text = common.pretty(value)
             out.append({"key": key, "text": text, "long": True,
                         "lines": text.count("\n") + 1})
         else:
@@ -336,27 +304,27 @@ def _evidence_view(evidence: Mapping[str, Any], figure_views: Mapping[str, dict[
         if key == "traceback" and isinstance(value, list | tuple):
             items.append({"key": key, "form": "block", "text": "\n".join(map(str, value))})
             continue
-        text = compact(value)
+        text = common.compact(value)
         if isinstance(value, str) and "\n" not in value:
             items.append({"key": key, "form": "prose", "text": value})
-        elif is_long(text):
-            items.append({"key": key, "form": "block", "text": pretty(to_jsonable(value))})
+        elif common.is_long(text):
+            items.append({"key": key, "form": "block", "text": common.pretty(to_jsonable(value))})
         else:
             items.append({"key": key, "form": "code", "text": text})
     return items
 
 
 def _paper_vs_code(audit: AuditResult) -> dict[str, Any] | None:
-    found = paper_vs_code_rows(audit)
+    found = common.paper_vs_code_rows(audit)
     if found is None:
         return None
     scenario, rows = found
-    anchor = anchor_id(anchor_id("claim", "paper-vs-code"), scenario)
+    anchor = common.anchor_id(common.anchor_id("claim", "paper-vs-code"), scenario)
     return {
         "scenario": scenario,
         "anchor": anchor,
-        "rows": [{"aspect": compact(r.get("aspect", "")), "paper": compact(r.get("paper", "")),
-                  "paper_code": compact(r.get("paper_code", ""))} for r in rows],
+        "rows": [{key: common.compact(r.get(key, "")) for key in ("aspect", "paper", "paper_code")}
+                 for r in rows],
     }
 
 
@@ -387,7 +355,7 @@ def _figure_groups(audit: AuditResult, figures: FigureSet | None,
         members = [views[f.key] for f in figures.for_scenario(name)]
         groups.append({
             "scenario": name,
-            "anchor": anchor_id("figures", name),
+            "anchor": common.anchor_id("figures", name),
             "drawn": [v for v in members if v["svg"] is not None],
             "missing": [v for v in members if v["svg"] is None],
         })
@@ -402,10 +370,10 @@ def _scenario_sections(audit: AuditResult, anchors: _Anchors) -> list[dict[str, 
             "name": name,
             "anchor": anchors.get(name),
             "description": info.get("description") or "",
-            "assumptions": [assumption_view(a) for a in info.get("assumptions") or ()],
+            "assumptions": [robustness.assumption_view(a) for a in info.get("assumptions") or ()],
             "toml": info.get("toml") or "",
             "origin": _origin(info),
-            "census": census_line(info),
+            "census": robustness.census_line(info),
         })
     return sections
 
@@ -428,7 +396,7 @@ class _Anchors:
 
     def get(self, name: str) -> str:
         if name not in self._ids:
-            base = anchor_id(self._prefix, name)
+            base = common.anchor_id(self._prefix, name)
             candidate, n = base, 2
             while candidate in self._ids.values():
                 candidate, n = f"{base}-{n}", n + 1

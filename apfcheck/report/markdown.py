@@ -15,25 +15,8 @@ from collections.abc import Mapping, Sequence
 from typing import TYPE_CHECKING, Any
 
 from apfcheck.claims.witness import to_jsonable
-from apfcheck.report.common import (
-    INLINE_MAX,
-    REPRODUCIBLE_NOTE,
-    anchor_id,
-    compact,
-    flatten,
-    is_long,
-    is_row_list,
-    paper_vs_code_rows,
-    reproduce_command,
-)
-from apfcheck.report.robustness import (
-    ROBUSTNESS_LEGEND,
-    assumption_view,
-    census_line,
-    kind_groups,
-    paper_refutations_line,
-    robustness_view,
-)
+from apfcheck.report import common, robustness
+from apfcheck.report.base import FigureRenderer
 
 if TYPE_CHECKING:
     from apfcheck.claims import AuditResult, ClaimOutcome, ClaimResult, Witness
@@ -46,7 +29,7 @@ __all__ = ["MarkdownRenderer", "code_span", "escape_cell", "escape_text", "markd
            "where_file"]
 
 #: Longest value shown inline; longer ones go into a code block under the table.
-_INLINE_MAX = INLINE_MAX
+_INLINE_MAX = common.INLINE_MAX
 _NOT_APPLICABLE = "n/a"
 
 
@@ -200,16 +183,11 @@ def _code_block(text: str, lang: str = "") -> str:
     return f"{fence}{lang}\n{text.rstrip()}\n{fence}"
 
 
-# Shared with the HTML report, so both say the same thing (see apfcheck.report.common).
-_compact = compact
-_is_long = is_long
-
-
 def _status(status: Any) -> str:
     return f"**{getattr(status, 'value', status)}**"
 
 
-class MarkdownRenderer:
+class MarkdownRenderer(FigureRenderer):
     """Renders the audit as ``report.md``.
 
     Examples
@@ -222,27 +200,11 @@ class MarkdownRenderer:
 
     name = "md"
     filename = "report.md"
-    #: Tells :func:`~apfcheck.report.write_reports` to pass ``figures=``.
-    uses_figures = True
 
-    def render(self, audit: AuditResult, *, figures_dir: str = "figures",
-               figures: FigureSet | None = None, where: Sequence[PhaseData] = ()) -> str:
-        """Return the Markdown text of ``audit``.
-
-        Parameters
-        ----------
-        audit
-            The run to report.
-        figures_dir
-            Folder of figures relative to the report; drawn figures and an
-            ``evidence["figures"]`` list of file names are shown as images from there.
-        figures
-            The figures drawn for this audit (written to ``figures_dir`` by
-            :func:`~apfcheck.report.write_reports`), or None.
-        where
-            Diagrams of the "where it holds" section (:mod:`apfcheck.sweep.where`), shown
-            after "Paper vs code" as ``figures_dir/where-N.svg``; none: no section.
-        """
+    def page(self, audit: AuditResult, figures_dir: str, figures: FigureSet | None,
+             where: Sequence[PhaseData]) -> str:
+        """The Markdown text: drawn figures, an ``evidence["figures"]`` list and the "where"
+        diagrams (``where-N.svg``) are shown as images from ``figures_dir``."""
         parts = [
             "# apfcheck audit",
             _incomplete_note(audit),
@@ -277,7 +239,7 @@ class MarkdownRenderer:
             ("started (UTC)", audit.started_at or "not recorded (run with --timings)"),
             ("scenarios", ", ".join(audit.scenarios)),
             ("libraries", libraries or "not recorded"),
-            ("reproducible", REPRODUCIBLE_NOTE),
+            ("reproducible", common.REPRODUCIBLE_NOTE),
         ]
         return _table(("run", ""), [(escape_cell(k), escape_cell(v)) for k, v in rows])
 
@@ -285,8 +247,8 @@ class MarkdownRenderer:
         counts = ", ".join(f"{n} {status}" for status, n in audit.summary().items() if n)
         header = ("claim", "source", *(escape_cell(name) for name in audit.scenarios))
         lines = [f"Results, one per claim and scenario: {counts or 'none'}.",
-                 paper_refutations_line(audit)]
-        for _, heading, meaning, outcomes in kind_groups(audit):
+                 robustness.paper_refutations_line(audit)]
+        for _, heading, meaning, outcomes in robustness.kind_groups(audit):
             rows = []
             for outcome in outcomes:
                 cells = [
@@ -311,7 +273,7 @@ class MarkdownRenderer:
                          "verdict, its robustness to the other readings of the assumptions its "
                          "check reads:\n\n"
                          + "\n".join(f"- *{label}*: {escape_text(meaning)}"
-                                     for _, label, meaning in ROBUSTNESS_LEGEND))
+                                     for _, label, meaning in robustness.ROBUSTNESS_LEGEND))
         return "\n\n".join(lines)
 
     # -- one claim --------------------------------------------------------------------------
@@ -353,7 +315,7 @@ class MarkdownRenderer:
         if result.evidence:
             parts.append(_evidence(result.evidence, figures_dir))
         if figures is not None:
-            links = [f"[{escape_text(f.title)}](#{anchor_id('fig', f.key)})"
+            links = [f"[{escape_text(f.title)}](#{common.anchor_id('fig', f.key)})"
                      for f in figures.for_claim(outcome.spec.id, result.scenario)]
             if links:
                 parts.append("**Counterexample figures:** " + ", ".join(links))
@@ -380,7 +342,7 @@ class MarkdownRenderer:
     # -- paper vs code and figures --------------------------------------------------------
 
     def _paper_vs_code(self, audit: AuditResult) -> str:
-        found = paper_vs_code_rows(audit)
+        found = common.paper_vs_code_rows(audit)
         if found is None:
             return ("Not available: the `paper-vs-code` claim did not run in this audit or "
                     "found no difference.")
@@ -389,9 +351,9 @@ class MarkdownRenderer:
                  f"witness of [`paper-vs-code`](#paper-vs-code) on {escape_text(scenario)}.")
         body = _table(
             ("aspect", "paper (text)", "paper-code (script)"),
-            [(escape_cell(_compact(r.get("aspect", ""))),
-              code_span(_compact(r.get("paper", "")), in_table=True),
-              code_span(_compact(r.get("paper_code", "")), in_table=True)) for r in rows],
+            [(escape_cell(common.compact(r.get("aspect", ""))),
+              code_span(common.compact(r.get("paper", "")), in_table=True),
+              code_span(common.compact(r.get("paper_code", "")), in_table=True)) for r in rows],
         )
         return f"{intro}\n\n{body}"
 
@@ -407,13 +369,13 @@ class MarkdownRenderer:
             missing = [f for f in members if f.svg is None]
             if missing:
                 section.append("Not available in this run:\n\n" + "\n".join(
-                    f'- <a id="{anchor_id("fig", f.key)}"></a>{escape_text(f.title)}: '
+                    f'- <a id="{common.anchor_id("fig", f.key)}"></a>{escape_text(f.title)}: '
                     f"{escape_text(f.unavailable or '')}" for f in missing))
             for f in members:
                 if f.svg is None:
                     continue
                 section.append(
-                    f'<a id="{anchor_id("fig", f.key)}"></a>\n\n'
+                    f'<a id="{common.anchor_id("fig", f.key)}"></a>\n\n'
                     f"{_image(f.title, figures_dir, f.filename)}\n\n"
                     f"*{escape_text(f.title)}.* {escape_text(f.caption)}"
                 )
@@ -435,12 +397,12 @@ class MarkdownRenderer:
                                "preset).")
             if info.get("description"):
                 section.append(escape_text(info["description"]))
-            census = census_line(info)
+            census = robustness.census_line(info)
             if census:
                 section.append(escape_text(census) + f" (`apfcheck scenario show "
                                f"{info.get('preset') or info.get('file') or name} --census` "
                                "lists every key with the quote or reading that fixes it.)")
-            assumptions = [assumption_view(a) for a in info.get("assumptions") or ()]
+            assumptions = [robustness.assumption_view(a) for a in info.get("assumptions") or ()]
             if assumptions:
                 section.append("\n".join(_assumption_line(a) for a in assumptions))
             else:
@@ -464,13 +426,13 @@ def _incomplete_note(audit: AuditResult) -> str:
 
 
 def _badge(result: ClaimResult) -> str:
-    view = robustness_view(result)
+    view = robustness.robustness_view(result)
     note = f" ({view['not_assessed_note']})" if view["not_assessed_note"] else ""
     return f"*{view['label']}*{note}"
 
 
 def _robustness(result: ClaimResult) -> str:
-    view = robustness_view(result)
+    view = robustness.robustness_view(result)
     line = f"**Robustness:** *{view['label']}*: {escape_text(view['reason'])}"
     if view["not_assessed_note"]:
         line += f" ({escape_text(view['not_assessed_note'])}: see the notes below)"
@@ -519,8 +481,8 @@ def _fields_table(fields: Mapping[str, Any]) -> str:
     rows = []
     blocks = []
     for key, value in _flatten(fields):
-        text = _compact(value)
-        if _is_long(text):
+        text = common.compact(value)
+        if common.is_long(text):
             rows.append((escape_cell(key), "see below"))
             pretty = value if isinstance(value, str) else json.dumps(
                 to_jsonable(value), ensure_ascii=False, indent=2
@@ -531,7 +493,7 @@ def _fields_table(fields: Mapping[str, Any]) -> str:
     return "\n\n".join([_table(("field", "value"), rows), *blocks])
 
 
-_flatten = flatten
+_flatten = common.flatten
 
 
 def _witness(witness: Witness) -> str:
@@ -543,13 +505,13 @@ def _witness(witness: Witness) -> str:
         columns = list(dict.fromkeys(k for row in rows for k in row))
         body = _table(
             [escape_cell(c) for c in columns],
-            [[escape_cell(_compact(row.get(c, ""))) for c in columns] for row in rows],
+            [[escape_cell(common.compact(row.get(c, ""))) for c in columns] for row in rows],
         )
         return "\n\n".join([head, body] + ([_fields_table(data)] if data else []))
     return "\n\n".join([head, _fields_table(data)])
 
 
-_is_row_list = is_row_list
+_is_row_list = common.is_row_list
 
 
 def _revalidation(check: RecheckResult) -> str:
@@ -573,11 +535,11 @@ def _evidence(evidence: Mapping[str, Any], figures_dir: str) -> str:
         if key == "traceback" and isinstance(value, list | tuple):
             extra.append(f"{key}:\n\n" + _code_block("\n".join(map(str, value))))
             continue
-        text = _compact(value)
+        text = common.compact(value)
         if isinstance(value, str) and "\n" not in value:
             # Prose (an explanation, a reading of the paper) reads best as text, however long.
             lines.append(f"- {escape_text(key)}: {escape_text(value)}")
-        elif _is_long(text):
+        elif common.is_long(text):
             pretty = value if isinstance(value, str) else json.dumps(
                 to_jsonable(value), ensure_ascii=False, indent=2
             )
@@ -591,4 +553,4 @@ def _evidence(evidence: Mapping[str, Any], figures_dir: str) -> str:
     return "\n\n".join(["\n".join(lines).rstrip(), *extra])
 
 
-_reproduce = reproduce_command
+_reproduce = common.reproduce_command

@@ -7,6 +7,7 @@ agree: same fire-out steps and the same final state to rounding.
 
 import dataclasses
 import importlib.util
+import sys
 from pathlib import Path
 
 import numpy as np
@@ -20,7 +21,12 @@ BENCH = Path(__file__).resolve().parents[2] / "benchmarks" / "bench_sim.py"
 def _loop_episode():
     spec = importlib.util.spec_from_file_location("bench_sim", BENCH)
     module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
+    # The script imports its sibling timing.py, as it does when run from benchmarks/.
+    sys.path.insert(0, str(BENCH.parent))
+    try:
+        spec.loader.exec_module(module)
+    finally:
+        sys.path.remove(str(BENCH.parent))
     return module.loop_episode
 
 
