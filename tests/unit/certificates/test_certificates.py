@@ -3,8 +3,6 @@ rejects planted falsehoods and mutants."""
 
 import copy
 import json
-import math
-import random
 import subprocess
 import sys
 from fractions import Fraction
@@ -14,6 +12,7 @@ import pytest
 
 from apfcheck import checker
 from apfcheck.certificates import critical_points_certificate
+from apfcheck.certificates.mutate import KINDS, trial
 from apfcheck.equilibria import find_critical_points, resolve_goal
 from apfcheck.scenario import load_scenario
 
@@ -83,64 +82,13 @@ def _nodes(tree):
             stack += [node["lo"], node["hi"]]
 
 
-def _ulp_shift(text):
-    value = float(Fraction(text))
-    return repr(math.nextafter(value, math.inf if random.random() < 0.5 else -math.inf))
-
-
-def _mutate(doc, rng):
-    """One change that makes the certificate false, in place: ``(kind, undo)``."""
-    nodes = list(_nodes(doc["tree"]))
-    leaves = [n for n in nodes if "leaf" in n]
-    splits = [n for n in nodes if "leaf" not in n]
-    kind = rng.choice(["drop", "edge", "type", "witness", "reason", "axis", "index", "hash"])
-    if kind == "drop":
-        where, key = rng.choice(splits), rng.choice(["lo", "hi"])
-    elif kind in ("edge", "witness"):
-        holder = rng.choice(leaves if kind == "edge" else doc["points"])
-        where, key = holder["box"][rng.randrange(2)], rng.randrange(2)
-    elif kind == "type":
-        where, key = rng.choice(doc["points"]), "type"
-    elif kind == "reason":
-        where, key = rng.choice([n for n in leaves if n["leaf"] in ("krawczyk", "pole")]), "leaf"
-    elif kind == "axis":
-        where, key = rng.choice(splits), "split"
-    elif kind == "index":
-        where, key = rng.choice([n for n in leaves if n["leaf"] == "krawczyk"]), "point"
-    else:
-        where, key = doc["scenario"], "sha256"
-    old = where[key]
-    new = {"drop": None, "edge": _ulp_shift(old) if kind == "edge" else None,
-           "type": "maximum" if old != "maximum" else "minimum", "reason": "excluded",
-           "axis": 1 - old if kind == "axis" else None,
-           "index": (old + 1) % len(doc["points"]) if kind == "index" else None,
-           "hash": ("0" if old[0] != "0" else "1") + old[1:] if kind == "hash" else None}.get(
-               kind, _ulp_shift(old) if kind == "witness" else None)
-    where[key] = new
-
-    def undo():
-        where[key] = old
-    return kind, undo
-
-
 def test_a_thousand_mutants_are_all_rejected(paper_dock):
     _, cert = paper_dock
     doc = copy.deepcopy(cert.document)
-    rng = random.Random(20261222)
-    random.seed(20261222)
     scenario = cert.scenario_toml.encode()
-    accepted, kinds = [], {}
-    for _ in range(1000):
-        kind, undo = _mutate(doc, rng)
-        kinds[kind] = kinds.get(kind, 0) + 1
-        try:
-            checker.check(doc, scenario)
-            accepted.append(kind)
-        except (checker.Invalid, KeyError, TypeError, ValueError):
-            pass
-        undo()
-    assert accepted == []
-    assert len(kinds) == 8 and min(kinds.values()) > 80
+    result = trial(doc, scenario, mutants=1000, seed=20261222)
+    assert result.accepted == () and result.rejected == 1000
+    assert set(result.by_kind) == set(KINDS) and min(result.by_kind.values()) > 80
     # Undone, the certificate is whole again: the mutants were the only falsehoods.
     assert checker.check(doc, scenario).startswith("valid:")
 
