@@ -26,7 +26,17 @@ KINDS = ("drop", "edge", "type", "witness", "reason", "axis", "index", "hash")
 
 @dataclass(frozen=True)
 class MutationTrial:
-    """How many mutants were made and rejected, by kind; ``accepted`` lists the survivors."""
+    """The outcome of :func:`trial`.
+
+    Parameters
+    ----------
+    mutants, rejected
+        Mutants made, and how many of them the checker rejected.
+    by_kind
+        Mutants made, by mutation (:data:`KINDS`).
+    accepted
+        The kind of every mutant the checker accepted (empty when all were rejected).
+    """
 
     mutants: int
     rejected: int
