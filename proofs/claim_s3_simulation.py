@@ -1019,13 +1019,11 @@ def check_never_depleted(ctx):
             "a battery at 0", _depleted_in)
         if isinstance(hit, Verdict):
             return hit
-        _, m, w, rep, idle = hit
-        _, step = _quote(w, rep)
         return Verdict.refuted(
-            f"robot {m.robots[0] + 1} runs flat (battery 0) at step {step} on the independent "
-            f"replay: it went low but never reached the dock{_chaos_note(w, rep)}"
-            f"{_idle_note(idle)}", w,
-            evidence={"search_budget": budget, "idle_rule": idle,
+            f"robot {hit.measure.robots[0] + 1} runs flat (battery 0) at step {hit.step} on the "
+            f"independent replay: it went low but never reached the dock{hit.notes}",
+            hit.witness,
+            evidence={"search_budget": budget, "idle_rule": hit.idle,
                       "depletions": _depletions(runs),
                       "corrected_omitted": ("with flat decay a robot is depleted exactly "
                                             "low_threshold / decay steps after going low unless "
@@ -1179,19 +1177,41 @@ def _unreproduced(bad, runs, budget, what: str, *, tries: int, window: int,
                   "finder_margins": [float(m.margin) for _, m in bad[:tried]]}, **kwargs)
 
 
+@dataclasses.dataclass(frozen=True)
+class _Hit:
+    """A reproduced violation: the finder's episode, its measurement, the witness, the
+    independent replay and the idle-rule reading (:func:`_idle_reading`)."""
+
+    toml: str
+    measure: Any
+    witness: Witness
+    replay: Replayed
+    idle: dict
+
+    @property
+    def step(self) -> int:
+        """The step a message quotes (:func:`_quote`)."""
+        return _quote(self.witness, self.replay)[1]
+
+    @property
+    def notes(self) -> str:
+        """What a message appends: the chaos and idle-rule notes."""
+        return _chaos_note(self.witness, self.replay) + _idle_note(self.idle)
+
+
 def _witnessed(ctx, runs, budget, found, witness_of, what: str, violated, **kwargs):
     """The first reproduced witness among the violations in ``found`` (see
-    :func:`_first_reproduced`), as ``(toml, measurement, witness, replay, idle_reading)``; or,
-    when the replay reproduces none, the INCONCLUSIVE verdict of :func:`_unreproduced`
-    (``kwargs`` go to it).  ``violated(trace, scenario)`` tells whether a replay under
-    another idle rule still shows the violation (:func:`_idle_reading`)."""
+    :func:`_first_reproduced`) as a :class:`_Hit`; or, when the replay reproduces none, the
+    INCONCLUSIVE verdict of :func:`_unreproduced` (``kwargs`` go to it).
+    ``violated(trace, scenario)`` tells whether a replay under another idle rule still shows
+    the violation."""
     bad = _violations(found)
     window, tries = ctx.settings.replay_window, ctx.settings.witness_tries
     hit = _first_reproduced(bad, witness_of, tries=tries)
     if hit is None:
         return _unreproduced(bad, runs, budget, what, tries=tries, window=window, **kwargs)
     ftoml, m, w, rep = hit
-    return ftoml, m, w, rep, _idle_reading(ftoml, violated)
+    return _Hit(ftoml, m, w, rep, _idle_reading(ftoml, violated))
 
 
 def _tree_verdict(toml: str, m, window: int, idle: dict | None = None, found=None,
@@ -1223,9 +1243,9 @@ def check_no_tree_collisions(ctx):
                          "a robot body entering a tree", _tree_entry_in, corrected=corrected)
         if isinstance(hit, Verdict):
             return hit
-        ftoml, m, w, rep, idle = hit
-        return _tree_verdict(ftoml, m, window, idle, found=(w, rep),
-                             evidence={"search_budget": budget, "idle_rule": idle,
+        return _tree_verdict(hit.toml, hit.measure, window, hit.idle,
+                             found=(hit.witness, hit.replay),
+                             evidence={"search_budget": budget, "idle_rule": hit.idle,
                                        "violating_episodes": len(_violations(found))},
                              corrected=corrected)
     # A gap of exactly 0 is contact without entry: say so rather than "never touched".
@@ -1301,14 +1321,12 @@ def check_return_to_charge(ctx):
                          corrected=corrected)
         if isinstance(hit, Verdict):
             return hit
-        _, m, w, rep, idle = hit
-        _, step = _quote(w, rep)
         return Verdict.refuted(
-            f"robot {m.robots[0] + 1} went low at step {step} on the independent replay and "
-            f"was not recharged within {k} steps (the time to cross the arena diagonal twice "
-            f"at full speed){_chaos_note(w, rep)}{_idle_note(idle)}", w,
-            evidence={"search_budget": budget, "low_battery_events": lows, "idle_rule": idle},
-            corrected=corrected)
+            f"robot {hit.measure.robots[0] + 1} went low at step {hit.step} on the independent "
+            f"replay and was not recharged within {k} steps (the time to cross the arena "
+            f"diagonal twice at full speed){hit.notes}", hit.witness,
+            evidence={"search_budget": budget, "low_battery_events": lows,
+                      "idle_rule": hit.idle}, corrected=corrected)
     if lows == 0:
         return Verdict.not_refuted("no robot went low in the runs, so the rule was never "
                                    "exercised", budget=budget)
