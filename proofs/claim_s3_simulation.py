@@ -1429,7 +1429,8 @@ def _recheck_nearest(w: Witness) -> RecheckResult:
     return RecheckResult(wrong == list(w.data["robots"]) and same_fires,
                          f"{_REFERENCE}, numpy distances to fire centres",
                          f"allocation {reading}: robots {[i + 1 for i in wrong]} first reach "
-                         f"fires {[first[i] + 1 for i in wrong]} (steps "
+                         f"fires {[first[i] + 1 if first[i] >= 0 else 'none' for i in wrong]} "
+                         f"(steps "
                          f"{[when[i] for i in wrong]}), nearest are "
                          f"{[nearest[i] + 1 for i in wrong]}",
                          shares_code_with_finder=not w.data.get("finder_is_kernel", True))
@@ -1483,17 +1484,34 @@ def check_nearest_fire(ctx):
     kwargs = {"evidence": evidence, "corrected": corrected}
     budget = {"episodes": 1, "seed": s.sim.seed, "steps": int(run.positions.shape[0] - 1)}
     if wrong:
+        # A robot that reaches no fire is a witness at the run's last step.
+        last = int(run.positions.shape[0] - 1)
         return Verdict.refuted(
-            f"{said}: robots {[i + 1 for i in wrong]} first reach fires "
-            f"{[first[i] + 1 for i in wrong]} although fires "
-            f"{[nearest[i] + 1 for i in wrong]} are nearest at the main-loop start (step {t0})",
-            _witness(toml, max(when[i] for i in wrong), wrong, _recheck_nearest,
+            f"{said}: {_wrong_fires(wrong, first, nearest, last)} "
+            f"at the main-loop start (step {t0})",
+            _witness(toml, max(when[i] if when[i] >= 0 else last for i in wrong), wrong,
+                     _recheck_nearest,
                      fires=[first[i] for i in wrong],
                      allocation_reading=reading, finder_is_kernel=by_kernel,
                      replay_steps=(max(when) + 1) if min(when) >= 0 else None), **kwargs)
     return Verdict.not_refuted(
         f"{said}: every robot first reached its nearest fire ({[k + 1 for k in first]})",
         budget=budget, **kwargs)
+
+
+def _wrong_fires(wrong: list[int], first: list[int], nearest: list[int], steps: int) -> str:
+    """The robots that first reach another fire than the nearest, and those that reach none."""
+    reached = [i for i in wrong if first[i] >= 0]
+    missed = [i for i in wrong if first[i] < 0]
+    parts = []
+    if reached:
+        parts.append(f"robots {[i + 1 for i in reached]} first reach fires "
+                     f"{[first[i] + 1 for i in reached]} although fires "
+                     f"{[nearest[i] + 1 for i in reached]} are nearest")
+    if missed:
+        parts.append(f"robots {[i + 1 for i in missed]} reach no fire in {steps} steps "
+                     f"although fires {[nearest[i] + 1 for i in missed]} are nearest")
+    return "; ".join(parts)
 
 
 def _allocation_assumption(s):

@@ -676,7 +676,7 @@ def c1_expression_proved(expr: sp.Expr, variables=("rho", "d_goal")) -> bool:
 
     Examples
     --------
-    >>> from apfcheck.scenario.families import expression_symbols
+    >>> from apfcheck.potential.families import expression_symbols
     >>> v = expression_symbols()
     >>> rho, rho0 = v["rho"], v["rho0"]
     >>> c1_expression_proved(sp.Piecewise(((1/rho - 1/rho0)**2, rho <= rho0), (0, True)))

@@ -19,7 +19,8 @@ import sympy as sp
 from apfcheck.errors import InvalidArgument
 from apfcheck.potential.translate import Translator
 
-__all__ = ["NUMPY_MODULES", "CasadiPotential", "NumpyPotential", "sympy_to_casadi"]
+__all__ = ["NUMPY_MODULES", "CasadiPotential", "NumpyPotential", "sympy_to_casadi",
+           "template_gradient_hessian"]
 
 
 def _dirac_delta(x, *order):
@@ -59,11 +60,18 @@ def _lambdify_components(args: Sequence[sp.Symbol], exprs: Sequence[sp.Expr]) ->
 
 
 @lru_cache(maxsize=32)
+def template_gradient_hessian(x: sp.Symbol, y: sp.Symbol, template: sp.Expr
+                              ) -> tuple[sp.Matrix, sp.Matrix]:
+    """Gradient and Hessian of a parametric template (see
+    ``PotentialModel.template_derivatives``), once per template."""
+    return (sp.Matrix([sp.diff(template, x), sp.diff(template, y)]),
+            sp.hessian(template, (x, y)))
+
+
+@lru_cache(maxsize=32)
 def _compiled(args: tuple, syms: tuple, template: sp.Expr
               ) -> tuple[Callable, Callable, Callable]:
     """Lambdified (value, gradient, Hessian) of a parametric template, once per template."""
-    from apfcheck.potential.symbolic import template_gradient_hessian
-
     grad, hess = template_gradient_hessian(args[0], args[1], template)
     full = [*args, *syms]
     return (sp.lambdify(full, template, modules=NUMPY_MODULES, cse=True),

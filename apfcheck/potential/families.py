@@ -45,8 +45,18 @@ from functools import cached_property
 
 import sympy as sp
 
-__all__ = ["Family", "attractive_term", "navigation_function", "navigation_gradient_clipped",
-           "navigation_parts", "navigation_scale_free_map", "repulsive_family_term"]
+__all__ = ["EXPRESSION_VARIABLES", "Family", "attractive_term", "expression_symbols",
+           "navigation_function", "navigation_gradient_clipped", "navigation_parts",
+           "navigation_scale_free_map", "repulsive_family_term"]
+
+
+#: The variables an ``expression`` repulsion may use.
+EXPRESSION_VARIABLES = ("rho", "rho0", "k_rep", "d_goal")
+
+
+def expression_symbols() -> dict[str, sp.Symbol]:
+    """The SymPy symbols of the ``expression`` family's variables (all positive)."""
+    return {name: sp.Symbol(name, positive=True) for name in EXPRESSION_VARIABLES}
 
 
 def _exact(value) -> sp.Rational:
@@ -116,8 +126,6 @@ class Family:
     def parsed_expression(self):
         """The ``expression`` family's formula, parsed by the restricted grammar."""
         from apfcheck.expr import parse_expression
-        from apfcheck.scenario.families import expression_symbols
-
         return parse_expression(self.expression, key="potential.expression",
                                 variables=expression_symbols())
 
@@ -173,8 +181,6 @@ def repulsive_family_term(family: Family, rho: sp.Expr, *, k_rep: sp.Expr, rho0:
     if family.repulsive == "exponential":
         return family.gain * sp.exp(-rho / family.length)
     if family.repulsive == "expression":
-        from apfcheck.scenario.families import expression_symbols
-
         syms = expression_symbols()
         # min/max/abs as Piecewise: derivatives stay piecewise (no Heaviside/DiracDelta).
         return family.parsed_expression.lowered.subs(

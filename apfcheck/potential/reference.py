@@ -96,7 +96,7 @@ def reference_value(scenario: Scenario, point: Sequence, goal: Sequence, *,
         tree = None
         if pot.repulsive == "expression":
             from apfcheck.expr import parse_expression
-            from apfcheck.scenario.families import expression_symbols
+            from apfcheck.potential.families import expression_symbols
 
             tree = parse_expression(pot.expression, key="potential.expression",
                                     variables=expression_symbols()).tree

@@ -19,11 +19,12 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass
-from functools import cached_property, lru_cache
+from functools import cached_property
 
 import sympy as sp
 
 from apfcheck.errors import InvalidArgument
+from apfcheck.potential.compile import CasadiPotential, NumpyPotential, template_gradient_hessian
 from apfcheck.potential.families import (
     Family,
     attractive_term,
@@ -39,7 +40,6 @@ __all__ = [
     "exact",
     "repulsive_term",
     "static_repellers",
-    "template_gradient_hessian",
 ]
 
 
@@ -156,15 +156,6 @@ def repulsive_term(rho: sp.Expr, *, k_rep: sp.Expr, rho0: sp.Expr) -> sp.Piecewi
     Piecewise((3*(-5 + 1/r)**2/20, r <= 1/5), (0, True))
     """
     return sp.Piecewise((k_rep / 2 * (1 / rho - 1 / rho0) ** 2, rho <= rho0), (0, True))
-
-
-@lru_cache(maxsize=32)
-def template_gradient_hessian(x: sp.Symbol, y: sp.Symbol, template: sp.Expr
-                              ) -> tuple[sp.Matrix, sp.Matrix]:
-    """Gradient and Hessian of a parametric template (see
-    ``PotentialModel.template_derivatives``), once per template."""
-    return (sp.Matrix([sp.diff(template, x), sp.diff(template, y)]),
-            sp.hessian(template, (x, y)))
 
 
 def _rho(x: sp.Expr, y: sp.Expr, cx: sp.Expr, cy: sp.Expr, offset: sp.Expr) -> sp.Expr:
@@ -379,15 +370,11 @@ class PotentialModel:
     @cached_property
     def numpy(self):
         """Vectorised numpy functions compiled from :attr:`expr` (see ``NumpyPotential``)."""
-        from apfcheck.potential.compile import NumpyPotential
-
         return NumpyPotential.from_model(self)
 
     @cached_property
     def casadi(self):
         """CasADi functions compiled from :attr:`expr` (see ``CasadiPotential``)."""
-        from apfcheck.potential.compile import CasadiPotential
-
         return CasadiPotential.from_model(self)
 
 
@@ -482,13 +469,9 @@ class JointPotentialModel:
     @cached_property
     def numpy(self):
         """Vectorised numpy functions compiled from :attr:`expr`."""
-        from apfcheck.potential.compile import NumpyPotential
-
         return NumpyPotential.from_joint(self)
 
     @cached_property
     def casadi(self):
         """CasADi functions compiled from :attr:`expr`."""
-        from apfcheck.potential.compile import CasadiPotential
-
         return CasadiPotential.from_joint(self)

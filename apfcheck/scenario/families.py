@@ -29,7 +29,7 @@ from apfcheck.scenario.model import (
     Potential,
 )
 
-__all__ = ["EXPRESSION_VARIABLES", "FAMILY_KEYS", "LYAPUNOV_KEYS", "check_expression_domains",
+__all__ = ["FAMILY_KEYS", "LYAPUNOV_KEYS", "check_expression_domains",
            "lyapunov_variables", "parse_family", "parse_lyapunov"]
 
 # Which family uses which parameter (a parameter given for another family is an error).
@@ -41,7 +41,6 @@ FAMILY_KEYS = {"switch_distance": ("attractive", ("quadratic-conic",)),
                "expression": ("repulsive", ("expression",))}
 _REQUIRED = {"quadratic-conic": ("switch_distance",), "exponential": ("gain", "length"),
              "navigation-function": ("kappa",), "expression": ("expression",)}
-EXPRESSION_VARIABLES = ("rho", "rho0", "k_rep", "d_goal")
 LYAPUNOV_KEYS = ("id", "expression", "dynamics", "region", "goal")
 _MAX_LYAPUNOV = 32
 
@@ -51,15 +50,6 @@ def _positive(value: Any, key: str) -> float:
     if not math.isfinite(out) or out <= 0:
         raise InvalidScenario(key, f"expected a finite number > 0, got {_show(value)}")
     return out
-
-
-def expression_symbols() -> dict[str, sp.Symbol]:
-    """The SymPy symbols of the ``expression`` family's variables (all positive)."""
-    # SymPy only when an expression is actually read: `scenario check` of a file without
-    # one must not pay its import.
-    import sympy as sp
-
-    return {name: sp.Symbol(name, positive=True) for name in EXPRESSION_VARIABLES}
 
 
 def lyapunov_variables(dynamics: str) -> dict[str, sp.Symbol]:
@@ -105,6 +95,7 @@ def parse_family(raw: Mapping[str, Any], base: Potential) -> Potential:
         if name == "expression":
             text = raw[name]
             from apfcheck.expr import parse_expression
+            from apfcheck.potential.families import expression_symbols
 
             parse_expression(text, key="potential.expression", variables=expression_symbols())
             values[name] = text
@@ -344,6 +335,7 @@ def check_expression_domains(scenario) -> None:
     pot = scenario.potential
     if pot.repulsive == "expression":
         from apfcheck.expr import check_real, parse_expression
+        from apfcheck.potential.families import expression_symbols
 
         parsed = parse_expression(pot.expression, key="potential.expression",
                                   variables=expression_symbols())

@@ -125,7 +125,7 @@ def test_c1_proof_sees_through_max_lowered_to_piecewise():
 
     from apfcheck.equilibria.intervals import c1_expression_proved
     from apfcheck.expr import piecewise_form
-    from apfcheck.scenario.families import expression_symbols
+    from apfcheck.potential.families import expression_symbols
 
     v = expression_symbols()
     rho, rho0, k = v["rho"], v["rho0"], v["k_rep"]

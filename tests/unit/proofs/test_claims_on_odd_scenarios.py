@@ -115,3 +115,15 @@ def test_unicycles_without_the_robotarium_filter_are_not_judged_by_its_model(shi
     result = only_result(audit(shipped, s, "cbf.forward-invariance").claims[0])
     assert result.status is Status.INCONCLUSIVE
     assert result.evidence["reason"] == "no sampled-data model for unicycles with filter 'none'"
+
+
+def test_a_robot_that_reaches_no_fire_refutes_nearest_fire_with_a_checked_witness(shipped):
+    # Five steps are too few to reach any fire: every robot is a robot that reaches none, and
+    # the witness stands at the run's last step (it was an ERROR on a step of -1).
+    s = variant("short", sim={"steps": 5})
+    (outcome,) = audit(shipped, s, "sim.nearest-fire").claims
+    result = only_result(outcome)
+    assert result.status is Status.REFUTED
+    assert "reach no fire in 5 steps" in result.message
+    assert result.witness.data["step"] == 5
+    assert result.revalidation.ok, result.revalidation.detail
