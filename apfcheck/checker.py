@@ -33,7 +33,11 @@ A leaf is
     radial derivative ``(q - c) . grad U`` is negative on the rest of the box, so U has no
     critical point there;
 ``body``
-    the box lies inside a repeller's body (surface mode), off the free space.
+    the box lies inside a repeller's body (surface mode), off the free space;
+``ring``
+    U is radial about the centre of a repeller that is also the goal over the box, and its
+    radial derivative has no root in the box's distance range outside a ring's certified
+    radius interval: the critical points in the box are that circle's.
 
 The tree's nodes split a box in two at a point strictly inside it, so the leaves cover the
 domain (the arena); each leaf also names its box, which must be the one the splits give.
@@ -434,6 +438,103 @@ def check_body(u: Potential, box, index: int) -> None:
         raise Invalid(f"a corner is outside the body of repeller {index}")
 
 
+def radial(u: Potential, index: int, r: Iv) -> Jet:
+    """``f(r)``, U along a ray out of repeller ``index``'s centre, as a jet in r (first
+    derivative ``d[0]``, second ``h[0]``): the attraction and every term at that centre, for a
+    goal at the centre (elsewhere the other terms are checked to vanish)."""
+    center = u.repellers[index][0]
+    jr = Jet(r, (ONE, ZERO))
+    out = u._attraction(jr.sqr())
+    for c, rho0, s in u.repellers:
+        if c == center:
+            rho = jr - Jet(Iv.exact(s)) if s else jr
+            out = out + u._repulsion(rho, rho0, jr.sqr())
+    return out
+
+
+def check_ring(u: Potential, ring) -> str:
+    """Exactly one root r* of f' in the ring's radius interval; returns its radial type.
+
+    On a circle ``|q - c| = r*`` around a repeller's centre c that is also the goal, with
+    every other term out of reach, grad U = f'(r) (q - c)/r vanishes: a ring of critical
+    points. A 1-D Krawczyk test proves the root unique in the interval; the sign of f''
+    over it gives the radial type.
+    """
+    index = ring.get("repeller") if isinstance(ring, dict) else None
+    if not (isinstance(index, int) and 0 <= index < len(u.repellers)):
+        raise Invalid(f"ring: no repeller {index!r}")
+    if tuple(u.goal) != tuple(u.repellers[index][0]):
+        raise Invalid("ring: the goal is not the repeller's centre, so U is not radial there")
+    lo, hi = (_decimal(v) for v in ring["radius"])
+    x = _box_interval(lo, hi)
+    if not x.lo > 0.0:
+        raise Invalid(f"ring: the radius interval {x} reaches the centre")
+    m = x.mid()
+    at_m, over = radial(u, index, Iv(m)), radial(u, index, x)
+    slope = at_m.h[0].mid()
+    if slope == 0.0:
+        raise Invalid("ring: f'' vanishes at the midpoint")
+    y = Iv(1.0 / slope)
+    k = Iv(m) - y * at_m.d[0] + (ONE - y * over.h[0]) * (x - Iv(m))
+    if not (Fraction(k.lo) > lo and Fraction(k.hi) < hi):
+        raise Invalid(f"ring: the Krawczyk image {k} is not inside ({lo}, {hi})")
+    kind = "minimum" if over.h[0].lo > 0.0 else "maximum" if over.h[0].hi < 0.0 else "degenerate"
+    if kind != ring.get("radial_type"):
+        raise Invalid(f"ring: listed as {ring.get('radial_type')!r}; f'' says {kind!r}")
+    return kind
+
+
+#: Pieces a ring leaf may cut its radial range into to show f' != 0 off the ring's interval.
+RING_PIECES = 64
+
+
+def check_ring_leaf(u: Potential, box, ring) -> None:
+    """The critical points in the box are the ring's circle: U is radial over the box (every
+    term not at the ring's centre is out of reach) and f' has no root in the box's radial
+    range outside the ring's certified interval."""
+    index = ring["repeller"]
+    center = u.repellers[index][0]
+    x = [_box_interval(*b) for b in box]
+    qc = [xi - Iv.exact(c) for xi, c in zip(x, center, strict=True)]
+    r = (qc[0].sqr() + qc[1].sqr()).sqrt()
+    for j, (c, _, _) in enumerate(u.repellers):
+        if c != center and not _out_of_reach(u, x, j):
+            raise Invalid(f"repeller {j} reaches the box: U is not radial there")
+    lo, hi = (_decimal(v) for v in ring["radius"])
+    ring_r = _box_interval(lo, hi)
+    for a, b in ((r.lo, ring_r.lo), (ring_r.hi, r.hi)):
+        if a < b and not _no_root(u, index, a, b):
+            raise Invalid(f"f' may vanish for r in [{a!r}, {b!r}], off the ring")
+
+
+def _out_of_reach(u: Potential, x: list[Iv], j: int) -> bool:
+    (cx, cy), rho0, s = u.repellers[j]
+    if u.repulsive == "exponential":
+        return False
+    r = ((x[0] - Iv.exact(cx)).sqr() + (x[1] - Iv.exact(cy)).sqr()).sqrt() - Iv.exact(s)
+    return r.lo > Iv.exact(rho0).hi
+
+
+def _no_root(u: Potential, index: int, a: float, b: float) -> bool:
+    """f' excludes 0 on [a, b], by bisection into at most :data:`RING_PIECES` pieces."""
+    pending, pieces = [(a, b)], 0
+    while pending:
+        lo, hi = pending.pop()
+        pieces += 1
+        if pieces > RING_PIECES:
+            return False
+        try:
+            if radial(u, index, Iv(lo, hi)).d[0].excludes_zero():
+                continue
+        except Invalid:
+            return False
+        mid = lo + (hi - lo) / 2
+        if not lo < mid < hi:
+            return False
+        pending += [(lo, mid), (mid, hi)]
+    return True
+
+
 # The certificate -------------------------------------------------------------------------------
 
 def goal_point(scenario: dict, goal) -> tuple[Fraction, Fraction]:
@@ -476,26 +577,31 @@ def check(cert: dict, scenario_bytes: bytes) -> str:
     points = cert.get("points")
     if not isinstance(points, list) or not all(isinstance(p, dict) for p in points):
         raise Invalid("points must be a list of objects")
-    leaves = _leaves([(xmin, xmax), (ymin, ymax)], cert.get("tree"), points)
+    rings = cert.get("rings", [])
+    if not isinstance(rings, list):
+        raise Invalid("rings must be a list")
+    ring_types = [check_ring(u, ring) for ring in rings]
+    leaves = _leaves([(xmin, xmax), (ymin, ymax)], cert.get("tree"), points, len(rings))
     for reason in _ORDER:
         for depth, box, node in leaves:
             if node["leaf"] == reason:
                 try:
-                    _check_leaf(u, box, node, points)
+                    _check_leaf(u, box, node, points, rings)
                 except Invalid as exc:
                     raise Invalid(f"the {reason} leaf at depth {depth} on {_show(box)}: "
                                   f"{exc}") from None
     kinds = [p["type"] for p in points]
     counts = ", ".join(f"{kinds.count(t)} {t}" for t in sorted(set(kinds))) or "none"
-    return (f"valid: {len(points)} critical points ({counts}) on the arena for goal "
+    circles = "".join(f" and a ring of {t} points" for t in ring_types)
+    return (f"valid: {len(points)} critical points ({counts}){circles} on the arena for goal "
             f"{cert.get('goal')!r}, {len(leaves)} leaves")
 
 
 #: The order the leaves are checked in: the rarest reasons first.
-_ORDER = ("krawczyk", "body", "pole", "excluded")
+_ORDER = ("krawczyk", "body", "pole", "ring", "excluded")
 
 
-def _leaves(domain, tree, points: list) -> list:
+def _leaves(domain, tree, points: list, rings: int = 0) -> list:
     """The leaves as ``(depth, box, node)``, after checking the tree's shape.
 
     A leaf names its box as the splits give it, each bound written as Python writes the
@@ -508,7 +614,7 @@ def _leaves(domain, tree, points: list) -> list:
         if not isinstance(node, dict):
             raise Invalid(f"the node at depth {depth} on {_show(box)} is not an object")
         try:
-            at = _shape(node, box, text, points, seen)
+            at = _shape(node, box, text, points, seen, rings)
         except Invalid as exc:
             raise Invalid(f"the node at depth {depth} on {_show(box)}: {exc}") from None
         if "leaf" in node:
@@ -525,7 +631,8 @@ def _leaves(domain, tree, points: list) -> list:
     return out
 
 
-def _shape(node: dict, box, text, points: list, seen: list[int]) -> Fraction | None:
+def _shape(node: dict, box, text, points: list, seen: list[int], rings: int
+           ) -> Fraction | None:
     """Check one node's shape; a split's point, None for a leaf."""
     if "leaf" in node:
         if node["leaf"] not in _ORDER:
@@ -539,6 +646,9 @@ def _shape(node: dict, box, text, points: list, seen: list[int]) -> Fraction | N
             if points[k].get("box") != text:
                 raise Invalid(f"point {k} names the box {points[k].get('box')!r}")
             seen.append(k)
+        if node["leaf"] == "ring" and not (isinstance(node.get("ring"), int)
+                                           and 0 <= node["ring"] < rings):
+            raise Invalid(f"ring {node.get('ring')!r} is not in the listing")
         return None
     axis, at = node.get("split"), _decimal(node.get("at"))
     if axis not in (0, 1) or not box[axis][0] < at < box[axis][1]:
@@ -546,10 +656,12 @@ def _shape(node: dict, box, text, points: list, seen: list[int]) -> Fraction | N
     return at
 
 
-def _check_leaf(u: Potential, box, node: dict, points: list) -> None:
+def _check_leaf(u: Potential, box, node: dict, points: list, rings: list) -> None:
     reason = node["leaf"]
     if reason == "excluded":
         check_excluded(u, box)
+    elif reason == "ring":
+        check_ring_leaf(u, box, rings[node["ring"]])
     elif reason == "krawczyk":
         point = points[node["point"]]
         kind = check_krawczyk(u, box, point.get("preconditioner"))

@@ -3,14 +3,15 @@
 :func:`critical_points_certificate` turns an :class:`~apfcheck.equilibria.EquilibriumReport`
 into a bisection tree over the arena whose every leaf the stand-alone checker can verify
 with its own outward-rounded arithmetic: boxes where the gradient excludes 0, boxes around a
-pole where U falls along every ray, boxes inside a body, and one Krawczyk box per certified
-critical point (the engine's enclosure, grown while the checker's test still contracts).
+pole where U falls along every ray, boxes inside a body, one Krawczyk box per certified
+critical point (the engine's enclosure, grown while the checker's test still contracts), and
+ring boxes where U is radial and vanishes only on a ring's certified circle.
 
 The tree is paved with the checker's own leaf tests, so a certificate is written only when
-every leaf checks; a listing the paving cannot settle within its budget (a ring of critical
-points, a saddle the checker's cruder enclosures cannot isolate) gets no certificate, and
-the reason says why. The certificate names the scenario by the SHA-256 of its TOML dump,
-which is written beside it: the checker rebuilds U from that file, never from apfcheck.
+every leaf checks; a listing the paving cannot settle within its budget (a saddle the
+checker's cruder enclosures cannot isolate) gets no certificate, and the reason says why.
+The certificate names the scenario by the SHA-256 of its TOML dump, which is written beside
+it: the checker rebuilds U from that file, never from apfcheck.
 """
 
 from __future__ import annotations
@@ -75,8 +76,10 @@ def _finite(v: float) -> bool:
     return v == v and abs(v) != float("inf")
 
 
-def _grow(u: checker.Potential, enclosure) -> tuple[list, list, str] | None:
-    """The widest square around the engine's enclosure that the checker's Krawczyk accepts."""
+def _grow(u: checker.Potential, enclosure, limit: float = 1.0
+          ) -> tuple[list, list, str] | None:
+    """The widest square around the engine's enclosure that the checker's Krawczyk accepts,
+    with a half-width below ``limit`` (so the squares of two points never overlap)."""
     z = [Fraction((lo + hi) / 2) for lo, hi in enclosure]
     try:
         jet = u.jet(Iv(float(z[0])), Iv(float(z[1])))
@@ -87,6 +90,8 @@ def _grow(u: checker.Potential, enclosure) -> tuple[list, list, str] | None:
         return None
     for k in range(40):
         r = Fraction(1, 2 ** (k + 4))
+        if r >= limit:
+            continue
         box = [(zi - r, zi + r) for zi in z]
         try:
             return box, y, checker.check_krawczyk(u, box, y)
@@ -95,9 +100,37 @@ def _grow(u: checker.Potential, enclosure) -> tuple[list, list, str] | None:
     return None
 
 
+def _ring(u: checker.Potential, ring) -> dict[str, Any] | None:
+    """The widest radius interval around the engine's ring that the checker's 1-D Krawczyk
+    test accepts, as the certificate's ring entry."""
+    index = next((i for i, (c, _, _) in enumerate(u.repellers)
+                  if all(abs(float(a) - b) <= 1e-12 for a, b in zip(c, ring.center, strict=True))),
+                 None)
+    if index is None:
+        return None
+    r = Fraction((ring.radius_enclosure[0] + ring.radius_enclosure[1]) / 2)
+    for k in range(40):
+        half = Fraction(1, 2 ** (k + 6))
+        entry = {"repeller": index, "radius": [str(r - half), str(r + half)],
+                 "radial_type": ring.radial_type}
+        try:
+            checker.check_ring(u, entry)
+            return entry
+        except Invalid:
+            continue
+    return None
+
+
+def _spacing(cp, points) -> float:
+    """Half the Chebyshev distance from ``cp`` to the nearest other point."""
+    gaps = [max(abs(cp.point[0] - o.point[0]), abs(cp.point[1] - o.point[1]))
+            for o in points if o is not cp]
+    return min(gaps, default=2.0) / 2
+
+
 class _Paving:
-    def __init__(self, u: checker.Potential, seeds: list):
-        self.u, self.seeds = u, seeds
+    def __init__(self, u: checker.Potential, seeds: list, rings: list[dict[str, Any]] = ()):
+        self.u, self.seeds, self.rings = u, seeds, list(rings)
         self.points: list[dict[str, Any]] = []
         self.leaves: Counter[str] = Counter()
 
@@ -125,7 +158,15 @@ class _Paving:
         return self.split(box, axis, (box[axis][0] + box[axis][1]) / 2, depth, ())
 
     def carve(self, box, depth: int, inside) -> dict[str, Any]:
-        # Cut along the first seed's edges until the box is that seed's Krawczyk box.
+        # Several seeds: first a cut that separates them and crosses none (an edge of one).
+        for axis in (0, 1):
+            for cut in sorted({edge for s in inside for edge in s[0][axis]}):
+                if box[axis][0] < cut < box[axis][1] \
+                        and not any(s[0][axis][0] < cut < s[0][axis][1] for s in inside) \
+                        and any(s[0][axis][1] <= cut for s in inside) \
+                        and any(s[0][axis][0] >= cut for s in inside) and len(inside) > 1:
+                    return self.split(box, axis, cut, depth, inside)
+        # One seed: cut along its edges until the box is its Krawczyk box.
         seed_box, y, kind = inside[0]
         for axis in (0, 1):
             for cut in seed_box[axis]:
@@ -145,12 +186,29 @@ class _Paving:
                 out.append(i)
         return out
 
+    def touches(self, box, ring) -> bool:
+        """Whether the box's distance range from the ring's centre meets its radius interval
+        (only such a box can be a ring leaf that no other test settles)."""
+        (cx, cy), _, _ = self.u.repellers[ring["repeller"]]
+        lo, hi = (Fraction(v) for v in ring["radius"])
+        dx = max(box[0][0] - cx, 0, cx - box[0][1])
+        dy = max(box[1][0] - cy, 0, cy - box[1][1])
+        far = max((px - cx) ** 2 + (py - cy) ** 2 for px in box[0] for py in box[1])
+        return dx * dx + dy * dy <= hi * hi and far >= lo * lo
+
     def settle(self, box) -> dict[str, Any] | None:
         try:
             checker.check_excluded(self.u, box)
             return self.leaf("excluded", box)
         except Invalid:
             pass
+        for k, ring in enumerate(self.rings):
+            if self.touches(box, ring):
+                try:
+                    checker.check_ring_leaf(self.u, box, ring)
+                    return self.leaf("ring", box, ring=k)
+                except Invalid:
+                    pass
         for i in self.near(box):
             for reason, test in (("body", checker.check_body), ("pole", checker.check_pole)):
                 try:
@@ -193,9 +251,6 @@ def critical_points_certificate(scenario, goal: str | tuple[float, float], repor
     text = dumps_scenario(scenario) if scenario_toml is None else scenario_toml
     if not report.complete:
         return Certificate({}, text, reason="the listing is not complete: nothing to certify")
-    if any(cp.ring is not None for cp in report.critical_points):
-        return Certificate({}, text, reason="a ring of critical points: the checker has no "
-                                            "leaf for a continuum yet")
     doc = tomllib.loads(text, parse_float=Fraction)
     name = list(goal) if isinstance(goal, tuple) else goal
     cert_goal = [repr(float(g)) for g in name] if isinstance(name, list) else name
@@ -203,12 +258,17 @@ def critical_points_certificate(scenario, goal: str | tuple[float, float], repor
         u = checker.Potential(doc, checker.goal_point(doc, cert_goal))
     except Invalid as exc:
         return Certificate({}, text, reason=f"the checker cannot rebuild U: {exc}")
-    seeds = [_grow(u, cp.enclosure) for cp in report.critical_points]
+    isolated = [cp for cp in report.critical_points if cp.ring is None]
+    seeds = [_grow(u, cp.enclosure, _spacing(cp, isolated)) for cp in isolated]
     if None in seeds:
         return Certificate({}, text, reason="the checker's Krawczyk test does not isolate "
                                             "every certified point")
+    rings = [_ring(u, cp.ring) for cp in report.critical_points if cp.ring is not None]
+    if None in rings:
+        return Certificate({}, text, reason="the checker's 1-D Krawczyk test does not isolate "
+                                            "the radius of every ring")
     xmin, xmax, ymin, ymax = (checker.number(b) for b in doc["arena"]["bounds"])
-    paving = _Paving(u, seeds)
+    paving = _Paving(u, seeds, rings)
     tree = paving.node([(xmin, xmax), (ymin, ymax)], 0, seeds)
     leaves = dict(sorted(paving.leaves.items()))
     if leaves.get("undecided"):
@@ -217,5 +277,5 @@ def critical_points_certificate(scenario, goal: str | tuple[float, float], repor
     document = {"schema": checker.SCHEMA, "kind": "critical-points",
                 "scenario": {"name": scenario.name,
                              "sha256": hashlib.sha256(text.encode("utf-8")).hexdigest()},
-                "goal": cert_goal, "points": paving.points, "tree": tree}
+                "goal": cert_goal, "points": paving.points, "rings": rings, "tree": tree}
     return Certificate(document, text, leaves)

@@ -1,9 +1,10 @@
 """Mutants of a certificate, for showing that the checker rejects every falsehood.
 
 Each mutation makes the certificate false whatever the potential: it drops a subtree, moves
-a leaf's or a point's box edge by one ulp, flips a point's type, claims a Krawczyk or pole box
-excluded, swaps a split's axis, points a Krawczyk leaf at another point, or names another
-scenario file. Mutations are made in place and undone, so a trial of thousands costs one copy.
+a leaf's or a point's box edge by one ulp, flips a point's type, claims a Krawczyk, pole or
+ring box excluded, swaps a split's axis, points a Krawczyk leaf at another point, or names
+another scenario file. Mutations are made in place and undone, so a trial of thousands costs
+one copy.
 """
 
 from __future__ import annotations
@@ -97,7 +98,7 @@ def mutate(doc: dict, rng: random.Random, nodes: list[dict] | None = None
         "edge": [(n["box"][i], j) for n in leaves for i in range(2) for j in range(2)],
         "type": [(p, "type") for p in doc["points"]],
         "witness": [(p["box"][i], j) for p in doc["points"] for i in range(2) for j in range(2)],
-        "reason": [(n, "leaf") for n in leaves if n["leaf"] in ("krawczyk", "pole")],
+        "reason": [(n, "leaf") for n in leaves if n["leaf"] in ("krawczyk", "pole", "ring")],
         "axis": [(n, "split") for n in nodes if "leaf" not in n],
         "index": [(n, "point") for n in leaves if n["leaf"] == "krawczyk"]
         if len(doc["points"]) > 1 else [],

@@ -34,12 +34,17 @@ def test_equilibria_writes_a_certificate_the_checker_accepts(tmp_path, capsys):
         proc.stdout + proc.stderr
 
 
-def test_a_listing_with_a_ring_writes_no_certificate_and_says_why(tmp_path, capsys):
+def test_a_ring_listing_writes_a_certificate_the_checker_accepts(tmp_path, capsys):
     cert = tmp_path / "ring.json"
     assert run(["equilibria", "-s", "paper-code", "--goal", "fire:1",
                 "--certificate", str(cert)]) == 0
-    assert "certificate: none, a ring of critical points" in capsys.readouterr().out
-    assert not cert.exists() and not (tmp_path / "ring.scenario.toml").exists()
+    assert "ring leaves" in capsys.readouterr().out
+    schema = json.loads(SCHEMA.read_text(encoding="utf-8"))
+    jsonschema.Draft202012Validator(schema).validate(json.loads(cert.read_text(encoding="utf-8")))
+    proc = subprocess.run([sys.executable, "-I", "-S", checker.__file__, str(cert),
+                           str(tmp_path / "ring.scenario.toml")],
+                          capture_output=True, text=True, timeout=600)
+    assert proc.returncode == 0 and "and a ring of minimum points" in proc.stdout, proc.stdout
 
 
 def test_a_certificate_path_in_a_missing_folder_is_refused_up_front(tmp_path, capsys):

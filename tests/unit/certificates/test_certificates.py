@@ -5,6 +5,7 @@ import copy
 import json
 import subprocess
 import sys
+import tomllib
 from fractions import Fraction
 from pathlib import Path
 
@@ -110,9 +111,77 @@ def test_the_checker_cli_says_valid_or_names_the_failing_leaf(paper_dock, tmp_pa
     assert missing.returncode == 2 and missing.stderr.startswith("cannot read:")
 
 
-def test_no_certificate_for_a_ring_and_the_reason_says_so():
+@pytest.fixture(scope="module")
+def ring_certificate():
     s = load_scenario("paper-code")
     report = find_critical_points(s, resolve_goal(s, "fire:1"), revalidate=False)
-    assert any(cp.ring is not None for cp in report.critical_points)
+    (ring,) = [cp.ring for cp in report.critical_points if cp.ring is not None]
     cert = critical_points_certificate(s, "fire:1", report)
-    assert not cert.written and "ring of critical points" in cert.reason
+    assert cert.written, cert.reason
+    return ring, cert
+
+
+def test_a_ring_of_minima_is_certified_around_its_engine_radius(ring_certificate):
+    ring, cert = ring_certificate
+    assert checker.check(cert.document, cert.scenario_toml.encode()).startswith(
+        "valid: 5 critical points (5 saddle) and a ring of minimum points")
+    (entry,) = cert.document["rings"]
+    lo, hi = (float(Fraction(v)) for v in entry["radius"])
+    assert lo < ring.radius < hi and entry["radial_type"] == ring.radial_type == "minimum"
+
+
+def test_a_ring_interval_that_misses_the_root_or_mistypes_it_is_rejected(ring_certificate):
+    _, cert = ring_certificate
+    scenario = cert.scenario_toml.encode()
+    moved = copy.deepcopy(cert.document)
+    lo, hi = (Fraction(v) for v in moved["rings"][0]["radius"])
+    moved["rings"][0]["radius"] = [str(hi + (hi - lo)), str(hi + 2 * (hi - lo))]
+    with pytest.raises(checker.Invalid, match="ring: the Krawczyk image"):
+        checker.check(moved, scenario)
+    typed = copy.deepcopy(cert.document)
+    typed["rings"][0]["radial_type"] = "maximum"
+    with pytest.raises(checker.Invalid, match="listed as 'maximum'"):
+        checker.check(typed, scenario)
+
+
+def test_a_ring_leaf_where_U_is_not_radial_is_rejected(ring_certificate):
+    # A box by a tree: that tree's term reaches it, so the ring's argument does not hold.
+    _, cert = ring_certificate
+    doc = tomllib.loads(cert.scenario_toml, parse_float=Fraction)
+    u = checker.Potential(doc, checker.goal_point(doc, "fire:1"))
+    (cx, cy), rho0, _ = u.repellers[0]
+    box = [(cx + rho0 / 2, cx + rho0 / 2 + Fraction(1, 100)), (cy, cy + Fraction(1, 100))]
+    with pytest.raises(checker.Invalid, match="repeller 0 reaches the box"):
+        checker.check_ring_leaf(u, box, cert.document["rings"][0])
+
+
+def test_an_incomplete_listing_gets_no_certificate_and_the_reason_says_so():
+    s = load_scenario("paper")
+    report = find_critical_points(s, resolve_goal(s, "dock"), revalidate=False, max_boxes=50)
+    assert not report.complete
+    cert = critical_points_certificate(s, "dock", report)
+    assert not cert.written and cert.reason == "the listing is not complete: nothing to certify"
+
+
+def test_on_every_ring_leaf_apfcheck_s_field_vanishes_only_on_the_circle(ring_certificate):
+    # Off the circle the gradient points away from it (a ring of minima): radially outward
+    # beyond r*, inward inside, by apfcheck's own compiled field, at points of each ring leaf.
+    import numpy as np
+
+    from apfcheck.potential import PotentialModel
+
+    ring, cert = ring_certificate
+    s = load_scenario("paper-code")
+    field = PotentialModel.from_scenario(s).numpy
+    goal = resolve_goal(s, "fire:1")
+    rng = np.random.default_rng(3)
+    leaves = [n for n in _nodes(cert.document["tree"]) if n.get("leaf") == "ring"]
+    assert leaves
+    c = np.asarray(ring.center)
+    for leaf in leaves:
+        (x0, x1), (y0, y1) = ((float(Fraction(a)), float(Fraction(b))) for a, b in leaf["box"])
+        pts = np.column_stack([rng.uniform(x0, x1, 300), rng.uniform(y0, y1, 300)])
+        r = np.hypot(*(pts - c).T)
+        pts, r = pts[np.abs(r - ring.radius) > 1e-7], r[np.abs(r - ring.radius) > 1e-7]
+        radial = np.einsum("ij,ij->i", field.gradient(pts, goal), (pts - c) / r[:, None])
+        assert (np.sign(radial) == np.sign(r - ring.radius)).all()
