@@ -38,7 +38,7 @@ from __future__ import annotations
 import dataclasses
 import functools
 import math
-from typing import Any
+from typing import Any, NamedTuple
 
 import numpy as np
 
@@ -1177,10 +1177,13 @@ def _unreproduced(bad, runs, budget, what: str, *, tries: int, window: int,
                   "finder_margins": [float(m.margin) for _, m in bad[:tried]]}, **kwargs)
 
 
-@dataclasses.dataclass(frozen=True)
-class _Hit:
+class _Hit(NamedTuple):
     """A reproduced violation: the finder's episode, its measurement, the witness, the
-    independent replay and the idle-rule reading (:func:`_idle_reading`)."""
+    independent replay and the idle-rule reading (:func:`_idle_reading`).
+
+    A NamedTuple, not a dataclass: the tests load this file by path, without registering it
+    in ``sys.modules``, which a dataclass with string annotations needs.
+    """
 
     toml: str
     measure: Any
