@@ -17,6 +17,7 @@ it: the checker rebuilds U from that file, never from apfcheck.
 from __future__ import annotations
 
 import hashlib
+import math
 from collections import Counter
 from dataclasses import dataclass, field
 from fractions import Fraction
@@ -63,17 +64,13 @@ class Certificate:
 def _inverse(h) -> list[list[float]] | None:
     a, b, d = h
     det = a * d - b * b
-    if det == 0 or not all(map(_finite, (a, b, d, det))):
+    if det == 0 or not all(map(math.isfinite, (a, b, d, det))):
         return None
     return [[d / det, -b / det], [-b / det, a / det]]
 
 
 def _text(box) -> list[list[str]]:
     return [[str(lo), str(hi)] for lo, hi in box]
-
-
-def _finite(v: float) -> bool:
-    return v == v and abs(v) != float("inf")
 
 
 def _grow(u: checker.Potential, enclosure, limit: float = 1.0
@@ -119,6 +116,13 @@ def _ring(u: checker.Potential, ring) -> dict[str, Any] | None:
         except Invalid:
             continue
     return None
+
+
+def _near2(box, cx: Fraction, cy: Fraction) -> Fraction:
+    """The squared distance from (cx, cy) to the nearest point of the box (exact)."""
+    dx = max(box[0][0] - cx, 0, cx - box[0][1])
+    dy = max(box[1][0] - cy, 0, cy - box[1][1])
+    return dx * dx + dy * dy
 
 
 def _spacing(cp, points) -> float:
@@ -180,9 +184,7 @@ class _Paving:
         only those can make a pole or a body leaf."""
         out = []
         for i, ((cx, cy), rho0, offset) in enumerate(self.u.repellers):
-            dx = max(box[0][0] - cx, 0, cx - box[0][1])
-            dy = max(box[1][0] - cy, 0, cy - box[1][1])
-            if dx * dx + dy * dy <= (offset + rho0) ** 2:
+            if _near2(box, cx, cy) <= (offset + rho0) ** 2:
                 out.append(i)
         return out
 
@@ -191,10 +193,8 @@ class _Paving:
         (only such a box can be a ring leaf that no other test settles)."""
         (cx, cy), _, _ = self.u.repellers[ring["repeller"]]
         lo, hi = (Fraction(v) for v in ring["radius"])
-        dx = max(box[0][0] - cx, 0, cx - box[0][1])
-        dy = max(box[1][0] - cy, 0, cy - box[1][1])
         far = max((px - cx) ** 2 + (py - cy) ** 2 for px in box[0] for py in box[1])
-        return dx * dx + dy * dy <= hi * hi and far >= lo * lo
+        return _near2(box, cx, cy) <= hi * hi and far >= lo * lo
 
     def settle(self, box) -> dict[str, Any] | None:
         try:
